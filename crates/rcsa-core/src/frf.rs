@@ -1,0 +1,163 @@
+//! FRF arrays laid out `[frequency][output dof][input dof]`, complex f64, with label lookup.
+
+use faer::{MatMut, MatRef};
+
+use crate::c64;
+use crate::dof::{Dof, DofSet};
+use crate::error::{CoreError, Result};
+use crate::grid::FrequencyGrid;
+
+/// Receptances (or any FRF) on a grid between labelled output and input DOFs.
+///
+/// Storage is one contiguous row-major block per frequency line, so [`FrfArray::at`] is a free
+/// view and the layout matches NumPy's `[frequency][output][input]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrfArray {
+    grid: FrequencyGrid,
+    outputs: DofSet,
+    inputs: DofSet,
+    data: Vec<c64>,
+}
+
+impl FrfArray {
+    /// A zero-filled array.
+    pub fn zeros(grid: FrequencyGrid, outputs: DofSet, inputs: DofSet) -> Self {
+        let n = grid.len() * outputs.len() * inputs.len();
+        Self {
+            grid,
+            outputs,
+            inputs,
+            data: vec![c64::new(0.0, 0.0); n],
+        }
+    }
+
+    /// Wraps existing data; its length must be `frequencies × outputs × inputs`.
+    pub fn from_data(grid: FrequencyGrid, outputs: DofSet, inputs: DofSet, data: Vec<c64>) -> Result<Self> {
+        let n = grid.len() * outputs.len() * inputs.len();
+        if data.len() != n {
+            return Err(CoreError::DimensionMismatch {
+                context: "FRF array data".into(),
+                expected: n,
+                found: data.len(),
+            });
+        }
+        if data.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+            return Err(CoreError::NonFinite {
+                context: "FRF array data".into(),
+            });
+        }
+        Ok(Self {
+            grid,
+            outputs,
+            inputs,
+            data,
+        })
+    }
+
+    /// The frequency grid.
+    pub fn grid(&self) -> &FrequencyGrid {
+        &self.grid
+    }
+
+    /// Output (response) DOFs, the rows.
+    pub fn outputs(&self) -> &DofSet {
+        &self.outputs
+    }
+
+    /// Input (excitation) DOFs, the columns.
+    pub fn inputs(&self) -> &DofSet {
+        &self.inputs
+    }
+
+    /// Raw data, `[frequency][output][input]`.
+    pub fn data(&self) -> &[c64] {
+        &self.data
+    }
+
+    /// Mutable raw data, `[frequency][output][input]`.
+    pub fn data_mut(&mut self) -> &mut [c64] {
+        &mut self.data
+    }
+
+    fn block(&self) -> usize {
+        self.outputs.len() * self.inputs.len()
+    }
+
+    /// The matrix at frequency line `f`.
+    pub fn at(&self, f: usize) -> MatRef<'_, c64> {
+        let b = self.block();
+        MatRef::from_row_major_slice(&self.data[f * b..(f + 1) * b], self.outputs.len(), self.inputs.len())
+    }
+
+    /// The mutable matrix at frequency line `f`.
+    pub fn at_mut(&mut self, f: usize) -> MatMut<'_, c64> {
+        let b = self.block();
+        let (no, ni) = (self.outputs.len(), self.inputs.len());
+        MatMut::from_row_major_slice_mut(&mut self.data[f * b..(f + 1) * b], no, ni)
+    }
+
+    /// Entry at line `f` by position.
+    pub fn get(&self, f: usize, output: usize, input: usize) -> c64 {
+        self.data[f * self.block() + output * self.inputs.len() + input]
+    }
+
+    /// Entry at line `f` by labels.
+    pub fn get_by_label(&self, f: usize, output: &Dof, input: &Dof) -> Result<c64> {
+        let o = self.outputs.require(output, "FRF outputs")?;
+        let i = self.inputs.require(input, "FRF inputs")?;
+        Ok(self.get(f, o, i))
+    }
+
+    /// The FRF between two labels over the whole grid.
+    pub fn series(&self, output: &Dof, input: &Dof) -> Result<Vec<c64>> {
+        let o = self.outputs.require(output, "FRF outputs")?;
+        let i = self.inputs.require(input, "FRF inputs")?;
+        Ok((0..self.grid.len()).map(|f| self.get(f, o, i)).collect())
+    }
+
+    /// A sub-array on chosen output and input labels (copies).
+    pub fn select(&self, outputs: &[Dof], inputs: &[Dof]) -> Result<FrfArray> {
+        let oi = self.outputs.require_all(outputs, "FRF outputs")?;
+        let ii = self.inputs.require_all(inputs, "FRF inputs")?;
+        let mut data = Vec::with_capacity(self.grid.len() * oi.len() * ii.len());
+        for f in 0..self.grid.len() {
+            for &o in &oi {
+                for &i in &ii {
+                    data.push(self.get(f, o, i));
+                }
+            }
+        }
+        Ok(FrfArray {
+            grid: self.grid.clone(),
+            outputs: DofSet::new(outputs.to_vec(), "selected outputs")?,
+            inputs: DofSet::new(inputs.to_vec(), "selected inputs")?,
+            data,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dof::Direction;
+
+    #[test]
+    fn layout_is_frequency_output_input() {
+        let g = FrequencyGrid::linear(1.0, 2.0, 2).unwrap();
+        let o = DofSet::of_points(&[1], &Direction::TRANSLATIONS, "o").unwrap();
+        let i = DofSet::of_points(&[2], &[Direction::Ux, Direction::Uy], "i").unwrap();
+        let data: Vec<c64> = (0..12).map(|k| c64::new(k as f64, 0.0)).collect();
+        let a = FrfArray::from_data(g, o, i, data).unwrap();
+        // line 1, output uz (2), input uy (1) -> 6 + 2*2 + 1 = 11
+        assert_eq!(a.get(1, 2, 1).re, 11.0);
+        assert_eq!(a.at(1)[(2, 1)].re, 11.0);
+        let d = a
+            .get_by_label(0, &Dof::new(1, Direction::Uy), &Dof::new(2, Direction::Ux))
+            .unwrap();
+        assert_eq!(d.re, 2.0);
+        let s = a
+            .select(&[Dof::new(1, Direction::Uz)], &[Dof::new(2, Direction::Uy)])
+            .unwrap();
+        assert_eq!(s.get(1, 0, 0).re, 11.0);
+    }
+}

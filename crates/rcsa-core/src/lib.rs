@@ -1,0 +1,31 @@
+//! rcsa-core: the numerical core of receptance coupling substructure analysis.
+//!
+//! Frequency grids ([`grid`]), DOF labels ([`dof`]), FRF arrays ([`frf`]), modal receptance
+//! synthesis ([`modal`], [`synthesis`]), virtual-point projection ([`vpt`]), joints ([`joint`])
+//! and multi-point coupling ([`coupling`]). No I/O, no serde: everything here is numbers in SI
+//! units with the conventions of THEORY.md (complex-symmetric receptances, right-hand rotations).
+
+pub mod coupling;
+pub mod dense_lu;
+pub mod dof;
+pub mod error;
+pub mod frf;
+pub mod grid;
+pub mod joint;
+pub mod modal;
+pub mod synthesis;
+pub mod vpt;
+
+/// Complex f64, the scalar of every receptance (faer's `c64` is `num_complex::Complex<f64>`).
+#[allow(non_camel_case_types)]
+pub type c64 = num_complex::Complex<f64>;
+
+pub use coupling::{ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, OutputRef, PointRef};
+pub use dof::{Direction, Dof, DofSet};
+pub use error::{CoreError, Result};
+pub use frf::FrfArray;
+pub use grid::FrequencyGrid;
+pub use joint::{Joint, JointDirection};
+pub use modal::ModalModel;
+pub use synthesis::{ModalFactors, SynthesisWorkspace};
+pub use vpt::{PointKind, Projection, VirtualPoint};

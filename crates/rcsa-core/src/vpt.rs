@@ -1,0 +1,345 @@
+//! Virtual-point transformation (THEORY §3): replace an interface node patch by one point with 3
+//! translational or 6 rigid DOFs through the weighted least-squares rigid fit T = (RᵀWR)⁻¹RᵀW.
+
+use faer::{Mat, MatRef};
+
+use crate::c64;
+use crate::dof::{Direction, Dof, DofSet};
+use crate::error::{CoreError, Result};
+use crate::frf::FrfArray;
+
+/// Which rigid DOFs a virtual point carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PointKind {
+    /// `ux uy uz`: the weighted mean translation of the patch.
+    Translational,
+    /// `ux uy uz rx ry rz`: the least-squares rigid motion of the patch.
+    Rigid,
+}
+
+impl PointKind {
+    /// The directions carried.
+    pub fn directions(self) -> &'static [Direction] {
+        match self {
+            PointKind::Translational => &Direction::TRANSLATIONS,
+            PointKind::Rigid => &Direction::ALL,
+        }
+    }
+
+    /// Number of DOFs (3 or 6).
+    pub fn ndofs(self) -> usize {
+        self.directions().len()
+    }
+}
+
+/// The 3 × 6 rigid-body map of a node at offset `d = x_p − x_q` from the reference (THEORY §1):
+/// u_p = u_q + θ × d.
+pub fn rigid_body_rows(d: [f64; 3]) -> [[f64; 6]; 3] {
+    let [dx, dy, dz] = d;
+    [
+        [1.0, 0.0, 0.0, 0.0, dz, -dy],
+        [0.0, 1.0, 0.0, -dz, 0.0, dx],
+        [0.0, 0.0, 1.0, dy, -dx, 0.0],
+    ]
+}
+
+/// Relative singular-value threshold below which a patch motion counts as unobservable.
+/// Geometric scale enters as patch-size ratios (σ_rot/σ_trans ≈ patch radius in metres), so
+/// 1e-9 accepts any physical patch down to nanometre size while collinear nodes give ~1e-16.
+const RANK_TOLERANCE: f64 = 1e-9;
+
+/// A virtual point: an interface patch of nodes with 3 translational DOFs each, represented by a
+/// reference point `centre` with [`PointKind`] DOFs.
+#[derive(Debug, Clone)]
+pub struct VirtualPoint {
+    name: String,
+    id: u64,
+    centre: [f64; 3],
+    kind: PointKind,
+    nodes: Vec<u64>,
+    /// T, `kind.ndofs() × 3·nodes`.
+    transform: Mat<f64>,
+}
+
+impl VirtualPoint {
+    /// Builds the transformation for the patch `nodes` (id, coordinates) about `centre`.
+    ///
+    /// `id` is the point id its DOF labels carry. `weights` (one per node, positive) default to 1.
+    /// Fails, naming the point, on an empty patch, bad weights, non-finite coordinates or a
+    /// patch that cannot observe all requested DOFs (e.g. collinear nodes for a rigid point).
+    pub fn new(
+        name: &str,
+        id: u64,
+        centre: [f64; 3],
+        kind: PointKind,
+        nodes: &[(u64, [f64; 3])],
+        weights: Option<&[f64]>,
+    ) -> Result<Self> {
+        let err = |reason: String| CoreError::InvalidPatch {
+            point: name.to_string(),
+            reason,
+        };
+        if nodes.is_empty() {
+            return Err(err("the patch has no nodes".into()));
+        }
+        if let Some(w) = weights {
+            if w.len() != nodes.len() {
+                return Err(err(format!("{} weights for {} nodes", w.len(), nodes.len())));
+            }
+            if let Some(i) = w.iter().position(|&x| !(x.is_finite() && x > 0.0)) {
+                return Err(err(format!("weight {i} ({}) must be positive and finite", w[i])));
+            }
+        }
+        if centre.iter().any(|c| !c.is_finite()) {
+            return Err(err("centre is not finite".into()));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (id, x) in nodes {
+            if x.iter().any(|c| !c.is_finite()) {
+                return Err(err(format!("node {id} has non-finite coordinates")));
+            }
+            if !seen.insert(*id) {
+                return Err(err(format!("node {id} appears twice in the patch")));
+            }
+        }
+        let nd = kind.ndofs();
+        let n3 = 3 * nodes.len();
+        // sqrt(W) R, so that the least-squares fit is an ordinary one on a stable SVD.
+        let sqrt_w = |p: usize| weights.map_or(1.0, |w| w[p].sqrt());
+        let rw = Mat::<f64>::from_fn(n3, nd, |r, c| {
+            let p = r / 3;
+            let x = nodes[p].1;
+            let rows = rigid_body_rows([x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]]);
+            sqrt_w(p) * rows[r % 3][c]
+        });
+        let svd = rw.thin_svd().map_err(|e| err(format!("SVD did not converge: {e:?}")))?;
+        let s = svd.S().column_vector();
+        let smax = (0..nd).map(|i| s[i]).fold(0.0f64, f64::max);
+        let weak: Vec<usize> = (0..nd).filter(|&i| s[i] <= RANK_TOLERANCE * smax).collect();
+        if !weak.is_empty() {
+            let v = svd.V();
+            let dirs = kind.directions();
+            let descr: Vec<String> = weak
+                .iter()
+                .map(|&k| {
+                    let terms: Vec<String> = (0..nd)
+                        .filter(|&i| v[(i, k)].abs() > 0.05)
+                        .map(|i| format!("{:+.3}·{}", v[(i, k)], dirs[i]))
+                        .collect();
+                    terms.join(" ")
+                })
+                .collect();
+            return Err(CoreError::RankDeficientPatch {
+                point: name.to_string(),
+                nodes: nodes.len(),
+                unobservable: format!("the motion(s) [{}]", descr.join("], [")),
+            });
+        }
+        // T = V Σ⁻¹ Uᵀ sqrt(W): the pseudo-inverse of a tall full-rank matrix, i.e. (RᵀWR)⁻¹RᵀW.
+        let (u, v) = (svd.U(), svd.V());
+        let transform = Mat::<f64>::from_fn(nd, n3, |i, j| {
+            let mut acc = 0.0;
+            for k in 0..nd {
+                acc += v[(i, k)] * u[(j, k)] / s[k];
+            }
+            acc * sqrt_w(j / 3)
+        });
+        Ok(Self {
+            name: name.to_string(),
+            id,
+            centre,
+            kind,
+            nodes: nodes.iter().map(|n| n.0).collect(),
+            transform,
+        })
+    }
+
+    /// Name of the point.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Point id used in its DOF labels.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Reference point coordinates.
+    pub fn centre(&self) -> [f64; 3] {
+        self.centre
+    }
+
+    /// DOF kind.
+    pub fn kind(&self) -> PointKind {
+        self.kind
+    }
+
+    /// Patch node ids, in the column order of T.
+    pub fn nodes(&self) -> &[u64] {
+        &self.nodes
+    }
+
+    /// T, `ndofs × 3·nodes`.
+    pub fn transform(&self) -> MatRef<'_, f64> {
+        self.transform.as_ref()
+    }
+
+    /// The virtual point's DOF labels.
+    pub fn dofs(&self) -> Vec<Dof> {
+        Dof::of_point(self.id, self.kind.directions())
+    }
+
+    /// The patch's nodal DOF labels (`ux uy uz` of each node), T's column order.
+    pub fn nodal_dofs(&self) -> Vec<Dof> {
+        self.nodes
+            .iter()
+            .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
+            .collect()
+    }
+}
+
+/// A linear map from an old DOF set to a new one: rows are virtual points (through T) or kept
+/// DOFs (identity). Stored sparsely since each row touches only one patch.
+#[derive(Debug, Clone)]
+pub struct Projection {
+    new_dofs: DofSet,
+    rows: Vec<Vec<(usize, f64)>>,
+}
+
+impl Projection {
+    /// Builds the map from `old` to `points`' DOFs followed by `keep`.
+    pub fn new(old: &DofSet, points: &[&VirtualPoint], keep: &[Dof]) -> Result<Self> {
+        let mut labels = Vec::new();
+        let mut rows = Vec::new();
+        for vp in points {
+            let cols = old.require_all(&vp.nodal_dofs(), &format!("patch of virtual point `{}`", vp.name))?;
+            for (i, d) in vp.dofs().into_iter().enumerate() {
+                labels.push(d);
+                rows.push(
+                    cols.iter()
+                        .enumerate()
+                        .map(|(j, &c)| (c, vp.transform[(i, j)]))
+                        .collect(),
+                );
+            }
+        }
+        for d in keep {
+            rows.push(vec![(old.require(d, "kept DOFs")?, 1.0)]);
+            labels.push(*d);
+        }
+        Ok(Self {
+            new_dofs: DofSet::new(labels, "projected DOFs")?,
+            rows,
+        })
+    }
+
+    /// The new DOF labels.
+    pub fn dofs(&self) -> &DofSet {
+        &self.new_dofs
+    }
+
+    /// P · X for a real `old × m` matrix (mode shapes).
+    pub fn apply_real(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        Mat::from_fn(self.rows.len(), x.ncols(), |i, k| {
+            self.rows[i].iter().map(|&(j, t)| t * x[(j, k)]).sum()
+        })
+    }
+
+    /// P · X · Pᵀ for a real square `old × old` matrix (residual flexibility).
+    pub fn apply_two_sided_real(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let n = self.rows.len();
+        Mat::from_fn(n, n, |i, k| {
+            let mut acc = 0.0;
+            for &(a, ta) in &self.rows[i] {
+                for &(b, tb) in &self.rows[k] {
+                    acc += ta * x[(a, b)] * tb;
+                }
+            }
+            acc
+        })
+    }
+
+    /// P · Y · Pᵀ for a complex square matrix (projected receptances, two-sided).
+    pub fn apply_two_sided(&self, y: MatRef<'_, c64>) -> Mat<c64> {
+        let n = self.rows.len();
+        Mat::from_fn(n, n, |i, k| {
+            let mut acc = c64::new(0.0, 0.0);
+            for &(a, ta) in &self.rows[i] {
+                for &(b, tb) in &self.rows[k] {
+                    acc += y[(a, b)] * (ta * tb);
+                }
+            }
+            acc
+        })
+    }
+
+    /// Two-sided projection of a square FRF array whose outputs and inputs are both `old`
+    /// (the path for substructures known by FRFs only).
+    pub fn apply_frf(&self, frf: &FrfArray) -> Result<FrfArray> {
+        if frf.outputs() != frf.inputs() {
+            return Err(CoreError::InvalidCoupling {
+                reason: "two-sided projection needs an FRF array with equal output and input DOFs".into(),
+            });
+        }
+        let mut out = FrfArray::zeros(frf.grid().clone(), self.new_dofs.clone(), self.new_dofs.clone());
+        for f in 0..frf.grid().len() {
+            let p = self.apply_two_sided(frf.at(f));
+            out.at_mut(f).copy_from(&p);
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square_patch() -> Vec<(u64, [f64; 3])> {
+        vec![
+            (1, [0.0, 0.0, 0.0]),
+            (2, [1.0, 0.0, 0.0]),
+            (3, [1.0, 1.0, 0.0]),
+            (4, [0.0, 1.0, 0.0]),
+        ]
+    }
+
+    #[test]
+    fn recovers_rigid_motion() {
+        let c = [0.5, 0.5, 0.0];
+        let vp = VirtualPoint::new("p", 100, c, PointKind::Rigid, &square_patch(), None).unwrap();
+        let q = [1e-3, -2e-3, 0.5e-3, 0.01, -0.02, 0.03];
+        let mut u = vec![0.0; 12];
+        for (p, (_, x)) in square_patch().iter().enumerate() {
+            let r = rigid_body_rows([x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
+            for a in 0..3 {
+                u[3 * p + a] = (0..6).map(|b| r[a][b] * q[b]).sum();
+            }
+        }
+        let t = vp.transform();
+        for i in 0..6 {
+            let qi: f64 = (0..12).map(|j| t[(i, j)] * u[j]).sum();
+            assert!((qi - q[i]).abs() < 1e-14, "{i}: {qi} vs {}", q[i]);
+        }
+    }
+
+    #[test]
+    fn translational_point_is_weighted_mean() {
+        let w = [1.0, 2.0, 3.0, 4.0];
+        let vp = VirtualPoint::new("p", 9, [0.0; 3], PointKind::Translational, &square_patch(), Some(&w)).unwrap();
+        let t = vp.transform();
+        assert!((t[(0, 0)] - 0.1).abs() < 1e-15);
+        assert!((t[(1, 10)] - 0.4).abs() < 1e-15);
+        assert!(t[(0, 1)].abs() < 1e-15);
+    }
+
+    #[test]
+    fn collinear_patch_names_the_rotation() {
+        let line = vec![(1, [0.0, 0.0, 0.0]), (2, [1.0, 0.0, 0.0]), (3, [2.0, 0.0, 0.0])];
+        let e = VirtualPoint::new("rail-3", 1, [1.0, 0.0, 0.0], PointKind::Rigid, &line, None).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("rail-3") && msg.contains("rx"), "{msg}");
+        // The same nodes are fine for a translational point.
+        assert!(VirtualPoint::new("rail-3", 1, [1.0, 0.0, 0.0], PointKind::Translational, &line, None).is_ok());
+        assert!(VirtualPoint::new("e", 1, [0.0; 3], PointKind::Rigid, &[], None).is_err());
+    }
+}
