@@ -1,1 +1,21 @@
-//! x
+//! rcsa-fe: small finite-element models that serve as the independent verification reference.
+//!
+//! Springs, lumped masses, 3-D beams and hex8 solids ([`element`], [`model`]), structured
+//! generators ([`mesh`]), dense modal analysis into a [`rcsa_core::ModalModel`] ([`eigen`]),
+//! and the direct FRF of coupled full-order models with the same interface idealisation as FBS
+//! or with distributed springs ([`direct`]).
+
+pub mod direct;
+pub mod eigen;
+pub mod element;
+pub mod error;
+pub mod material;
+pub mod mesh;
+pub mod model;
+
+pub use direct::{Attachment, CoupledFeSystem, DistributedJoint, FeJoint};
+pub use eigen::{damping_ratios, modal_analysis, residual_flexibility, ModalOptions, DENSE_DOF_LIMIT};
+pub use error::{FeError, Result};
+pub use material::{Material, Section};
+pub use mesh::{BeamLine, BoxMesh, Face};
+pub use model::{Assembled, Damping, Element, FeModel};

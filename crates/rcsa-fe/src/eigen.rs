@@ -1,0 +1,152 @@
+//! Modal analysis of an assembled FE model into an [`rcsa_core::ModalModel`], by a dense
+//! generalised symmetric eigensolver: M = LLᵀ (Cholesky), L⁻¹KL⁻ᵀ ψ = λψ, φ = L⁻ᵀψ.
+//!
+//! Dense cost is O(n³): about 1 s for 1 000 free DOFs and 25–40 s for 3 000 on one core of the
+//! 2-core CI machine; [`DENSE_DOF_LIMIT`] guards against accidental use on large meshes.
+
+use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
+use faer::{Mat, Par, Side};
+use rcsa_core::{Dof, ModalModel};
+
+use crate::error::{FeError, Result};
+use crate::model::{Damping, FeModel};
+
+/// Largest free-DOF count the dense solver accepts.
+pub const DENSE_DOF_LIMIT: usize = 6000;
+
+/// Options of [`modal_analysis`].
+#[derive(Debug, Clone)]
+pub struct ModalOptions {
+    /// Keep only the lowest modes (all if `None`).
+    pub max_modes: Option<usize>,
+    /// A mode with ω_r < `rigid_tolerance` · ω_max is rigid (ω_r set to exactly 0). Eigenvalue
+    /// noise is ~ε·λ_max, i.e. ω ~ 1e-7 ω_max, while flexible modes of any sensible mesh sit
+    /// well above 1e-5 ω_max.
+    pub rigid_tolerance: f64,
+}
+
+impl Default for ModalOptions {
+    fn default() -> Self {
+        Self { max_modes: None, rigid_tolerance: 1e-5 }
+    }
+}
+
+/// Modal model of `fe` at all of its DOFs (fixed DOFs have zero mode-shape rows), with mass-
+/// normalised shapes and damping ratios following its [`Damping`].
+pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel> {
+    let asm = fe.assemble()?;
+    let n = asm.nfree();
+    if n > DENSE_DOF_LIMIT {
+        return Err(FeError::TooLarge { model: fe.name().into(), dofs: n, limit: DENSE_DOF_LIMIT });
+    }
+    if n == 0 {
+        return Err(FeError::SolveFailed { model: fe.name().into(), reason: "model has no free DOFs".into() });
+    }
+    let m = asm.m_dense();
+    let k = asm.k_dense();
+    if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {
+        return Err(FeError::MassNotPositiveDefinite { model: fe.name().into(), near: asm.free.get(i).to_string() });
+    }
+    let llt = m.llt(Side::Lower).map_err(|_| FeError::MassNotPositiveDefinite {
+        model: fe.name().into(),
+        near: "(Cholesky failed)".into(),
+    })?;
+    let l = llt.L();
+    // A = L⁻¹ K L⁻ᵀ, formed as L⁻¹ (L⁻¹ K)ᵀ since K is symmetric.
+    let mut x = k.clone();
+    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
+    let mut a = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
+    let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let evd = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| FeError::SolveFailed { model: fe.name().into(), reason: format!("eigensolver: {e:?}") })?;
+    let lambda: Vec<f64> = (0..n).map(|i| evd.S().column_vector()[i]).collect();
+    let mut psi = evd.U().to_owned();
+    solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
+    let nm = options.max_modes.unwrap_or(n).min(n);
+    let omega_max = lambda.iter().fold(0.0f64, |acc, &v| acc.max(v)).sqrt();
+    let omega: Vec<f64> = lambda[..nm]
+        .iter()
+        .map(|&v| {
+            let w = v.max(0.0).sqrt();
+            if w < options.rigid_tolerance * omega_max {
+                0.0
+            } else {
+                w
+            }
+        })
+        .collect();
+    let zeta = damping_ratios(fe.name(), fe.damping(), &omega)?;
+    let all = asm.all.clone();
+    let shapes = Mat::<f64>::from_fn(all.len(), nm, |i, r| match asm.free.position(&all.get(i)) {
+        Some(fi) => psi[(fi, r)],
+        None => 0.0,
+    });
+    Ok(ModalModel::new(fe.name(), all, shapes, omega, zeta, vec![1.0; nm])?)
+}
+
+/// Modal damping ratios implied by a damping model at natural frequencies `omega`.
+pub fn damping_ratios(model: &str, damping: Damping, omega: &[f64]) -> Result<Vec<f64>> {
+    omega
+        .iter()
+        .enumerate()
+        .map(|(r, &w)| {
+            let z = match damping {
+                Damping::None => 0.0,
+                Damping::Modal { zeta } => {
+                    if w == 0.0 {
+                        0.0
+                    } else {
+                        zeta
+                    }
+                }
+                Damping::Rayleigh { alpha, beta } => {
+                    if w == 0.0 {
+                        if alpha > 0.0 {
+                            return Err(FeError::InvalidDamping {
+                                model: model.into(),
+                                reason: format!(
+                                    "mode {r} is a rigid-body mode: mass-proportional Rayleigh damping (α = {alpha}) has no \
+                                     modal damping ratio there; use α = 0 on free-free models"
+                                ),
+                            });
+                        }
+                        0.0
+                    } else {
+                        alpha / (2.0 * w) + beta * w / 2.0
+                    }
+                }
+            };
+            if z >= 1.0 {
+                return Err(FeError::InvalidDamping {
+                    model: model.into(),
+                    reason: format!("mode {r} ({:.1} Hz) is overdamped (ζ = {z:.3})", w / (2.0 * std::f64::consts::PI)),
+                });
+            }
+            Ok(z)
+        })
+        .collect()
+}
+
+/// Residual flexibility of the modes left out when keeping the first `kept` modes of a full
+/// modal basis, at `dofs`: R = Σ_{r ≥ kept, ω_r > 0} φ_r φ_rᵀ / (m_r ω_r²).
+pub fn residual_flexibility(full: &ModalModel, kept: usize, dofs: &[Dof]) -> Result<Mat<f64>> {
+    let sub = full.restricted(dofs)?;
+    let s = sub.shapes();
+    let n = dofs.len();
+    let mut r = Mat::<f64>::zeros(n, n);
+    for mode in kept..sub.nmodes() {
+        let w = sub.omega()[mode];
+        if w == 0.0 {
+            continue;
+        }
+        let f = 1.0 / (sub.modal_mass()[mode] * w * w);
+        for i in 0..n {
+            for j in 0..n {
+                r[(i, j)] += s[(i, mode)] * s[(j, mode)] * f;
+            }
+        }
+    }
+    Ok(r)
+}
