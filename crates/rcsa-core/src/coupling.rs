@@ -94,7 +94,9 @@ impl CouplingPlan {
             .iter()
             .map(|o| (o.component, need(o.component, o.dof, &mut required)))
             .collect();
-        let mut local_rows: Vec<(Vec<(usize, usize, f64)>, JointDirection)> = Vec::new();
+        // (component, local index, coefficient) terms of each gap row, with its joint law.
+        type LocalRow = (Vec<(usize, usize, f64)>, JointDirection);
+        let mut local_rows: Vec<LocalRow> = Vec::new();
         for p in pairs {
             for side in [p.a, p.b] {
                 if side.component >= nc {

@@ -308,7 +308,7 @@ mod tests {
         let c = [0.5, 0.5, 0.0];
         let vp = VirtualPoint::new("p", 100, c, PointKind::Rigid, &square_patch(), None).unwrap();
         let q = [1e-3, -2e-3, 0.5e-3, 0.01, -0.02, 0.03];
-        let mut u = vec![0.0; 12];
+        let mut u = [0.0; 12];
         for (p, (_, x)) in square_patch().iter().enumerate() {
             let r = rigid_body_rows([x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
             for a in 0..3 {

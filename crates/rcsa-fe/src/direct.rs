@@ -11,7 +11,9 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
-use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint, JointDirection, ModalModel, PointKind, VirtualPoint};
+use rcsa_core::{
+    c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint, JointDirection, ModalModel, PointKind, VirtualPoint,
+};
 
 use crate::eigen::{modal_analysis, ModalOptions};
 use crate::error::{FeError, Result};
@@ -129,9 +131,13 @@ impl CoupledFeSystem {
                     }
                     let phi = full.restricted(asm.free.as_slice())?;
                     let mphi = asm.m_dense() * phi.shapes();
-                    let d: Vec<f64> = (0..full.nmodes()).map(|r| 2.0 * full.zeta()[r] * full.omega()[r]).collect();
+                    let d: Vec<f64> = (0..full.nmodes())
+                        .map(|r| 2.0 * full.zeta()[r] * full.omega()[r])
+                        .collect();
                     let nf = asm.nfree();
-                    let cs = Mat::<f64>::from_fn(nf, nf, |i, j| (0..d.len()).map(|r| mphi[(i, r)] * d[r] * mphi[(j, r)]).sum());
+                    let cs = Mat::<f64>::from_fn(nf, nf, |i, j| {
+                        (0..d.len()).map(|r| mphi[(i, r)] * d[r] * mphi[(j, r)]).sum()
+                    });
                     dense_blocks.push((off, cs));
                 }
             }
@@ -147,10 +153,9 @@ impl CoupledFeSystem {
             sys.add_distributed(d)?;
         }
         if !dense_blocks.is_empty() {
+            // Only the modal blocks: the sparse C (Rayleigh parts, joint dampers) enters through
+            // the triplets on both solve paths.
             let mut c = Mat::<f64>::zeros(sys.n, sys.n);
-            for &(r, col, v) in &sys.c {
-                c[(r, col)] += v;
-            }
             for (off, cs) in dense_blocks {
                 for i in 0..cs.nrows() {
                     for j in 0..cs.ncols() {
@@ -172,12 +177,28 @@ impl CoupledFeSystem {
         self.part_dofs.get(part)?.position(dof).map(|i| self.offsets[part] + i)
     }
 
-    fn side_terms(&self, joint: &str, part: usize, at: &Attachment, d: usize, axis: [f64; 3], sign: f64, row: &mut Row) -> Result<()> {
+    fn side_terms(
+        &self,
+        joint: &str,
+        part: usize,
+        at: &Attachment,
+        d: usize,
+        axis: [f64; 3],
+        sign: f64,
+        row: &mut Row,
+    ) -> Result<()> {
         if part >= self.part_dofs.len() {
-            return Err(FeError::SolveFailed { model: self.name.clone(), reason: format!("joint `{joint}` names part {part}") });
+            return Err(FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: format!("joint `{joint}` names part {part}"),
+            });
         }
         let rot = d >= 3;
-        let dirs = if rot { [Direction::Rx, Direction::Ry, Direction::Rz] } else { Direction::TRANSLATIONS };
+        let dirs = if rot {
+            [Direction::Rx, Direction::Ry, Direction::Rz]
+        } else {
+            Direction::TRANSLATIONS
+        };
         for k in 0..3 {
             if axis[k] == 0.0 {
                 continue;
@@ -191,7 +212,11 @@ impl CoupledFeSystem {
                         Some(g) => row.push((g, coef)),
                         None => {
                             if !self.fixed_or_present(part, &dof) {
-                                return Err(FeError::UnknownDof { model: self.name.clone(), dof, what: format!("joint `{joint}`") });
+                                return Err(FeError::UnknownDof {
+                                    model: self.name.clone(),
+                                    dof,
+                                    what: format!("joint `{joint}`"),
+                                });
                             }
                         }
                     }
@@ -200,7 +225,10 @@ impl CoupledFeSystem {
                     if rot && vp.kind() != PointKind::Rigid {
                         return Err(FeError::SolveFailed {
                             model: self.name.clone(),
-                            reason: format!("joint `{joint}` couples rotations of translational patch `{}`", vp.name()),
+                            reason: format!(
+                                "joint `{joint}` couples rotations of translational patch `{}`",
+                                vp.name()
+                            ),
                         });
                     }
                     let t = vp.transform();
@@ -267,6 +295,45 @@ impl CoupledFeSystem {
         Ok(())
     }
 
+    /// Undamped natural frequencies (Hz, ascending, rigid-body modes as 0) of the coupled
+    /// system, with rigid joints eliminated through the null space of their constraints.
+    /// Dense: meant for the small systems of tests and examples.
+    pub fn natural_frequencies_hz(&self) -> Result<Vec<f64>> {
+        let k = crate::model::to_dense(self.n, &self.k);
+        let m = crate::model::to_dense(self.n, &self.m);
+        let (kr, mr) = if self.constraints.is_empty() {
+            (k, m)
+        } else {
+            let g = Mat::<f64>::from_fn(self.constraints.len(), self.n, |r, c| {
+                self.constraints[r].iter().filter(|t| t.0 == c).map(|t| t.1).sum()
+            });
+            let svd = g.svd().map_err(|e| FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: format!("SVD: {e:?}"),
+            })?;
+            let s = svd.S().column_vector();
+            let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0, f64::max);
+            let rank = (0..s.nrows()).filter(|&i| s[i] > 1e-12 * smax).count();
+            let nullspace = svd.V().subcols(rank, self.n - rank).to_owned();
+            (
+                nullspace.transpose() * &k * &nullspace,
+                nullspace.transpose() * &m * &nullspace,
+            )
+        };
+        let (lambda, _) = crate::eigen::generalized_eigen(&self.name, &kr, &mr)?;
+        let lmax = lambda.iter().fold(0.0f64, |a, &b| a.max(b));
+        Ok(lambda
+            .iter()
+            .map(|&l| {
+                if l < 1e-10 * lmax {
+                    0.0
+                } else {
+                    l.sqrt() / (2.0 * std::f64::consts::PI)
+                }
+            })
+            .collect())
+    }
+
     /// Number of DOFs (free DOFs of all parts) and of rigid constraints.
     pub fn size(&self) -> (usize, usize) {
         (self.n, self.constraints.len())
@@ -279,7 +346,11 @@ impl CoupledFeSystem {
             list.iter()
                 .map(|(p, d)| {
                     if *p >= self.part_dofs.len() {
-                        return Err(FeError::UnknownDof { model: self.name.clone(), dof: *d, what: format!("part {p}") });
+                        return Err(FeError::UnknownDof {
+                            model: self.name.clone(),
+                            dof: *d,
+                            what: format!("part {p}"),
+                        });
                     }
                     Ok(self.global(*p, d))
                 })
@@ -299,22 +370,45 @@ impl CoupledFeSystem {
                     rhs[(*g, j)] = c64::new(1.0, 0.0);
                 }
             }
-            let trip = self.triplets(w);
-            let sol = if let Some(c) = &self.dense_c {
+            // Symmetric diagonal scaling D Z D: substructures of very different stiffness (a
+            // steel box next to a soft spring chain) make Z badly graded, and scaling keeps the
+            // reference accurate to far below the tolerances it is used for.
+            let d = self.scaling(w);
+            for (i, g) in ii.iter().enumerate() {
+                if let Some(g) = g {
+                    rhs[(*g, i)] = c64::new(d[*g], 0.0);
+                }
+            }
+            let trip: Vec<Triplet<usize, usize, c64>> = self
+                .triplets(w)
+                .into_iter()
+                .map(|t| Triplet::new(t.row, t.col, t.val * (d[t.row] * d[t.col])))
+                .collect();
+            let scaled = if let Some(c) = &self.dense_c {
                 let mut z = Mat::<c64>::zeros(nt, nt);
                 for t in &trip {
                     z[(t.row, t.col)] += t.val;
                 }
                 for i in 0..self.n {
                     for j in 0..self.n {
-                        z[(i, j)] += c64::new(0.0, w * c[(i, j)]);
+                        z[(i, j)] += c64::new(0.0, w * c[(i, j)] * d[i] * d[j]);
                     }
                 }
-                z.partial_piv_lu().solve(&rhs)
+                let lu = z.partial_piv_lu();
+                let mut x = lu.solve(&rhs);
+                // Iterative refinement with residuals in double-double precision: the reference
+                // must be more accurate than what it checks, also near lightly damped resonances.
+                for _ in 0..3 {
+                    let r = residual_dense(&z, &x, &rhs);
+                    x += lu.solve(&r);
+                }
+                x
             } else {
-                let a = SparseColMat::<usize, c64>::try_new_from_triplets(nt, nt, &trip).map_err(|e| FeError::SolveFailed {
-                    model: self.name.clone(),
-                    reason: format!("sparse build: {e:?}"),
+                let a = SparseColMat::<usize, c64>::try_new_from_triplets(nt, nt, &trip).map_err(|e| {
+                    FeError::SolveFailed {
+                        model: self.name.clone(),
+                        reason: format!("sparse build: {e:?}"),
+                    }
                 })?;
                 let sym = match &symbolic {
                     Some(s) => s.clone(),
@@ -331,15 +425,25 @@ impl CoupledFeSystem {
                     model: self.name.clone(),
                     reason: format!("sparse LU at {} Hz: {e:?}", grid.hz()[f]),
                 })?;
-                lu.solve(&rhs)
+                let mut x = lu.solve(&rhs);
+                for _ in 0..3 {
+                    let r = residual_triplets(nt, &trip, &x, &rhs);
+                    x += lu.solve(&r);
+                }
+                x
             };
+            let sol = Mat::<c64>::from_fn(nt, inputs.len(), |i, j| scaled[(i, j)] * d[i]);
             let mut blk = out.at_mut(f);
             for (i, g) in oi.iter().enumerate() {
                 for j in 0..inputs.len() {
                     blk[(i, j)] = g.map_or(c64::new(0.0, 0.0), |g| sol[(g, j)]);
                 }
             }
-            if out.at(f).col_iter().any(|c| c.iter().any(|z| !z.re.is_finite() || !z.im.is_finite())) {
+            if out
+                .at(f)
+                .col_iter()
+                .any(|c| c.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()))
+            {
                 return Err(FeError::SolveFailed {
                     model: self.name.clone(),
                     reason: format!("singular coupled system at {} Hz", grid.hz()[f]),
@@ -349,11 +453,50 @@ impl CoupledFeSystem {
         Ok(out)
     }
 
+    /// Diagonal scaling: 1/√(|K_ii| + ω²|M_ii| + ω|C_ii|) on DOFs, and for each multiplier
+    /// the reciprocal of its largest scaled constraint coefficient.
+    fn scaling(&self, w: f64) -> Vec<f64> {
+        let mut diag = vec![0.0f64; self.n];
+        for &(r, c, v) in &self.k {
+            if r == c {
+                diag[r] += v.abs();
+            }
+        }
+        for &(r, c, v) in &self.m {
+            if r == c {
+                diag[r] += w * w * v.abs();
+            }
+        }
+        for &(r, c, v) in &self.c {
+            if r == c {
+                diag[r] += w * v.abs();
+            }
+        }
+        if let Some(c) = &self.dense_c {
+            for i in 0..self.n {
+                diag[i] += w * c[(i, i)].abs();
+            }
+        }
+        let mut d: Vec<f64> = diag
+            .iter()
+            .map(|&x| if x > 0.0 && x.is_finite() { 1.0 / x.sqrt() } else { 1.0 })
+            .collect();
+        for row in &self.constraints {
+            let m = row.iter().map(|&(g, v)| (v * d[g]).abs()).fold(0.0f64, f64::max);
+            d.push(if m > 0.0 { 1.0 / m } else { 1.0 });
+        }
+        d
+    }
+
     /// Complex triplets of [[K − ω²M + iωC, Gᵀ], [G, 0]] (the sparse part; dense C added apart).
     fn triplets(&self, w: f64) -> Vec<Triplet<usize, usize, c64>> {
         let mut t = Vec::with_capacity(self.k.len() + self.m.len() + self.c.len() + 2 * self.constraints.len() * 8);
         t.extend(self.k.iter().map(|&(r, c, v)| Triplet::new(r, c, c64::new(v, 0.0))));
-        t.extend(self.m.iter().map(|&(r, c, v)| Triplet::new(r, c, c64::new(-w * w * v, 0.0))));
+        t.extend(
+            self.m
+                .iter()
+                .map(|&(r, c, v)| Triplet::new(r, c, c64::new(-w * w * v, 0.0))),
+        );
         t.extend(self.c.iter().map(|&(r, c, v)| Triplet::new(r, c, c64::new(0.0, w * v))));
         for (l, row) in self.constraints.iter().enumerate() {
             let lr = self.n + l;
@@ -369,4 +512,74 @@ impl CoupledFeSystem {
         }
         t
     }
+}
+
+/// Double-double accumulator (error-free transformations with FMA), for residuals r = b − A x
+/// that keep their digits when A x nearly cancels b.
+#[derive(Clone, Copy, Default)]
+struct Dd {
+    hi: f64,
+    lo: f64,
+}
+
+impl Dd {
+    fn add(&mut self, v: f64) {
+        let s = self.hi + v;
+        let bb = s - self.hi;
+        let err = (self.hi - (s - bb)) + (v - bb);
+        self.hi = s;
+        self.lo += err;
+    }
+
+    /// Adds a·b exactly (product and its rounding error).
+    fn add_prod(&mut self, a: f64, b: f64) {
+        let p = a * b;
+        let e = a.mul_add(b, -p);
+        self.add(p);
+        self.lo += e;
+    }
+
+    fn value(self) -> f64 {
+        self.hi + self.lo
+    }
+}
+
+/// Accumulates −a·x (complex) into (re, im).
+fn sub_cprod(re: &mut Dd, im: &mut Dd, a: c64, x: c64) {
+    re.add_prod(-a.re, x.re);
+    re.add_prod(a.im, x.im);
+    im.add_prod(-a.re, x.im);
+    im.add_prod(-a.im, x.re);
+}
+
+fn residual_dense(z: &Mat<c64>, x: &Mat<c64>, b: &Mat<c64>) -> Mat<c64> {
+    Mat::from_fn(b.nrows(), b.ncols(), |i, j| {
+        let (mut re, mut im) = (Dd::default(), Dd::default());
+        re.add(b[(i, j)].re);
+        im.add(b[(i, j)].im);
+        for k in 0..z.ncols() {
+            sub_cprod(&mut re, &mut im, z[(i, k)], x[(k, j)]);
+        }
+        c64::new(re.value(), im.value())
+    })
+}
+
+fn residual_triplets(n: usize, a: &[Triplet<usize, usize, c64>], x: &Mat<c64>, b: &Mat<c64>) -> Mat<c64> {
+    let mut acc = vec![(Dd::default(), Dd::default()); n * b.ncols()];
+    for i in 0..n {
+        for j in 0..b.ncols() {
+            acc[i * b.ncols() + j].0.add(b[(i, j)].re);
+            acc[i * b.ncols() + j].1.add(b[(i, j)].im);
+        }
+    }
+    for t in a {
+        for j in 0..b.ncols() {
+            let (re, im) = &mut acc[t.row * b.ncols() + j];
+            sub_cprod(re, im, t.val, x[(t.col, j)]);
+        }
+    }
+    Mat::from_fn(n, b.ncols(), |i, j| {
+        let (re, im) = acc[i * b.ncols() + j];
+        c64::new(re.value(), im.value())
+    })
 }

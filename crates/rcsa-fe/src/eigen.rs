@@ -27,7 +27,10 @@ pub struct ModalOptions {
 
 impl Default for ModalOptions {
     fn default() -> Self {
-        Self { max_modes: None, rigid_tolerance: 1e-5 }
+        Self {
+            max_modes: None,
+            rigid_tolerance: 1e-5,
+        }
     }
 }
 
@@ -37,33 +40,27 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
     let asm = fe.assemble()?;
     let n = asm.nfree();
     if n > DENSE_DOF_LIMIT {
-        return Err(FeError::TooLarge { model: fe.name().into(), dofs: n, limit: DENSE_DOF_LIMIT });
+        return Err(FeError::TooLarge {
+            model: fe.name().into(),
+            dofs: n,
+            limit: DENSE_DOF_LIMIT,
+        });
     }
     if n == 0 {
-        return Err(FeError::SolveFailed { model: fe.name().into(), reason: "model has no free DOFs".into() });
+        return Err(FeError::SolveFailed {
+            model: fe.name().into(),
+            reason: "model has no free DOFs".into(),
+        });
     }
     let m = asm.m_dense();
     let k = asm.k_dense();
     if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {
-        return Err(FeError::MassNotPositiveDefinite { model: fe.name().into(), near: asm.free.get(i).to_string() });
+        return Err(FeError::MassNotPositiveDefinite {
+            model: fe.name().into(),
+            near: asm.free.get(i).to_string(),
+        });
     }
-    let llt = m.llt(Side::Lower).map_err(|_| FeError::MassNotPositiveDefinite {
-        model: fe.name().into(),
-        near: "(Cholesky failed)".into(),
-    })?;
-    let l = llt.L();
-    // A = L⁻¹ K L⁻ᵀ, formed as L⁻¹ (L⁻¹ K)ᵀ since K is symmetric.
-    let mut x = k.clone();
-    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
-    let mut a = x.transpose().to_owned();
-    solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
-    let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
-    let evd = a
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| FeError::SolveFailed { model: fe.name().into(), reason: format!("eigensolver: {e:?}") })?;
-    let lambda: Vec<f64> = (0..n).map(|i| evd.S().column_vector()[i]).collect();
-    let mut psi = evd.U().to_owned();
-    solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
+    let (lambda, psi) = generalized_eigen(fe.name(), &k, &m)?;
     let nm = options.max_modes.unwrap_or(n).min(n);
     let omega_max = lambda.iter().fold(0.0f64, |acc, &v| acc.max(v)).sqrt();
     let omega: Vec<f64> = lambda[..nm]
@@ -84,6 +81,31 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
         None => 0.0,
     });
     Ok(ModalModel::new(fe.name(), all, shapes, omega, zeta, vec![1.0; nm])?)
+}
+
+/// Dense generalised symmetric eigenproblem K φ = λ M φ with M positive definite: eigenvalues
+/// ascending and M-orthonormal eigenvectors (columns).
+pub fn generalized_eigen(name: &str, k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = k.nrows();
+    let llt = m.llt(Side::Lower).map_err(|_| FeError::MassNotPositiveDefinite {
+        model: name.into(),
+        near: "(Cholesky failed)".into(),
+    })?;
+    let l = llt.L();
+    // A = L⁻¹ K L⁻ᵀ, formed as L⁻¹ (L⁻¹ K)ᵀ since K is symmetric.
+    let mut x = k.clone();
+    solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
+    let mut a = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
+    let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let evd = a.self_adjoint_eigen(Side::Lower).map_err(|e| FeError::SolveFailed {
+        model: name.into(),
+        reason: format!("eigensolver: {e:?}"),
+    })?;
+    let lambda: Vec<f64> = (0..n).map(|i| evd.S().column_vector()[i]).collect();
+    let mut psi = evd.U().to_owned();
+    solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
+    Ok((lambda, psi))
 }
 
 /// Modal damping ratios implied by a damping model at natural frequencies `omega`.

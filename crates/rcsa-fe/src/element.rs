@@ -45,7 +45,11 @@ pub fn beam(material: &Material, section: &Section, frame: [[f64; 3]; 3], len: f
     let two = [[1.0, -1.0, 0.0, 0.0], [-1.0, 1.0, 0.0, 0.0], [0.0; 4], [0.0; 4]];
     put(&mut k, &[0, 6], &two, 2, e * section.area / l);
     put(&mut k, &[3, 9], &two, 2, g * section.torsion / l);
-    let phi = |i: f64| section.shear_factor.map_or(0.0, |kap| 12.0 * e * i / (kap * g * section.area * l * l));
+    let phi = |i: f64| {
+        section
+            .shear_factor
+            .map_or(0.0, |kap| 12.0 * e * i / (kap * g * section.area * l * l))
+    };
     // Bending in x–y: (v1, θz1, v2, θz2).
     let py = phi(section.iz);
     let bxy = [
@@ -54,7 +58,13 @@ pub fn beam(material: &Material, section: &Section, frame: [[f64; 3]; 3], len: f
         [-12.0, -6.0 * l, 12.0, -6.0 * l],
         [6.0 * l, (2.0 - py) * l * l, -6.0 * l, (4.0 + py) * l * l],
     ];
-    put(&mut k, &[1, 5, 7, 11], &bxy, 4, e * section.iz / ((1.0 + py) * l.powi(3)));
+    put(
+        &mut k,
+        &[1, 5, 7, 11],
+        &bxy,
+        4,
+        e * section.iz / ((1.0 + py) * l.powi(3)),
+    );
     // Bending in x–z: (w1, θy1, w2, θy2); θy = −w', so couplings change sign.
     let pz = phi(section.iy);
     let bxz = [
@@ -63,7 +73,13 @@ pub fn beam(material: &Material, section: &Section, frame: [[f64; 3]; 3], len: f
         [-12.0, 6.0 * l, 12.0, 6.0 * l],
         [-6.0 * l, (2.0 - pz) * l * l, 6.0 * l, (4.0 + pz) * l * l],
     ];
-    put(&mut k, &[2, 4, 8, 10], &bxz, 4, e * section.iy / ((1.0 + pz) * l.powi(3)));
+    put(
+        &mut k,
+        &[2, 4, 8, 10],
+        &bxz,
+        4,
+        e * section.iy / ((1.0 + pz) * l.powi(3)),
+    );
     let ra = rho * section.area * l;
     let mtwo = [[2.0, 1.0, 0.0, 0.0], [1.0, 2.0, 0.0, 0.0], [0.0; 4], [0.0; 4]];
     put(&mut m, &[0, 6], &mtwo, 2, ra / 6.0);
@@ -127,7 +143,11 @@ pub fn hex8(material: &Material, x: &[[f64; 3]; 8]) -> Option<(Mat<f64>, Mat<f64
                     let c = HEX_CORNERS[a];
                     let f = [1.0 + c[0] * xi[0], 1.0 + c[1] * xi[1], 1.0 + c[2] * xi[2]];
                     n[a] = f[0] * f[1] * f[2] / 8.0;
-                    dn[a] = [c[0] * f[1] * f[2] / 8.0, f[0] * c[1] * f[2] / 8.0, f[0] * f[1] * c[2] / 8.0];
+                    dn[a] = [
+                        c[0] * f[1] * f[2] / 8.0,
+                        f[0] * c[1] * f[2] / 8.0,
+                        f[0] * f[1] * c[2] / 8.0,
+                    ];
                 }
                 let mut jac = [[0.0; 3]; 3];
                 for a in 0..8 {
@@ -218,7 +238,11 @@ fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 #[cfg(test)]
@@ -231,10 +255,22 @@ mod tests {
         let x: [[f64; 3]; 8] = HEX_CORNERS.map(|c| [0.5 * (c[0] + 1.0), 0.5 * (c[1] + 1.0), 0.5 * (c[2] + 1.0)]);
         let (k, m) = hex8(&mat, &x).unwrap();
         // Total mass in x: sum of the x-x block.
-        let total: f64 = (0..8).flat_map(|a| (0..8).map(move |b| (a, b))).map(|(a, b)| m[(3 * a, 3 * b)]).sum();
+        let total: f64 = (0..8)
+            .flat_map(|a| (0..8).map(move |b| (a, b)))
+            .map(|(a, b)| m[(3 * a, 3 * b)])
+            .sum();
         assert!((total - mat.density).abs() < 1e-9 * mat.density);
         // A rigid rotation about z produces no force.
-        let u: Vec<f64> = (0..24).map(|i| { let p = x[i / 3]; match i % 3 { 0 => -p[1], 1 => p[0], _ => 0.0 } }).collect();
+        let u: Vec<f64> = (0..24)
+            .map(|i| {
+                let p = x[i / 3];
+                match i % 3 {
+                    0 => -p[1],
+                    1 => p[0],
+                    _ => 0.0,
+                }
+            })
+            .collect();
         for i in 0..24 {
             let f: f64 = (0..24).map(|j| k[(i, j)] * u[j]).sum();
             assert!(f.abs() < 1e-6 * mat.youngs_modulus * 1e-9, "{f}");

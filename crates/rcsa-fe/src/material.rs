@@ -16,7 +16,10 @@ pub struct Material {
 impl Material {
     /// A validated material.
     pub fn new(youngs_modulus: f64, poisson_ratio: f64, density: f64) -> Result<Self> {
-        let bad = |reason: String| FeError::InvalidProperty { what: "material".into(), reason };
+        let bad = |reason: String| FeError::InvalidProperty {
+            what: "material".into(),
+            reason,
+        };
         if !(youngs_modulus.is_finite() && youngs_modulus > 0.0) {
             return Err(bad(format!("Young's modulus {youngs_modulus} must be positive")));
         }
@@ -26,17 +29,29 @@ impl Material {
         if !(density.is_finite() && density > 0.0) {
             return Err(bad(format!("density {density} must be positive")));
         }
-        Ok(Self { youngs_modulus, poisson_ratio, density })
+        Ok(Self {
+            youngs_modulus,
+            poisson_ratio,
+            density,
+        })
     }
 
     /// Structural steel: 210 GPa, 0.3, 7850 kg/m³.
     pub fn steel() -> Self {
-        Self { youngs_modulus: 210e9, poisson_ratio: 0.3, density: 7850.0 }
+        Self {
+            youngs_modulus: 210e9,
+            poisson_ratio: 0.3,
+            density: 7850.0,
+        }
     }
 
     /// Grey cast iron (machine frames): 110 GPa, 0.26, 7200 kg/m³.
     pub fn cast_iron() -> Self {
-        Self { youngs_modulus: 110e9, poisson_ratio: 0.26, density: 7200.0 }
+        Self {
+            youngs_modulus: 110e9,
+            poisson_ratio: 0.26,
+            density: 7200.0,
+        }
     }
 
     /// Shear modulus G = E / (2(1+ν)).
@@ -65,14 +80,26 @@ impl Section {
     pub fn circle(d: f64) -> Self {
         let r = d / 2.0;
         let i = std::f64::consts::PI * r.powi(4) / 4.0;
-        Self { area: std::f64::consts::PI * r * r, iy: i, iz: i, torsion: 2.0 * i, shear_factor: Some(0.886) }
+        Self {
+            area: std::f64::consts::PI * r * r,
+            iy: i,
+            iz: i,
+            torsion: 2.0 * i,
+            shear_factor: Some(0.886),
+        }
     }
 
     /// Solid rectangle `b` (local y) × `h` (local z), Timoshenko with κ = 5/6.
     pub fn rectangle(b: f64, h: f64) -> Self {
         let (a, c) = (b.max(h), b.min(h));
         let torsion = a * c.powi(3) * (1.0 / 3.0 - 0.21 * c / a * (1.0 - c.powi(4) / (12.0 * a.powi(4))));
-        Self { area: b * h, iy: b * h.powi(3) / 12.0, iz: h * b.powi(3) / 12.0, torsion, shear_factor: Some(5.0 / 6.0) }
+        Self {
+            area: b * h,
+            iy: b * h.powi(3) / 12.0,
+            iz: h * b.powi(3) / 12.0,
+            torsion,
+            shear_factor: Some(5.0 / 6.0),
+        }
     }
 
     /// The same section without shear deformation (Euler–Bernoulli).
@@ -83,15 +110,26 @@ impl Section {
 
     /// Validates positivity.
     pub fn validate(&self) -> Result<()> {
-        let vals = [("area", self.area), ("iy", self.iy), ("iz", self.iz), ("torsion", self.torsion)];
+        let vals = [
+            ("area", self.area),
+            ("iy", self.iy),
+            ("iz", self.iz),
+            ("torsion", self.torsion),
+        ];
         for (n, v) in vals {
             if !(v.is_finite() && v > 0.0) {
-                return Err(FeError::InvalidProperty { what: "section".into(), reason: format!("{n} = {v} must be positive") });
+                return Err(FeError::InvalidProperty {
+                    what: "section".into(),
+                    reason: format!("{n} = {v} must be positive"),
+                });
             }
         }
         if let Some(k) = self.shear_factor {
             if !(k.is_finite() && k > 0.0) {
-                return Err(FeError::InvalidProperty { what: "section".into(), reason: format!("shear factor {k} must be positive") });
+                return Err(FeError::InvalidProperty {
+                    what: "section".into(),
+                    reason: format!("shear factor {k} must be positive"),
+                });
             }
         }
         Ok(())

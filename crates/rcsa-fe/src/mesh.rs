@@ -67,7 +67,13 @@ impl BoxMesh {
                 }
             }
         }
-        Self { nodes, hexes, divisions: [nx, ny, nz], origin, size }
+        Self {
+            nodes,
+            hexes,
+            divisions: [nx, ny, nz],
+            origin,
+            size,
+        }
     }
 
     /// Nodes whose coordinates satisfy `pred`.
@@ -99,7 +105,11 @@ impl BoxMesh {
     /// The node nearest to `x`.
     pub fn nearest(&self, x: [f64; 3]) -> (u64, [f64; 3]) {
         let d2 = |p: [f64; 3]| (0..3).map(|a| (p[a] - x[a]).powi(2)).sum::<f64>();
-        *self.nodes.iter().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).expect("a box has nodes")
+        *self
+            .nodes
+            .iter()
+            .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+            .expect("a box has nodes")
     }
 }
 
@@ -119,7 +129,10 @@ impl BeamLine {
         let nodes: Vec<(u64, [f64; 3])> = (0..=n)
             .map(|i| {
                 let t = i as f64 / n as f64;
-                (first_id + i as u64, [0, 1, 2].map(|a| start[a] + t * (end[a] - start[a])))
+                (
+                    first_id + i as u64,
+                    [0, 1, 2].map(|a| start[a] + t * (end[a] - start[a])),
+                )
             })
             .collect();
         let elements = (0..n).map(|i| [nodes[i].0, nodes[i + 1].0]).collect();

@@ -137,8 +137,10 @@ impl Assembled {
 
 pub(crate) fn to_sparse(n: usize, t: &[(usize, usize, f64)]) -> Result<SparseColMat<usize, f64>> {
     let trip: Vec<Triplet<usize, usize, f64>> = t.iter().map(|&(r, c, v)| Triplet::new(r, c, v)).collect();
-    SparseColMat::try_new_from_triplets(n, n, &trip)
-        .map_err(|e| FeError::SolveFailed { model: "assembly".into(), reason: format!("sparse build: {e:?}") })
+    SparseColMat::try_new_from_triplets(n, n, &trip).map_err(|e| FeError::SolveFailed {
+        model: "assembly".into(),
+        reason: format!("sparse build: {e:?}"),
+    })
 }
 
 pub(crate) fn to_dense(n: usize, t: &[(usize, usize, f64)]) -> faer::Mat<f64> {
@@ -171,10 +173,16 @@ impl FeModel {
     /// Adds a node.
     pub fn add_node(&mut self, id: u64, x: [f64; 3]) -> Result<()> {
         if self.index.contains_key(&id) {
-            return Err(FeError::DuplicateNode { model: self.name.clone(), node: id });
+            return Err(FeError::DuplicateNode {
+                model: self.name.clone(),
+                node: id,
+            });
         }
         if x.iter().any(|c| !c.is_finite()) {
-            return Err(FeError::InvalidProperty { what: format!("node {id}"), reason: "non-finite coordinates".into() });
+            return Err(FeError::InvalidProperty {
+                what: format!("node {id}"),
+                reason: "non-finite coordinates".into(),
+            });
         }
         self.index.insert(id, self.node_ids.len());
         self.node_ids.push(id);
@@ -194,14 +202,25 @@ impl FeModel {
     }
 
     /// Adds the beam elements of a line; nodes already present (e.g. shared) are reused.
-    pub fn add_beam_line(&mut self, line: &BeamLine, material: Material, section: Section, orientation: [f64; 3]) -> Result<()> {
+    pub fn add_beam_line(
+        &mut self,
+        line: &BeamLine,
+        material: Material,
+        section: Section,
+        orientation: [f64; 3],
+    ) -> Result<()> {
         for &(id, x) in &line.nodes {
             if !self.index.contains_key(&id) {
                 self.add_node(id, x)?;
             }
         }
         for &e in &line.elements {
-            self.add_element(Element::Beam { nodes: e, material, section, orientation })?;
+            self.add_element(Element::Beam {
+                nodes: e,
+                material,
+                section,
+                orientation,
+            })?;
         }
         Ok(())
     }
@@ -209,13 +228,24 @@ impl FeModel {
     /// Adds an element after checking its nodes and properties.
     pub fn add_element(&mut self, e: Element) -> Result<()> {
         let idx = self.elements.len();
-        let bad = |reason: String| FeError::InvalidElement { model: self.name.clone(), element: idx, reason };
+        let bad = |reason: String| FeError::InvalidElement {
+            model: self.name.clone(),
+            element: idx,
+            reason,
+        };
         let nodes: Vec<u64> = match &e {
-            Element::Beam { nodes, section, orientation, .. } => {
+            Element::Beam {
+                nodes,
+                section,
+                orientation,
+                ..
+            } => {
                 section.validate()?;
                 let (x1, x2) = (self.coords_of(nodes[0], idx)?, self.coords_of(nodes[1], idx)?);
                 if element::beam_frame(x1, x2, *orientation).is_none() {
-                    return Err(bad("beam has zero length or its orientation vector is parallel to it".into()));
+                    return Err(bad(
+                        "beam has zero length or its orientation vector is parallel to it".into()
+                    ));
                 }
                 nodes.to_vec()
             }
@@ -231,12 +261,19 @@ impl FeModel {
             }
             Element::Spring { a, b, stiffness, frame } => {
                 if stiffness.len() != 3 && stiffness.len() != 6 {
-                    return Err(bad(format!("a spring has 3 or 6 stiffness values, not {}", stiffness.len())));
+                    return Err(bad(format!(
+                        "a spring has 3 or 6 stiffness values, not {}",
+                        stiffness.len()
+                    )));
                 }
                 if stiffness.iter().any(|k| !(k.is_finite() && *k >= 0.0)) {
                     return Err(bad("spring stiffness must be finite and non-negative".into()));
                 }
-                rcsa_core::Joint::new(&format!("spring {idx}"), *frame, vec![rcsa_core::JointDirection::Rigid; 3])?;
+                rcsa_core::Joint::new(
+                    &format!("spring {idx}"),
+                    *frame,
+                    vec![rcsa_core::JointDirection::Rigid; 3],
+                )?;
                 let mut v = vec![*a];
                 v.extend(b.iter());
                 v
@@ -267,18 +304,25 @@ impl FeModel {
     }
 
     fn coords_of(&self, id: u64, element: usize) -> Result<[f64; 3]> {
-        self.index.get(&id).map(|&i| self.coords[i]).ok_or_else(|| FeError::UnknownNode {
-            model: self.name.clone(),
-            what: format!("element {element}"),
-            node: id,
-        })
+        self.index
+            .get(&id)
+            .map(|&i| self.coords[i])
+            .ok_or_else(|| FeError::UnknownNode {
+                model: self.name.clone(),
+                what: format!("element {element}"),
+                node: id,
+            })
     }
 
     /// Fixes DOFs `dirs` of `nodes` (DOFs a node does not have are ignored).
     pub fn fix(&mut self, nodes: &[u64], dirs: &[Direction]) -> Result<()> {
         for &n in nodes {
             if !self.index.contains_key(&n) {
-                return Err(FeError::UnknownNode { model: self.name.clone(), what: "fixed DOF".into(), node: n });
+                return Err(FeError::UnknownNode {
+                    model: self.name.clone(),
+                    what: "fixed DOF".into(),
+                    node: n,
+                });
             }
             for &d in dirs {
                 self.fixed.insert(Dof::new(n, d));
@@ -295,7 +339,10 @@ impl FeModel {
             Damping::Rayleigh { alpha, beta } => alpha.is_finite() && beta.is_finite() && alpha >= 0.0 && beta >= 0.0,
         };
         if !ok {
-            return Err(FeError::InvalidDamping { model: self.name.clone(), reason: format!("invalid damping {damping:?}") });
+            return Err(FeError::InvalidDamping {
+                model: self.name.clone(),
+                reason: format!("invalid damping {damping:?}"),
+            });
         }
         self.damping = damping;
         Ok(())
@@ -349,7 +396,11 @@ impl FeModel {
         let rot = self.rotational_nodes();
         let mut v = Vec::new();
         for &n in &self.node_ids {
-            let dirs: &[Direction] = if rot.contains(&n) { &Direction::ALL } else { &Direction::TRANSLATIONS };
+            let dirs: &[Direction] = if rot.contains(&n) {
+                &Direction::ALL
+            } else {
+                &Direction::TRANSLATIONS
+            };
             v.extend(Dof::of_point(n, dirs));
         }
         DofSet::new(v, &format!("model `{}`", self.name)).expect("node ids are unique")
@@ -379,12 +430,16 @@ impl FeModel {
                 }
             }
         };
-        let node_dofs = |ns: &[u64], dirs: &[Direction]| -> Vec<Dof> {
-            ns.iter().flat_map(|&n| Dof::of_point(n, dirs)).collect()
-        };
+        let node_dofs =
+            |ns: &[u64], dirs: &[Direction]| -> Vec<Dof> { ns.iter().flat_map(|&n| Dof::of_point(n, dirs)).collect() };
         for e in &self.elements {
             match e {
-                Element::Beam { nodes, material, section, orientation } => {
+                Element::Beam {
+                    nodes,
+                    material,
+                    section,
+                    orientation,
+                } => {
                     let (x1, x2) = (self.node(nodes[0]).unwrap(), self.node(nodes[1]).unwrap());
                     let (frame, len) = element::beam_frame(x1, x2, *orientation).expect("validated");
                     let (ke, me) = element::beam(material, section, frame, len);
@@ -404,7 +459,9 @@ impl FeModel {
                             return 0.0;
                         }
                         let blk = i / 3;
-                        (0..3).map(|ax| frame[ax][i % 3] * stiffness[3 * blk + ax] * frame[ax][j % 3]).sum()
+                        (0..3)
+                            .map(|ax| frame[ax][i % 3] * stiffness[3 * blk + ax] * frame[ax][j % 3])
+                            .sum()
                     });
                     match b {
                         None => scatter(&node_dofs(&[*a], dirs), &s, None),
@@ -447,7 +504,9 @@ impl FeModel {
                             -t[(i, j - 6)]
                         }
                     });
-                    let ke = faer::Mat::<f64>::from_fn(n, n, |a, b| (0..6).map(|i| g[(i, a)] * stiffness[i] * g[(i, b)]).sum());
+                    let ke = faer::Mat::<f64>::from_fn(n, n, |a, b| {
+                        (0..6).map(|i| g[(i, a)] * stiffness[i] * g[(i, b)]).sum()
+                    });
                     let mut dofs = node_dofs(&[*node], &Direction::ALL);
                     dofs.extend(patch.nodal_dofs());
                     scatter(&dofs, &ke, None);

@@ -9,7 +9,8 @@ const EYE: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 fn cantilever(section: Section, n: usize) -> FeModel {
     let mut fe = FeModel::new("cantilever");
     let line = BeamLine::new([0.0; 3], [1.0, 0.0, 0.0], n, 1);
-    fe.add_beam_line(&line, Material::steel(), section, [0.0, 1.0, 0.0]).unwrap();
+    fe.add_beam_line(&line, Material::steel(), section, [0.0, 1.0, 0.0])
+        .unwrap();
     fe.fix(&[1], &Direction::ALL).unwrap();
     fe
 }
@@ -42,8 +43,13 @@ fn timoshenko_tip_deflection_is_exact() {
     f[(tip, 0)] = 1000.0;
     let u = k.partial_piv_lu().solve(&f);
     let mat = Material::steel();
-    let exact = 1000.0 / (3.0 * mat.youngs_modulus * sec.iz) + 1000.0 / (sec.shear_factor.unwrap() * mat.shear_modulus() * sec.area);
-    assert!((u[(tip, 0)] - exact).abs() < 1e-10 * exact, "{} vs {exact}", u[(tip, 0)]);
+    let exact = 1000.0 / (3.0 * mat.youngs_modulus * sec.iz)
+        + 1000.0 / (sec.shear_factor.unwrap() * mat.shear_modulus() * sec.area);
+    assert!(
+        (u[(tip, 0)] - exact).abs() < 1e-10 * exact,
+        "{} vs {exact}",
+        u[(tip, 0)]
+    );
     use faer::linalg::solvers::Solve;
 }
 
@@ -55,10 +61,27 @@ fn spring_mass_chain_matches_analytic() {
     let k = 1e6;
     let m = 2.0;
     for n in [1, 2] {
-        fe.add_element(Element::Mass { node: n, mass: m, inertia: [0.0; 3] }).unwrap();
+        fe.add_element(Element::Mass {
+            node: n,
+            mass: m,
+            inertia: [0.0; 3],
+        })
+        .unwrap();
     }
-    fe.add_element(Element::Spring { a: 1, b: None, frame: EYE, stiffness: vec![k; 3] }).unwrap();
-    fe.add_element(Element::Spring { a: 1, b: Some(2), frame: EYE, stiffness: vec![k; 3] }).unwrap();
+    fe.add_element(Element::Spring {
+        a: 1,
+        b: None,
+        frame: EYE,
+        stiffness: vec![k; 3],
+    })
+    .unwrap();
+    fe.add_element(Element::Spring {
+        a: 1,
+        b: Some(2),
+        frame: EYE,
+        stiffness: vec![k; 3],
+    })
+    .unwrap();
     let modal = modal_analysis(&fe, &ModalOptions::default()).unwrap();
     let lo = (k / m * (3.0 - 5f64.sqrt()) / 2.0).sqrt();
     let hi = (k / m * (3.0 + 5f64.sqrt()) / 2.0).sqrt();
@@ -75,7 +98,11 @@ fn spring_mass_chain_matches_analytic() {
 #[test]
 fn free_free_box_has_six_rigid_modes_and_rejects_mass_damping() {
     let mut fe = FeModel::new("box");
-    fe.add_box(&BoxMesh::new([0.0; 3], [0.2, 0.1, 0.1], [2, 1, 1], 1), Material::steel()).unwrap();
+    fe.add_box(
+        &BoxMesh::new([0.0; 3], [0.2, 0.1, 0.1], [2, 1, 1], 1),
+        Material::steel(),
+    )
+    .unwrap();
     let modal = modal_analysis(&fe, &ModalOptions::default()).unwrap();
     assert_eq!(modal.rigid_mode_count(), 6);
     assert!(modal.omega()[6] > 2.0 * std::f64::consts::PI * 1000.0);
@@ -88,8 +115,19 @@ fn free_free_box_has_six_rigid_modes_and_rejects_mass_damping() {
 fn massless_rotation_is_reported() {
     let mut fe = FeModel::new("bad");
     fe.add_node(1, [0.0; 3]).unwrap();
-    fe.add_element(Element::Spring { a: 1, b: None, frame: EYE, stiffness: vec![1.0; 6] }).unwrap();
-    fe.add_element(Element::Mass { node: 1, mass: 1.0, inertia: [0.0; 3] }).unwrap();
+    fe.add_element(Element::Spring {
+        a: 1,
+        b: None,
+        frame: EYE,
+        stiffness: vec![1.0; 6],
+    })
+    .unwrap();
+    fe.add_element(Element::Mass {
+        node: 1,
+        mass: 1.0,
+        inertia: [0.0; 3],
+    })
+    .unwrap();
     let e = modal_analysis(&fe, &ModalOptions::default()).unwrap_err();
     assert!(e.to_string().contains("1:rx"), "{e}");
 }
@@ -99,7 +137,13 @@ fn invalid_inputs_name_the_culprit() {
     let mut fe = FeModel::new("m");
     fe.add_node(1, [0.0; 3]).unwrap();
     assert!(fe.add_node(1, [1.0; 3]).unwrap_err().to_string().contains("node 1"));
-    let e = fe.add_element(Element::Mass { node: 7, mass: 1.0, inertia: [0.0; 3] }).unwrap_err();
+    let e = fe
+        .add_element(Element::Mass {
+            node: 7,
+            mass: 1.0,
+            inertia: [0.0; 3],
+        })
+        .unwrap_err();
     assert!(e.to_string().contains("unknown node 7"), "{e}");
     assert!(Material::new(-1.0, 0.3, 1.0).is_err());
     assert!(fe.set_damping(Damping::Modal { zeta: 1.5 }).is_err());
