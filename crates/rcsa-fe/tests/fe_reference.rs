@@ -148,3 +148,36 @@ fn invalid_inputs_name_the_culprit() {
     assert!(Material::new(-1.0, 0.3, 1.0).is_err());
     assert!(fe.set_damping(Damping::Modal { zeta: 1.5 }).is_err());
 }
+
+/// Regression: faer 0.24's default divide-and-conquer eigensolver (n ≥ 128) returned eigenpairs
+/// with 1e-4 relative residuals; modal analysis must be accurate to round-off at any size.
+#[test]
+fn modal_analysis_is_accurate_beyond_128_dofs() {
+    let mut fe = FeModel::new("column");
+    let mesh = BoxMesh::new([0.0; 3], [0.4, 0.4, 1.2], [3, 3, 8], 1);
+    fe.add_box(&mesh, Material::cast_iron()).unwrap();
+    let base: Vec<u64> = mesh.face(Face::ZMin).iter().map(|n| n.0).collect();
+    fe.fix(&base, &Direction::TRANSLATIONS).unwrap();
+    let modal = modal_analysis(&fe, &ModalOptions::default()).unwrap();
+    let asm = fe.assemble().unwrap();
+    assert!(asm.nfree() > 300);
+    let phi = modal.restricted(asm.free.as_slice()).unwrap();
+    let (k, m) = (asm.k_dense(), asm.m_dense());
+    let (kp, mp) = (&k * phi.shapes(), &m * phi.shapes());
+    for r in 0..modal.nmodes() {
+        let l = modal.omega()[r].powi(2);
+        let scale = (0..asm.nfree()).map(|i| kp[(i, r)].abs()).fold(0.0, f64::max);
+        let res = (0..asm.nfree()).map(|i| (kp[(i, r)] - l * mp[(i, r)]).abs()).fold(0.0, f64::max);
+        // Backward error of a stable symmetric solver: O(n ε κ(M)); 1e-9 leaves a wide margin.
+        assert!(res <= 1e-9 * scale, "mode {r}: residual {:e}", res / scale);
+    }
+    // And the modal receptance equals the direct solve of the same model.
+    let grid = rcsa_core::FrequencyGrid::from_hz(vec![40.0, 300.0, 1500.0]).unwrap();
+    let dof = Dof::new(mesh.nearest([0.4, 0.4, 1.2]).0, Direction::Uy);
+    let y = modal.receptance(&grid, &[dof]).unwrap();
+    let direct = CoupledFeSystem::new("column", &[&fe], &[Some(&modal)], &[], &[]).unwrap().frf(&grid, &[(0, dof)], &[(0, dof)]).unwrap();
+    for f in 0..grid.len() {
+        let (a, b) = (y.get(f, 0, 0), direct.get(f, 0, 0));
+        assert!((a - b).norm() <= 1e-9 * b.norm(), "{} Hz: {a} vs {b}", grid.hz()[f]);
+    }
+}
