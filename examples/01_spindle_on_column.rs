@@ -33,15 +33,31 @@ fn housing() -> Result<(FeModel, BoxMesh)> {
     let axis = |z: f64| [0.2, 0.125, z];
     let steel = Material::steel();
     let mut beam = |from: [f64; 3], to: [f64; 3], n: usize, first: u64, d: f64| -> Result<()> {
-        Ok(fe.add_beam_line(&BeamLine::new(from, to, n, first), steel, Section::circle(d), [1.0, 0.0, 0.0])?)
+        Ok(fe.add_beam_line(
+            &BeamLine::new(from, to, n, first),
+            steel,
+            Section::circle(d),
+            [1.0, 0.0, 0.0],
+        )?)
     };
     // Spindle from the housing top (node 9000) to its bottom (9004), nose to 9006, tool to 9008.
     beam(axis(0.5), axis(0.0), 4, 9_000, 0.10)?;
     beam(axis(0.0), axis(-0.1), 2, 9_004, 0.10)?;
     beam(axis(-0.1), axis(-0.18), 2, 9_006, 0.025)?;
     for (node, face) in [(9_000, Face::ZMax), (9_004, Face::ZMin)] {
-        let patch = VirtualPoint::new("bearing", 0, axis(if node == 9_000 { 0.5 } else { 0.0 }), PointKind::Rigid, &mesh.face(face), None)?;
-        fe.add_element(Element::PatchLink { node, patch, stiffness: [5e9, 5e9, 5e9, 5e8, 5e8, 5e8] })?;
+        let patch = VirtualPoint::new(
+            "bearing",
+            0,
+            axis(if node == 9_000 { 0.5 } else { 0.0 }),
+            PointKind::Rigid,
+            &mesh.face(face),
+            None,
+        )?;
+        fe.add_element(Element::PatchLink {
+            node,
+            patch,
+            stiffness: [5e9, 5e9, 5e9, 5e8, 5e8, 5e8],
+        })?;
     }
     fe.set_damping(Damping::Modal { zeta: MODAL_ZETA })?;
     Ok((fe, mesh))
@@ -65,19 +81,43 @@ struct Contacts {
 }
 
 fn contacts(housing: &BoxMesh, column: &BoxMesh, z: f64) -> Result<Contacts> {
-    let mut c = Contacts { carriage: Vec::new(), track: Vec::new(), node_pairs: Vec::new() };
+    let mut c = Contacts {
+        carriage: Vec::new(),
+        track: Vec::new(),
+        node_pairs: Vec::new(),
+    };
     for (k, &(bx, bz)) in BLOCKS.iter().enumerate() {
-        let patch = housing.nodes_in([bx - BLOCK_HALF, 0.0, bz - BLOCK_HALF], [bx + BLOCK_HALF, 0.0, bz + BLOCK_HALF]);
+        let patch = housing.nodes_in(
+            [bx - BLOCK_HALF, 0.0, bz - BLOCK_HALF],
+            [bx + BLOCK_HALF, 0.0, bz + BLOCK_HALF],
+        );
         let rail = RAIL_X[k % 2];
         let window = column.nodes_in([rail, 0.0, z + bz - BLOCK_HALF], [rail, 0.0, z + bz + BLOCK_HALF]);
-        c.carriage.push(VirtualPoint::new(&format!("block {k}"), 100 + k as u64, [bx, 0.0, bz], PointKind::Translational, &patch, None)?);
-        c.track.push(VirtualPoint::new(&format!("rail window {k}"), 200 + k as u64, [rail, 0.0, z + bz], PointKind::Translational, &window, None)?);
+        c.carriage.push(VirtualPoint::new(
+            &format!("block {k}"),
+            100 + k as u64,
+            [bx, 0.0, bz],
+            PointKind::Translational,
+            &patch,
+            None,
+        )?);
+        c.track.push(VirtualPoint::new(
+            &format!("rail window {k}"),
+            200 + k as u64,
+            [rail, 0.0, z + bz],
+            PointKind::Translational,
+            &window,
+            None,
+        )?);
         // Distributed springs: each block node to the nearest window node (in the machine frame).
         let pairs = patch
             .iter()
             .map(|&(id, x)| {
                 let d2 = |p: [f64; 3]| (p[0] - x[0]).powi(2) + (p[2] - (x[2] + z)).powi(2);
-                let near = window.iter().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).expect("window has nodes");
+                let near = window
+                    .iter()
+                    .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+                    .expect("window has nodes");
                 (id, near.0)
             })
             .collect();
@@ -88,7 +128,9 @@ fn contacts(housing: &BoxMesh, column: &BoxMesh, z: f64) -> Result<Contacts> {
 
 fn guide_joint(name: &str, share: f64) -> Result<Joint> {
     let dir = JointDirection::with_damping_ratio(GUIDE_STIFFNESS, JOINT_ZETA, joint::DEFAULT_REFERENCE_MASS);
-    let JointDirection::Flexible { stiffness, damping } = dir else { unreachable!() };
+    let JointDirection::Flexible { stiffness, damping } = dir else {
+        unreachable!()
+    };
     let part = JointDirection::flexible(stiffness * share, damping * share);
     Ok(Joint::axis_aligned(name, vec![part, part, JointDirection::Free])?)
 }
@@ -100,7 +142,12 @@ fn tool_dofs() -> Vec<Dof> {
 }
 
 /// FBS at one position. The housing side is position-invariant and passed in synthesized.
-fn fbs_position(housing_y: &FrfArray, column_modal: &ModalModel, c: &Contacts, grid: &FrequencyGrid) -> Result<CoupledFrf> {
+fn fbs_position(
+    housing_y: &FrfArray,
+    column_modal: &ModalModel,
+    c: &Contacts,
+    grid: &FrequencyGrid,
+) -> Result<CoupledFrf> {
     let refs: Vec<&VirtualPoint> = c.track.iter().collect();
     let column_vp = column_modal.project(&refs, &[])?;
     let column_y = column_vp.receptance(grid, column_vp.dofs().as_slice())?;
@@ -108,25 +155,46 @@ fn fbs_position(housing_y: &FrfArray, column_modal: &ModalModel, c: &Contacts, g
         .map(|k| {
             Ok(ContactPair {
                 name: format!("guide {k}"),
-                a: PointRef { component: 0, point: 100 + k as u64 },
-                b: PointRef { component: 1, point: 200 + k as u64 },
+                a: PointRef {
+                    component: 0,
+                    point: 100 + k as u64,
+                },
+                b: PointRef {
+                    component: 1,
+                    point: 200 + k as u64,
+                },
                 joint: guide_joint(&format!("guide {k}"), 1.0)?,
             })
         })
         .collect::<Result<_>>()?;
-    let outputs: Vec<OutputRef> = tool_dofs().into_iter().map(|dof| OutputRef { component: 0, dof }).collect();
+    let outputs: Vec<OutputRef> = tool_dofs()
+        .into_iter()
+        .map(|dof| OutputRef { component: 0, dof })
+        .collect();
     let plan = CouplingPlan::new(&[housing_y.outputs(), column_y.outputs()], &pairs, &outputs)?;
     Ok(plan.couple(&[housing_y, &column_y], &CouplingOptions::default())?)
 }
 
-fn direct_position(parts: [&FeModel; 2], modal: [&ModalModel; 2], c: &Contacts, grid: &FrequencyGrid, distributed: bool) -> Result<FrfArray> {
+fn direct_position(
+    parts: [&FeModel; 2],
+    modal: [&ModalModel; 2],
+    c: &Contacts,
+    grid: &FrequencyGrid,
+    distributed: bool,
+) -> Result<FrfArray> {
     let mut joints = Vec::new();
     let mut springs = Vec::new();
     for k in 0..4 {
         let name = format!("guide {k}");
         if distributed {
             let share = 1.0 / c.node_pairs[k].len() as f64;
-            springs.push(DistributedJoint { name: name.clone(), a_part: 0, b_part: 1, node_pairs: c.node_pairs[k].clone(), joint: guide_joint(&name, share)? });
+            springs.push(DistributedJoint {
+                name: name.clone(),
+                a_part: 0,
+                b_part: 1,
+                node_pairs: c.node_pairs[k].clone(),
+                joint: guide_joint(&name, share)?,
+            });
         } else {
             joints.push(FeJoint {
                 name: name.clone(),
@@ -136,7 +204,13 @@ fn direct_position(parts: [&FeModel; 2], modal: [&ModalModel; 2], c: &Contacts, 
             });
         }
     }
-    let sys = CoupledFeSystem::new("spindle on column", &parts, &[Some(modal[0]), Some(modal[1])], &joints, &springs)?;
+    let sys = CoupledFeSystem::new(
+        "spindle on column",
+        &parts,
+        &[Some(modal[0]), Some(modal[1])],
+        &joints,
+        &springs,
+    )?;
     let io: Vec<(usize, Dof)> = tool_dofs().into_iter().map(|d| (0, d)).collect();
     Ok(sys.frf(grid, &io, &io)?)
 }
@@ -148,7 +222,10 @@ fn rel_error(a: &FrfArray, b: &FrfArray, lines: &[usize]) -> f64 {
         .enumerate()
         .map(|(k, &f)| {
             let scale = (0..3).map(|i| b.get(k, i, i).norm()).fold(0.0, f64::max);
-            (0..3).map(|i| (a.get(f, i, i) - b.get(k, i, i)).norm()).fold(0.0, f64::max) / scale
+            (0..3)
+                .map(|i| (a.get(f, i, i) - b.get(k, i, i)).norm())
+                .fold(0.0, f64::max)
+                / scale
         })
         .fold(0.0, f64::max)
 }
@@ -175,22 +252,44 @@ fn main() -> Result<()> {
         t.elapsed().as_secs_f64()
     );
     // Practical truncation: modes up to 3× the band. The full basis shows the round-off limit.
-    let truncations = [("≤ 6 kHz", 6000.0, false), ("≤ 6 kHz + res", 6000.0, true), ("full basis", f64::INFINITY, false)];
+    let truncations = [
+        ("≤ 6 kHz", 6000.0, false),
+        ("≤ 6 kHz + res", 6000.0, true),
+        ("full basis", f64::INFINITY, false),
+    ];
     let positions = [("top", 0.7), ("mid", 0.4), ("bottom", 0.1)];
 
     std::fs::create_dir_all("out")?;
     let path = std::path::Path::new("out/01_spindle_on_column.csv");
     let tmp = path.with_extension("csv.tmp");
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    writeln!(csv, "position,z_m,frequency_hz,gxx_re,gxx_im,gyy_re,gyy_im,gzz_re,gzz_im")?;
+    writeln!(
+        csv,
+        "position,z_m,frequency_hz,gxx_re,gxx_im,gyy_re,gyy_im,gzz_re,gzz_im"
+    )?;
 
-    println!("\n{:<7} {:<22} {:>11} {:>13} {:>11} {:>14} {:>12}", "pos", "FBS basis", "FBS s/pos", "vs same-ideal", "direct s", "vs distributed", "first peak");
+    println!(
+        "\n{:<7} {:<22} {:>11} {:>13} {:>11} {:>14} {:>12}",
+        "pos", "FBS basis", "FBS s/pos", "vs same-ideal", "direct s", "vs distributed", "first peak"
+    );
     for &(name, z) in &positions {
         let c = contacts(&housing_mesh, &column_mesh, z)?;
         let t = Instant::now();
-        let direct = direct_position([&housing_fe, &column_fe], [&housing_modal, &column_modal], &c, &ref_grid, false)?;
+        let direct = direct_position(
+            [&housing_fe, &column_fe],
+            [&housing_modal, &column_modal],
+            &c,
+            &ref_grid,
+            false,
+        )?;
         let t_direct = t.elapsed().as_secs_f64();
-        let springs = direct_position([&housing_fe, &column_fe], [&housing_modal, &column_modal], &c, &ref_grid, true)?;
+        let springs = direct_position(
+            [&housing_fe, &column_fe],
+            [&housing_modal, &column_modal],
+            &c,
+            &ref_grid,
+            true,
+        )?;
         for &(label, fmax, residual) in &truncations {
             let keep = tool_dofs();
             let carriage: Vec<&VirtualPoint> = c.carriage.iter().collect();
@@ -215,7 +314,9 @@ fn main() -> Result<()> {
             let coupled = fbs_position(&housing_y, &col, &c, &grid)?;
             let t_fbs = t.elapsed().as_secs_f64();
             let y = &coupled.receptance;
-            let peak = (0..grid.len()).max_by(|&a, &b| y.get(a, 1, 1).norm().total_cmp(&y.get(b, 1, 1).norm())).unwrap_or(0);
+            let peak = (0..grid.len())
+                .max_by(|&a, &b| y.get(a, 1, 1).norm().total_cmp(&y.get(b, 1, 1).norm()))
+                .unwrap_or(0);
             println!(
                 "{:<7} {:<22} {:>11.4} {:>13.2e} {:>11.2} {:>14.2e} {:>9.0} Hz",
                 name,
@@ -229,7 +330,17 @@ fn main() -> Result<()> {
             if fmax.is_infinite() {
                 for f in 0..grid.len() {
                     let (x, yy, zz) = (y.get(f, 0, 0), y.get(f, 1, 1), y.get(f, 2, 2));
-                    writeln!(csv, "{name},{z},{},{:e},{:e},{:e},{:e},{:e},{:e}", grid.hz()[f], x.re, x.im, yy.re, yy.im, zz.re, zz.im)?;
+                    writeln!(
+                        csv,
+                        "{name},{z},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+                        grid.hz()[f],
+                        x.re,
+                        x.im,
+                        yy.re,
+                        yy.im,
+                        zz.re,
+                        zz.im
+                    )?;
                 }
             }
         }

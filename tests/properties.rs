@@ -32,6 +32,18 @@ fn fractions() -> impl Strategy<Value = Vec<f64>> {
     proptest::collection::vec(0.0f64..1.0, 3..7)
 }
 
+/// Accuracy floor of the direct reference. A part with rigid-body modes has K with a null space
+/// only up to round-off, ε·λ_max, which the reference sees as spurious stiffness: relative to the
+/// rigid-body response it is ε·λ_max/ω² (FBS uses exact zeros). 10× covers assembly sums.
+fn reference_floor(sys: &ToySystem, grid: &FrequencyGrid) -> f64 {
+    let w0 = grid.omega(0);
+    sys.modal
+        .iter()
+        .filter(|m| m.rigid_mode_count() > 0)
+        .map(|m| 10.0 * f64::EPSILON * m.omega().iter().fold(0.0f64, |a, &w| a.max(w * w)) / (w0 * w0))
+        .fold(0.0, f64::max)
+}
+
 /// Replaces every non-free joint law of the system.
 fn with_laws(sys: &ToySystem, law: impl Fn(JointDirection) -> JointDirection) -> ToySystem {
     let mut s = sys.clone();
@@ -74,7 +86,8 @@ proptest! {
         let coupled = fbs(&sys, &full_modes(&sys), false, &grid);
         let reference = direct(&sys, &grid);
         let err = rel_error(&coupled.receptance, &reference);
-        prop_assert!(err <= 1e-8, "relative error {err:e}");
+        let tol = 1e-8 + reference_floor(&sys, &grid);
+        prop_assert!(err <= tol, "relative error {err:e} (tolerance {tol:e})");
     }
 
     /// Property 3: the error never grows as modes are added, reaches ≤ 1e-8 at the full basis,
@@ -111,7 +124,8 @@ proptest! {
         for w in errs.windows(2) {
             prop_assert!(w[1] <= w[0] * (1.0 + 2.0 * tilt) + 1e-12, "errors {errs:?}, tilt {tilt:e}");
         }
-        prop_assert!(errs[2] <= 1e-8, "full basis error {:e}", errs[2]);
+        let tol = 1e-8 + reference_floor(&sys, &grid);
+        prop_assert!(errs[2] <= tol, "full basis error {:e} (tolerance {tol:e})", errs[2]);
         let with_res = rel_error(&fbs(&sys, &counts[0], true, &grid).receptance, &reference);
         prop_assert!(with_res <= errs[0] || errs[0] <= 1e-10, "residual {with_res:e} vs plain {:e}", errs[0]);
     }
@@ -190,8 +204,11 @@ proptest! {
 
     /// Property 7: coupling in two stages equals coupling in one (≤ 1e-9).
     #[test]
-    fn two_stage_equals_one_stage(sys in toy_system(), fr in fractions(), split in 0usize..4) {
-        prop_assume!(sys.joints.len() >= 2);
+    fn two_stage_equals_one_stage(
+        sys in toy_system().prop_filter("needs two pairs", |s| s.joints.len() >= 2),
+        fr in fractions(),
+        split in 0usize..4,
+    ) {
         let grid = lines_for(&sys, &fr);
         let full = full_modes(&sys);
         let one = fbs(&sys, &full, false, &grid).receptance;

@@ -107,7 +107,9 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
             }
             Kind::Beam => {
                 let line = BeamLine::new([0.0; 3], [0.3 * scale, 0.05, 0.0], n, base);
-                fe.add_beam_line(&line, Material::steel(), Section::circle(0.03), [0.0, 0.0, 1.0])
+                // Soft material for the same reason as the boxes below: the stiffest parts set
+                // λ_max, and ε·λ_max/ω² is the floor of the reference at low frequency.
+                fe.add_beam_line(&line, soft_material(), Section::circle(0.03), [0.0, 0.0, 1.0])
                     .unwrap();
                 if grounded {
                     fe.fix(&[base], &Direction::ALL).unwrap();
@@ -127,7 +129,7 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
                 // of its rigid-body null space (ε·λ_max/ω²) would then limit the agreement with
                 // the reference, not the coupling being tested.
                 let mesh = BoxMesh::new([0.0; 3], [0.1 * scale, 0.06, 0.04], [n.min(3), 1, 1], base);
-                fe.add_box(&mesh, Material::new(5e9, 0.35, 2000.0).unwrap()).unwrap();
+                fe.add_box(&mesh, soft_material()).unwrap();
                 if grounded {
                     let ids: Vec<u64> = mesh.face(Face::XMin).iter().map(|n| n.0).collect();
                     fe.fix(&ids, &Direction::TRANSLATIONS).unwrap();
@@ -154,6 +156,11 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
         fe.set_damping(damping).unwrap();
         ToyPart { fe, sites, output }
     })
+}
+
+/// A polymer-like material (E = 5 GPa, ν = 0.35, ρ = 2000 kg/m³) for the toy beams and boxes.
+pub fn soft_material() -> Material {
+    Material::new(5e9, 0.35, 2000.0).unwrap()
 }
 
 pub fn centroid(nodes: &[(u64, [f64; 3])]) -> [f64; 3] {

@@ -4,10 +4,10 @@
 //! Dense cost is O(n³): about 1 s for 1 000 free DOFs and 25–40 s for 3 000 on one core of the
 //! 2-core CI machine; [`DENSE_DOF_LIMIT`] guards against accidental use on large meshes.
 
-use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
+use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{self_adjoint_evd, self_adjoint_evd_scratch, ComputeEigenvectors, SelfAdjointEvdParams};
-use faer::diag::Diag;
+use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::{Auto, Mat, Par, Side};
 use rcsa_core::{Dof, ModalModel};
 
@@ -104,12 +104,30 @@ pub fn generalized_eigen(name: &str, k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<
     // faer 0.24's divide-and-conquer tridiagonal solver (its default from n = 128 up) returned
     // eigenpairs with residuals up to 1e-4 relative on FE matrices; the implicit QR algorithm is
     // accurate to round-off, so recursion is switched off. The cost stays O(n³).
-    let params = SelfAdjointEvdParams { recursion_threshold: usize::MAX, ..<SelfAdjointEvdParams as Auto<f64>>::auto() };
+    let params = SelfAdjointEvdParams {
+        recursion_threshold: usize::MAX,
+        ..<SelfAdjointEvdParams as Auto<f64>>::auto()
+    };
     let mut s = Diag::<f64>::zeros(n);
     let mut psi = Mat::<f64>::zeros(n, n);
-    let mut mem = MemBuffer::new(self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, Par::Seq, params.into()));
-    self_adjoint_evd(a.as_ref(), s.as_mut(), Some(psi.as_mut()), Par::Seq, MemStack::new(&mut mem), params.into())
-        .map_err(|e| FeError::SolveFailed { model: name.into(), reason: format!("eigensolver: {e:?}") })?;
+    let mut mem = MemBuffer::new(self_adjoint_evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::Yes,
+        Par::Seq,
+        params.into(),
+    ));
+    self_adjoint_evd(
+        a.as_ref(),
+        s.as_mut(),
+        Some(psi.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        params.into(),
+    )
+    .map_err(|e| FeError::SolveFailed {
+        model: name.into(),
+        reason: format!("eigensolver: {e:?}"),
+    })?;
     let lambda: Vec<f64> = (0..n).map(|i| s.column_vector()[i]).collect();
     solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
     Ok((lambda, psi))

@@ -167,7 +167,9 @@ fn modal_analysis_is_accurate_beyond_128_dofs() {
     for r in 0..modal.nmodes() {
         let l = modal.omega()[r].powi(2);
         let scale = (0..asm.nfree()).map(|i| kp[(i, r)].abs()).fold(0.0, f64::max);
-        let res = (0..asm.nfree()).map(|i| (kp[(i, r)] - l * mp[(i, r)]).abs()).fold(0.0, f64::max);
+        let res = (0..asm.nfree())
+            .map(|i| (kp[(i, r)] - l * mp[(i, r)]).abs())
+            .fold(0.0, f64::max);
         // Backward error of a stable symmetric solver: O(n ε κ(M)); 1e-9 leaves a wide margin.
         assert!(res <= 1e-9 * scale, "mode {r}: residual {:e}", res / scale);
     }
@@ -175,7 +177,10 @@ fn modal_analysis_is_accurate_beyond_128_dofs() {
     let grid = rcsa_core::FrequencyGrid::from_hz(vec![40.0, 300.0, 1500.0]).unwrap();
     let dof = Dof::new(mesh.nearest([0.4, 0.4, 1.2]).0, Direction::Uy);
     let y = modal.receptance(&grid, &[dof]).unwrap();
-    let direct = CoupledFeSystem::new("column", &[&fe], &[Some(&modal)], &[], &[]).unwrap().frf(&grid, &[(0, dof)], &[(0, dof)]).unwrap();
+    let direct = CoupledFeSystem::new("column", &[&fe], &[Some(&modal)], &[], &[])
+        .unwrap()
+        .frf(&grid, &[(0, dof)], &[(0, dof)])
+        .unwrap();
     for f in 0..grid.len() {
         let (a, b) = (y.get(f, 0, 0), direct.get(f, 0, 0));
         assert!((a - b).norm() <= 1e-9 * b.norm(), "{} Hz: {a} vs {b}", grid.hz()[f]);
