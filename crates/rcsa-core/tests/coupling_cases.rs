@@ -1,0 +1,228 @@
+//! Hand-derived coupling cases: closed-form two-oscillator coupling, the paper's eq. 21–22
+//! reduction of the A matrix, and the errors a user gets for bad set-ups.
+
+use faer::Mat;
+use rcsa_core::*;
+
+fn oscillator(name: &str, point: u64, m: f64, k: f64, zeta: f64) -> ModalModel {
+    // One DOF, one mode: φ = 1/√m (mass-normalised), ω = √(k/m); k = 0 gives a rigid mass.
+    let dofs = DofSet::of_points(&[point], &[Direction::Ux], name).unwrap();
+    ModalModel::new(
+        name,
+        dofs,
+        Mat::from_fn(1, 1, |_, _| 1.0 / m.sqrt()),
+        vec![(k / m).sqrt()],
+        vec![zeta],
+        vec![1.0],
+    )
+    .unwrap()
+}
+
+fn ux(p: u64) -> Dof {
+    Dof::new(p, Direction::Ux)
+}
+
+/// A 1-DOF joint in x only (y, z free).
+fn x_joint(law: JointDirection) -> Joint {
+    Joint::axis_aligned("j", vec![law, JointDirection::Free, JointDirection::Free]).unwrap()
+}
+
+fn pair(law: JointDirection) -> ContactPair {
+    ContactPair {
+        name: "j".into(),
+        a: PointRef { component: 0, point: 1 },
+        b: PointRef { component: 1, point: 2 },
+        joint: x_joint(law),
+    }
+}
+
+fn one_dof(model: &ModalModel, grid: &FrequencyGrid) -> FrfArray {
+    // Pad the point to the 3 translations the joint addresses (uy, uz uncoupled).
+    let p = model.dofs().get(0).point;
+    let mut y = FrfArray::zeros(
+        grid.clone(),
+        DofSet::of_points(&[p], &Direction::TRANSLATIONS, "p").unwrap(),
+        DofSet::of_points(&[p], &Direction::TRANSLATIONS, "p").unwrap(),
+    );
+    let x = model.receptance(grid, model.dofs().as_slice()).unwrap();
+    for f in 0..grid.len() {
+        for d in 0..3 {
+            y.at_mut(f)[(d, d)] = x.get(f, 0, 0);
+        }
+    }
+    y
+}
+
+/// Closed form: mass m1 on ground spring k1 (with damper c1) joined to a free mass m2 by a
+/// spring–damper (kj, cj). The coupled driving-point receptance at m1 is the (0, 0) entry of
+/// the inverse 2 × 2 dynamic stiffness.
+#[test]
+fn two_oscillators_match_closed_form() {
+    let (m1, k1, m2, kj, cj): (f64, f64, f64, f64, f64) = (2.0, 4e6, 0.5, 1e6, 40.0);
+    let zeta1 = 0.03;
+    let c1 = 2.0 * zeta1 * (k1 * m1).sqrt();
+    let grid = FrequencyGrid::linear(5.0, 800.0, 40).unwrap();
+    let a = oscillator("ground", 1, m1, k1, zeta1);
+    let b = oscillator("free", 2, m2, 0.0, 0.0);
+    let (ya, yb) = (one_dof(&a, &grid), one_dof(&b, &grid));
+    let plan = CouplingPlan::new(
+        &[ya.outputs(), yb.outputs()],
+        &[pair(JointDirection::flexible(kj, cj))],
+        &[
+            OutputRef {
+                component: 0,
+                dof: ux(1),
+            },
+            OutputRef {
+                component: 1,
+                dof: ux(2),
+            },
+        ],
+    )
+    .unwrap();
+    let c = plan
+        .couple(&[&ya, &yb], &CouplingOptions::default())
+        .unwrap()
+        .receptance;
+    for f in 0..grid.len() {
+        let w = grid.omega(f);
+        let kjc = c64::new(kj, w * cj);
+        let z11 = c64::new(k1 - w * w * m1, w * c1) + kjc;
+        let z22 = c64::new(-w * w * m2, 0.0) + kjc;
+        let det = z11 * z22 - kjc * kjc;
+        let (g11, g12, g22) = (z22 / det, kjc / det, z11 / det);
+        for (i, j, g) in [(0, 0, g11), (0, 1, g12), (1, 0, g12), (1, 1, g22)] {
+            let y = c.get(f, i, j);
+            assert!(
+                (y - g).norm() <= 1e-12 * g.norm(),
+                "{} Hz ({i},{j}): {y} vs {g}",
+                grid.hz()[f]
+            );
+        }
+    }
+}
+
+/// For two substructures the generalised A reduces to the paper's eq. 21–22:
+/// A_paper = (Y^I_aa + Y^II_bb + K⁻¹)⁻¹ (−Y^I_a1) and G_11 = Y_11 + Y_1a A_paper. Our A is the
+/// joint-force ratio in the signed-Boolean convention (gap u_b − u_a, B = −1 on a), which makes
+/// (Y Bᵀ)_{1,a} = −Y_1a and so A = −A_paper; G_11 is the same.
+#[test]
+fn a_matrix_reduces_to_paper_eq_21() {
+    let grid = FrequencyGrid::from_hz(vec![30.0, 120.0, 400.0]).unwrap();
+    // Substructure I: two DOFs (tool 1 = output, 3 = interface), two modes.
+    let dofs = DofSet::new(
+        vec![ux(1), ux(3), Dof::new(3, Direction::Uy), Dof::new(3, Direction::Uz)],
+        "I",
+    )
+    .unwrap();
+    let shapes = Mat::from_fn(4, 2, |i, r| [[0.5, 0.3], [0.2, -0.4], [0.0, 0.0], [0.0, 0.0]][i][r]);
+    let one = ModalModel::from_hz("I", dofs, shapes, &[80.0, 300.0], vec![0.02; 2], vec![1.0; 2]).unwrap();
+    let two = oscillator("II", 2, 3.0, 5e6, 0.05);
+    let y1 = one.receptance(&grid, one.dofs().as_slice()).unwrap();
+    let y2 = one_dof(&two, &grid);
+    let (k, c) = (2e6, 100.0);
+    let p = ContactPair {
+        a: PointRef { component: 0, point: 3 },
+        ..pair(JointDirection::flexible(k, c))
+    };
+    let plan = CouplingPlan::new(
+        &[y1.outputs(), y2.outputs()],
+        &[p],
+        &[OutputRef {
+            component: 0,
+            dof: ux(1),
+        }],
+    )
+    .unwrap();
+    let mut ws = plan.workspace();
+    for f in 0..grid.len() {
+        let w = grid.omega(f);
+        let blocks = [
+            y1.select(plan.required_dofs(0), plan.required_dofs(0)).unwrap(),
+            y2.select(plan.required_dofs(1), plan.required_dofs(1)).unwrap(),
+        ];
+        let mut out = Mat::<c64>::zeros(1, 1);
+        plan.solve_line(w, &[blocks[0].at(f), blocks[1].at(f)], &mut ws, out.as_mut());
+        let (y11, y1a, yaa) = (y1.get(f, 0, 0), y1.get(f, 0, 1), y1.get(f, 1, 1));
+        let ybb = y2.get(f, 0, 0);
+        let a_paper = -y1a / (yaa + ybb + c64::new(k, w * c).inv());
+        assert!((ws.a()[(0, 0)] + a_paper).norm() <= 1e-12 * a_paper.norm());
+        let g11 = y11 + y1a * a_paper;
+        assert!((out[(0, 0)] - g11).norm() <= 1e-12 * g11.norm());
+    }
+}
+
+#[test]
+fn singular_interface_names_frequency_and_pair() {
+    // A rigid joint between two points that cannot move (zero receptance) is singular.
+    let grid = FrequencyGrid::from_hz(vec![10.0, 20.0]).unwrap();
+    let dofs = |p| DofSet::of_points(&[p], &Direction::TRANSLATIONS, "p").unwrap();
+    let ya = FrfArray::zeros(grid.clone(), dofs(1), dofs(1));
+    let yb = FrfArray::zeros(grid.clone(), dofs(2), dofs(2));
+    let plan = CouplingPlan::new(
+        &[ya.outputs(), yb.outputs()],
+        &[pair(JointDirection::Rigid)],
+        &[OutputRef {
+            component: 0,
+            dof: ux(1),
+        }],
+    )
+    .unwrap();
+    let e = plan.couple(&[&ya, &yb], &CouplingOptions::default()).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, CoreError::SingularInterface { index: 0, .. }), "{msg}");
+    assert!(msg.contains("10 Hz") && msg.contains("pairs involved: j"), "{msg}");
+}
+
+#[test]
+fn bad_setups_are_reported_by_name() {
+    let grid = FrequencyGrid::from_hz(vec![10.0]).unwrap();
+    let dofs = |p| DofSet::of_points(&[p], &Direction::TRANSLATIONS, "p").unwrap();
+    let ya = FrfArray::zeros(grid.clone(), dofs(1), dofs(1));
+    let yb = FrfArray::zeros(grid, dofs(2), dofs(2));
+    let sets = [ya.outputs(), yb.outputs()];
+    // A 6-DOF joint on 3-DOF points names the missing rotation.
+    let six = ContactPair {
+        joint: Joint::axis_aligned("j6", vec![JointDirection::Rigid; 6]).unwrap(),
+        ..pair(JointDirection::Rigid)
+    };
+    let e = CouplingPlan::new(&sets, &[six], &[]).unwrap_err().to_string();
+    assert!(e.contains("1:rx") || e.contains("2:rx"), "{e}");
+    // Unknown component.
+    let bad = ContactPair {
+        b: PointRef { component: 5, point: 2 },
+        ..pair(JointDirection::Rigid)
+    };
+    assert!(CouplingPlan::new(&sets, &[bad], &[])
+        .unwrap_err()
+        .to_string()
+        .contains("component 5"));
+    // Same label as output from two components.
+    let ya2 = FrfArray::zeros(FrequencyGrid::from_hz(vec![10.0]).unwrap(), dofs(1), dofs(1));
+    let e = CouplingPlan::new(
+        &[ya.outputs(), ya2.outputs()],
+        &[],
+        &[
+            OutputRef {
+                component: 0,
+                dof: ux(1),
+            },
+            OutputRef {
+                component: 1,
+                dof: ux(1),
+            },
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("1:ux"), "{e}");
+    // Self-pair on one point.
+    let selfp = ContactPair {
+        b: PointRef { component: 0, point: 1 },
+        ..pair(JointDirection::Rigid)
+    };
+    assert!(CouplingPlan::new(&sets, &[selfp], &[])
+        .unwrap_err()
+        .to_string()
+        .contains("to itself"));
+}
