@@ -8,6 +8,8 @@
 //!
 //! Run: `cargo bench --bench per_position`.
 
+#![allow(missing_docs)] // criterion_group! generates an undocumented public function.
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use faer::{Mat, MatRef};
 use rcsa::core::*;
@@ -195,7 +197,6 @@ fn bench(cr: &mut Criterion) {
 }
 
 criterion_group! {
-    #[allow(missing_docs)]
     name = benches;
     config = Criterion::default().sample_size(30);
     targets = bench
