@@ -136,7 +136,8 @@ struct Buffers {
     out: Vec<c64>,
 }
 
-fn position(c: &Case, z: f64, b: &mut Buffers) {
+/// Stage 1: track nodes in each window, track virtual points, re-projected column shapes.
+fn project(c: &Case, z: f64) -> ModalModel {
     let windows: Vec<VirtualPoint> = (0..4u64)
         .map(|k| {
             let (x0, zc) = (0.3 * (k % 2) as f64, z + 0.4 * (k / 2) as f64);
@@ -150,15 +151,22 @@ fn position(c: &Case, z: f64, b: &mut Buffers) {
         })
         .collect();
     let refs: Vec<&VirtualPoint> = windows.iter().collect();
-    let projected = c
-        .column
+    c.column
         .project(&refs, &[])
         .unwrap()
         .restricted(c.plan.required_dofs(1))
-        .unwrap();
+        .unwrap()
+}
+
+/// Stage 2: column receptances at the coupled DOFs on every line.
+fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
     c.column_factors
         .synthesize_symmetric(projected.shapes(), None, &mut b.synth, &mut b.column_y);
-    let (n0, n1) = (c.plan.required_dofs(0).len(), c.plan.required_dofs(1).len());
+}
+
+/// Stage 3: coupling on every line.
+fn couple(c: &Case, b: &mut Buffers) {
+    let n1 = c.plan.required_dofs(1).len();
     for f in 0..c.grid.len() {
         let blocks = [
             c.housing_y.at(f),
@@ -167,7 +175,12 @@ fn position(c: &Case, z: f64, b: &mut Buffers) {
         let out = faer::MatMut::from_row_major_slice_mut(&mut b.out[f * 9..(f + 1) * 9], 3, 3);
         c.plan.solve_line(c.grid.omega(f), &blocks, &mut b.coupling, out);
     }
-    let _ = n0;
+}
+
+fn position(c: &Case, z: f64, b: &mut Buffers) {
+    let projected = project(c, z);
+    synthesize(c, &projected, b);
+    couple(c, b);
 }
 
 fn bench(cr: &mut Criterion) {
@@ -193,6 +206,16 @@ fn bench(cr: &mut Criterion) {
                 })
             },
         );
+        cr.bench_function(&format!("stage 1 re-project track, {label}"), |bch| {
+            bch.iter(|| project(&c, 0.3))
+        });
+        let projected = project(&c, 0.3);
+        cr.bench_function(&format!("stage 2 synthesis, {label}"), |bch| {
+            bch.iter(|| synthesize(&c, &projected, &mut b))
+        });
+        cr.bench_function(&format!("stage 3 coupling, {label}"), |bch| {
+            bch.iter(|| couple(&c, &mut b))
+        });
     }
 }
 

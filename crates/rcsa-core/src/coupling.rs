@@ -10,7 +10,7 @@
 //! and (Y Bᵀ)_O costs O(rows · point size · block size) instead of dense products. Pairs with
 //! both ends on one component need no special case: the cross terms come from the same block.
 
-use faer::{Mat, MatMut, MatRef};
+use faer::{MatMut, MatRef};
 
 use crate::c64;
 use crate::dense_lu::DenseLu;
@@ -50,6 +50,15 @@ pub struct OutputRef {
     pub dof: Dof,
 }
 
+/// One non-zero of a gap row of B.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    component: usize,
+    local: usize,
+    global: usize,
+    coef: f64,
+}
+
 /// Coefficient below which a frame entry is treated as zero (keeps axis-aligned B sparse).
 const FRAME_EPS: f64 = 1e-14;
 
@@ -59,10 +68,12 @@ const FRAME_EPS: f64 = 1e-14;
 pub struct CouplingPlan {
     required: Vec<Vec<Dof>>,
     offsets: Vec<usize>,
-    /// Sparse gap rows over the global index of required DOFs.
-    rows: Vec<Vec<(usize, f64)>>,
+    /// Sparse gap rows; each entry knows its component, so the per-line kernel does no lookups.
+    rows: Vec<Vec<Entry>>,
     laws: Vec<JointDirection>,
+    /// Outputs as global indices and as (component, local index).
     outputs: Vec<usize>,
+    outputs_local: Vec<(usize, usize)>,
     output_labels: DofSet,
     pair_names: String,
 }
@@ -145,7 +156,16 @@ impl CouplingPlan {
         }
         let rows = local_rows
             .iter()
-            .map(|(r, _)| r.iter().map(|&(c, i, v)| (offsets[c] + i, v)).collect())
+            .map(|(r, _)| {
+                r.iter()
+                    .map(|&(c, i, v)| Entry {
+                        component: c,
+                        local: i,
+                        global: offsets[c] + i,
+                        coef: v,
+                    })
+                    .collect()
+            })
             .collect();
         let laws = local_rows.iter().map(|(_, l)| *l).collect();
         let labels: Vec<Dof> = outputs.iter().map(|o| o.dof).collect();
@@ -161,6 +181,7 @@ impl CouplingPlan {
             rows,
             laws,
             outputs,
+            outputs_local: out_local,
             output_labels,
             pair_names: pairs.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "),
         })
@@ -187,27 +208,15 @@ impl CouplingPlan {
         &self.pair_names
     }
 
-    fn component_of(&self, g: usize) -> usize {
-        self.offsets.partition_point(|&o| o <= g) - 1
-    }
-
-    /// Y entry between global indices, zero across components.
-    fn y_entry(&self, blocks: &[MatRef<'_, c64>], g: usize, h: usize) -> c64 {
-        let (c, d) = (self.component_of(g), self.component_of(h));
-        if c != d {
-            return c64::new(0.0, 0.0);
-        }
-        blocks[c][(g - self.offsets[c], h - self.offsets[c])]
-    }
-
     /// Buffers for [`CouplingPlan::solve_line`], allocated once per sweep.
     pub fn workspace(&self) -> CouplingWorkspace {
         let (nr, ng, no) = (self.rows.len(), *self.offsets.last().unwrap_or(&0), self.outputs.len());
+        let zero = c64::new(0.0, 0.0);
         CouplingWorkspace {
-            by: Mat::zeros(nr, ng),
-            ybt: Mat::zeros(no, nr),
-            a: Mat::zeros(nr, no),
-            lu: DenseLu::new(nr, no),
+            by: vec![zero; nr * ng],
+            ybt: vec![zero; no * nr],
+            a: vec![zero; nr * no],
+            lu: DenseLu::new(nr),
         }
     }
 
@@ -224,17 +233,17 @@ impl CouplingPlan {
     ) -> f64 {
         let nr = self.rows.len();
         let no = self.outputs.len();
+        let ng = *self.offsets.last().unwrap_or(&0);
+        let zero = c64::new(0.0, 0.0);
         debug_assert_eq!(blocks.len(), self.required.len());
         // B Y over all required DOFs (only same-component entries are non-zero).
         for (r, row) in self.rows.iter().enumerate() {
-            let mut by = ws.by.as_mut().row_mut(r);
-            by.fill(c64::new(0.0, 0.0));
-            for &(g, coef) in row {
-                let c = self.component_of(g);
-                let (off, blk) = (self.offsets[c], blocks[c]);
-                let gl = g - off;
-                for h in 0..blk.ncols() {
-                    by[off + h] += blk[(gl, h)] * coef;
+            let by = &mut ws.by[r * ng..(r + 1) * ng];
+            by.fill(zero);
+            for e in row {
+                let (off, blk) = (self.offsets[e.component], blocks[e.component]);
+                for (h, v) in blk.row(e.local).iter().enumerate() {
+                    by[off + h] += v * e.coef;
                 }
             }
         }
@@ -242,12 +251,9 @@ impl CouplingPlan {
         {
             let mut z = ws.lu.matrix_mut();
             for r in 0..nr {
+                let by = &ws.by[r * ng..(r + 1) * ng];
                 for (s, row) in self.rows.iter().enumerate() {
-                    let mut acc = c64::new(0.0, 0.0);
-                    for &(g, coef) in row {
-                        acc += ws.by[(r, g)] * coef;
-                    }
-                    z[(r, s)] = acc;
+                    z[(r, s)] = row.iter().map(|e| by[e.global] * e.coef).sum();
                 }
                 z[(r, r)] += self.laws[r].compliance(omega).unwrap_or_default();
             }
@@ -256,27 +262,29 @@ impl CouplingPlan {
         // A = −Z⁻¹ (B Y)_{:,O}.
         for r in 0..nr {
             for (k, &o) in self.outputs.iter().enumerate() {
-                ws.a[(r, k)] = -ws.by[(r, o)];
+                ws.a[r * no + k] = -ws.by[r * ng + o];
             }
         }
         if nr > 0 {
-            ws.lu.solve_in_place(ws.a.as_mut());
+            ws.lu
+                .solve_in_place(MatMut::from_row_major_slice_mut(&mut ws.a, nr, no));
         }
-        // (Y Bᵀ)_{O,:}.
-        for (k, &o) in self.outputs.iter().enumerate() {
+        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
+        for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
+            let y = blocks[oc].row(ol);
             for (s, row) in self.rows.iter().enumerate() {
-                let mut acc = c64::new(0.0, 0.0);
-                for &(g, coef) in row {
-                    acc += self.y_entry(blocks, o, g) * coef;
-                }
-                ws.ybt[(k, s)] = acc;
+                ws.ybt[k * nr + s] = row
+                    .iter()
+                    .filter(|e| e.component == oc)
+                    .map(|e| y[e.local] * e.coef)
+                    .sum();
             }
         }
-        for i in 0..no {
-            for j in 0..no {
-                let mut acc = self.y_entry(blocks, self.outputs[i], self.outputs[j]);
+        for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
+            for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
+                let mut acc = if ci == cj { blocks[ci][(li, lj)] } else { zero };
                 for s in 0..nr {
-                    acc += ws.ybt[(i, s)] * ws.a[(s, j)];
+                    acc += ws.ybt[i * nr + s] * ws.a[s * no + j];
                 }
                 out[(i, j)] = acc;
             }
@@ -332,11 +340,7 @@ impl CouplingPlan {
             }
             rcond.push(rc);
             if let Some(store) = a_store.as_mut() {
-                for r in 0..self.rows.len() {
-                    for k in 0..no {
-                        store.push(ws.a[(r, k)]);
-                    }
-                }
+                store.extend_from_slice(&ws.a);
             }
         }
         Ok(CoupledFrf {
@@ -371,16 +375,20 @@ impl Default for CouplingOptions {
 /// Per-line work buffers of a [`CouplingPlan`].
 #[derive(Debug)]
 pub struct CouplingWorkspace {
-    by: Mat<c64>,
-    ybt: Mat<c64>,
-    a: Mat<c64>,
+    /// B Y, row-major `constraints × required DOFs`.
+    by: Vec<c64>,
+    /// (Y Bᵀ)_{O,:}, row-major `outputs × constraints`.
+    ybt: Vec<c64>,
+    /// A, row-major `constraints × outputs`.
+    a: Vec<c64>,
+    noutputs: usize,
     lu: DenseLu,
 }
 
 impl CouplingWorkspace {
     /// The A matrix of the last solved line, `constraints × outputs`.
     pub fn a(&self) -> MatRef<'_, c64> {
-        self.a.as_ref()
+        MatRef::from_row_major_slice(&self.a, self.lu.size(), self.noutputs)
     }
 }
 
