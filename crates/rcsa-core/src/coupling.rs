@@ -216,6 +216,7 @@ impl CouplingPlan {
             by: vec![zero; nr * ng],
             ybt: vec![zero; no * nr],
             a: vec![zero; nr * no],
+            noutputs: no,
             lu: DenseLu::new(nr),
         }
     }
