@@ -1,6 +1,6 @@
 //! Property tests of FBS against direct assembly of random toy models (issue 2, §4).
 //!
-//! `PROPTEST_CASES` sets the case count per property (default 24 keeps the suite to well under
+//! `PROPTEST_CASES` sets the case count per property (default 96 keeps the suite to well under
 //! a minute on 2 cores in release mode). Tolerances are relative to the largest entry of the
 //! reference matrix at each frequency line.
 
@@ -10,13 +10,13 @@ use common::*;
 use proptest::prelude::*;
 use rcsa::core::*;
 
-/// 24 cases per property by default; `PROPTEST_CASES` raises it. The RNG seed is fixed so CI
+/// 96 cases per property by default; `PROPTEST_CASES` raises it. The RNG seed is fixed so CI
 /// is reproducible; `PROPTEST_RNG_SEED` explores other cases.
 fn config() -> ProptestConfig {
     let cases = std::env::var("PROPTEST_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(24);
+        .unwrap_or(96);
     let seed = std::env::var("PROPTEST_RNG_SEED")
         .ok()
         .and_then(|v| v.parse().ok())
