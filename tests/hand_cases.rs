@@ -22,6 +22,7 @@ fn chain(base: u64, grounded: bool, damping: Damping) -> FeModel {
         b: Some(base + 1),
         frame: EYE,
         stiffness: vec![1e6, 2e6, 3e6],
+        damping: vec![],
     })
     .unwrap();
     if grounded {
@@ -30,6 +31,7 @@ fn chain(base: u64, grounded: bool, damping: Damping) -> FeModel {
             b: None,
             frame: EYE,
             stiffness: vec![4e6; 3],
+            damping: vec![],
         })
         .unwrap();
     }

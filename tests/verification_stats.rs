@@ -14,8 +14,14 @@ use proptest::test_runner::{Config, RngSeed, TestRunner};
 #[test]
 #[ignore]
 fn worst_errors_over_random_systems() {
-    let cases: usize = std::env::var("RCSA_STATS_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
-    let mut runner = TestRunner::new(Config { rng_seed: RngSeed::Fixed(2026), ..Config::default() });
+    let cases: usize = std::env::var("RCSA_STATS_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2000);
+    let mut runner = TestRunner::new(Config {
+        rng_seed: RngSeed::Fixed(2026),
+        ..Config::default()
+    });
     let fractions = proptest::collection::vec(0.0f64..1.0, 3..7);
     let (mut full, mut asym, mut passive) = (0.0f64, 0.0f64, f64::NEG_INFINITY);
     let (mut worst_rcond, mut dofs) = (1.0f64, 0usize);
@@ -30,7 +36,10 @@ fn worst_errors_over_random_systems() {
         dofs = dofs.max(sys.modal.iter().map(|m| m.nmodes()).sum());
         for f in 0..grid.len() {
             let y = c.receptance.at(f);
-            let scale = (0..y.nrows()).flat_map(|i| (0..y.ncols()).map(move |j| (i, j))).map(|(i, j)| y[(i, j)].norm()).fold(0.0, f64::max);
+            let scale = (0..y.nrows())
+                .flat_map(|i| (0..y.ncols()).map(move |j| (i, j)))
+                .map(|(i, j)| y[(i, j)].norm())
+                .fold(0.0, f64::max);
             for i in 0..y.nrows() {
                 passive = passive.max(y[(i, i)].im / y[(i, i)].norm());
                 for j in 0..i {

@@ -83,6 +83,7 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
                             b: Some(base + i as u64),
                             frame: EYE,
                             stiffness: k.to_vec(),
+                            damping: vec![],
                         })
                         .unwrap();
                     }
@@ -93,6 +94,7 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
                         b: None,
                         frame: EYE,
                         stiffness: vec![3e6; 3],
+                        damping: vec![],
                     })
                     .unwrap();
                 }

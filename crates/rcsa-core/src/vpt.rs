@@ -333,6 +333,40 @@ mod tests {
     }
 
     #[test]
+    fn two_sided_frf_projection_equals_projected_modes() {
+        use crate::dof::DofSet;
+        use crate::grid::FrequencyGrid;
+        use crate::modal::ModalModel;
+        let patch = square_patch();
+        let vp = VirtualPoint::new("p", 100, [0.5, 0.5, 0.0], PointKind::Rigid, &patch, None).unwrap();
+        let nodal = DofSet::new(vp.nodal_dofs(), "nodal").unwrap();
+        let shapes = Mat::from_fn(12, 5, |i, r| ((i * 7 + r * 3) as f64 * 0.37).sin());
+        let model = ModalModel::from_hz(
+            "m",
+            nodal.clone(),
+            shapes,
+            &[0.0, 50.0, 120.0, 300.0, 700.0],
+            vec![0.0, 0.02, 0.02, 0.03, 0.01],
+            vec![1.0; 5],
+        )
+        .unwrap();
+        let grid = FrequencyGrid::from_hz(vec![10.0, 80.0, 400.0]).unwrap();
+        let frf = model.receptance(&grid, nodal.as_slice()).unwrap();
+        let proj = Projection::new(&nodal, &[&vp], &[]).unwrap();
+        let two_sided = proj.apply_frf(&frf).unwrap();
+        let exact = model.project(&[&vp], &[]).unwrap();
+        let direct = exact.receptance(&grid, exact.dofs().as_slice()).unwrap();
+        for f in 0..grid.len() {
+            for i in 0..6 {
+                for j in 0..6 {
+                    let (a, b) = (two_sided.get(f, i, j), direct.get(f, i, j));
+                    assert!((a - b).norm() <= 1e-12 * direct.at(f).norm_max(), "{f} {i} {j}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn collinear_patch_names_the_rotation() {
         let line = vec![(1, [0.0, 0.0, 0.0]), (2, [1.0, 0.0, 0.0]), (3, [2.0, 0.0, 0.0])];
         let e = VirtualPoint::new("rail-3", 1, [1.0, 0.0, 0.0], PointKind::Rigid, &line, None).unwrap_err();

@@ -104,6 +104,7 @@ impl CoupledFeSystem {
             }
             sys.k.extend(shift(&asm.k, off));
             sys.m.extend(shift(&asm.m, off));
+            sys.c.extend(shift(&asm.c, off));
             match fe.damping() {
                 Damping::None => {}
                 Damping::Rayleigh { alpha, beta } => {

@@ -55,6 +55,14 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
             reason: "model has no free DOFs".into(),
         });
     }
+    if !asm.c.is_empty() {
+        return Err(FeError::InvalidDamping {
+            model: fe.name().into(),
+            reason: "discrete dashpots make the damping non-proportional, which no real modal model \
+                     represents; model them as joints, or use the model in the direct reference only"
+                .into(),
+        });
+    }
     let m = asm.m_dense();
     let k = asm.k_dense();
     if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {

@@ -31,8 +31,8 @@ pub enum Element {
         /// Material.
         material: Material,
     },
-    /// Spring between two nodes, or from a node to ground (`b = None`), with stiffness per axis
-    /// of `frame` (rows): 3 translational values, or 6 with rotations.
+    /// Spring (and optional dashpot) between two nodes, or from a node to ground (`b = None`),
+    /// per axis of `frame` (rows): 3 translational values, or 6 with rotations.
     Spring {
         /// First node.
         a: u64,
@@ -42,6 +42,10 @@ pub enum Element {
         frame: [[f64; 3]; 3],
         /// Stiffness per axis (N/m, then N·m/rad).
         stiffness: Vec<f64>,
+        /// Viscous damping per axis (N·s/m, then N·m·s/rad); empty for none. Discrete dashpots
+        /// make damping non-proportional: such a model has no real modal model, so
+        /// `modal_analysis` rejects it, while the direct reference uses it as it is.
+        damping: Vec<f64>,
     },
     /// Lumped mass with optional rotary inertia about x, y, z.
     Mass {
@@ -106,6 +110,8 @@ pub struct Assembled {
     pub k: Vec<(usize, usize, f64)>,
     /// Mass triplets on the free DOFs.
     pub m: Vec<(usize, usize, f64)>,
+    /// Discrete dashpot triplets on the free DOFs (empty for proportional damping only).
+    pub c: Vec<(usize, usize, f64)>,
 }
 
 impl Assembled {
@@ -133,6 +139,43 @@ impl Assembled {
     pub fn m_dense(&self) -> faer::Mat<f64> {
         to_dense(self.nfree(), &self.m)
     }
+}
+
+/// Adds an element matrix on `dofs` to triplets over the free DOFs (fixed DOFs drop out).
+fn scatter_into(free: &DofSet, out: &mut Vec<(usize, usize, f64)>, dofs: &[Dof], mat: &faer::Mat<f64>) {
+    let idx: Vec<Option<usize>> = dofs.iter().map(|d| free.position(d)).collect();
+    for (a, ia) in idx.iter().enumerate() {
+        let Some(ia) = *ia else { continue };
+        for (b, ib) in idx.iter().enumerate() {
+            if let Some(ib) = *ib {
+                if mat[(a, b)] != 0.0 {
+                    out.push((ia, ib, mat[(a, b)]));
+                }
+            }
+        }
+    }
+}
+
+/// Matrix of a spring or dashpot with per-axis `values` in `frame`: S = Qᵀ diag(v) Q per 3 × 3
+/// block (translations, then rotations), and [[S, −S], [−S, S]] between two nodes.
+fn spring_matrix(frame: &[[f64; 3]; 3], values: &[f64], two_nodes: bool) -> faer::Mat<f64> {
+    let nd = values.len();
+    let s = faer::Mat::<f64>::from_fn(nd, nd, |i, j| {
+        if i / 3 != j / 3 {
+            return 0.0;
+        }
+        let blk = i / 3;
+        (0..3)
+            .map(|ax| frame[ax][i % 3] * values[3 * blk + ax] * frame[ax][j % 3])
+            .sum()
+    });
+    if !two_nodes {
+        return s;
+    }
+    faer::Mat::<f64>::from_fn(2 * nd, 2 * nd, |i, j| {
+        let sign = if (i < nd) == (j < nd) { 1.0 } else { -1.0 };
+        sign * s[(i % nd, j % nd)]
+    })
 }
 
 pub(crate) fn to_sparse(n: usize, t: &[(usize, usize, f64)]) -> Result<SparseColMat<usize, f64>> {
@@ -259,7 +302,23 @@ impl FeModel {
                 }
                 nodes.to_vec()
             }
-            Element::Spring { a, b, stiffness, frame } => {
+            Element::Spring {
+                a,
+                b,
+                stiffness,
+                frame,
+                damping,
+            } => {
+                if !damping.is_empty() && damping.len() != stiffness.len() {
+                    return Err(bad(format!(
+                        "{} dashpot values for {} spring axes",
+                        damping.len(),
+                        stiffness.len()
+                    )));
+                }
+                if damping.iter().any(|c| !(c.is_finite() && *c >= 0.0)) {
+                    return Err(bad("dashpot damping must be finite and non-negative".into()));
+                }
                 if stiffness.len() != 3 && stiffness.len() != 6 {
                     return Err(bad(format!(
                         "a spring has 3 or 6 stiffness values, not {}",
@@ -411,23 +470,11 @@ impl FeModel {
         let all = self.all_dofs();
         let free_labels: Vec<Dof> = all.iter().copied().filter(|d| !self.fixed.contains(d)).collect();
         let free = DofSet::new(free_labels, "free DOFs")?;
-        let mut k = Vec::new();
-        let mut m = Vec::new();
+        let (mut k, mut m, mut c) = (Vec::new(), Vec::new(), Vec::new());
         let mut scatter = |dofs: &[Dof], ke: &faer::Mat<f64>, me: Option<&faer::Mat<f64>>| {
-            let idx: Vec<Option<usize>> = dofs.iter().map(|d| free.position(d)).collect();
-            for (a, ia) in idx.iter().enumerate() {
-                let Some(ia) = *ia else { continue };
-                for (b, ib) in idx.iter().enumerate() {
-                    let Some(ib) = *ib else { continue };
-                    if ke[(a, b)] != 0.0 {
-                        k.push((ia, ib, ke[(a, b)]));
-                    }
-                    if let Some(me) = me {
-                        if me[(a, b)] != 0.0 {
-                            m.push((ia, ib, me[(a, b)]));
-                        }
-                    }
-                }
+            scatter_into(&free, &mut k, dofs, ke);
+            if let Some(me) = me {
+                scatter_into(&free, &mut m, dofs, me);
             }
         };
         let node_dofs =
@@ -450,28 +497,21 @@ impl FeModel {
                     let (ke, me) = element::hex8(material, &x).expect("validated");
                     scatter(&node_dofs(nodes, &Direction::TRANSLATIONS), &ke, Some(&me));
                 }
-                Element::Spring { a, b, frame, stiffness } => {
+                Element::Spring {
+                    a,
+                    b,
+                    frame,
+                    stiffness,
+                    damping,
+                } => {
                     let nd = stiffness.len();
-                    let dirs = &Direction::ALL[..nd];
-                    // S = Qᵀ diag(k) Q per 3×3 block (translations, then rotations).
-                    let s = faer::Mat::<f64>::from_fn(nd, nd, |i, j| {
-                        if i / 3 != j / 3 {
-                            return 0.0;
-                        }
-                        let blk = i / 3;
-                        (0..3)
-                            .map(|ax| frame[ax][i % 3] * stiffness[3 * blk + ax] * frame[ax][j % 3])
-                            .sum()
-                    });
-                    match b {
-                        None => scatter(&node_dofs(&[*a], dirs), &s, None),
-                        Some(b) => {
-                            let ke = faer::Mat::<f64>::from_fn(2 * nd, 2 * nd, |i, j| {
-                                let sign = if (i < nd) == (j < nd) { 1.0 } else { -1.0 };
-                                sign * s[(i % nd, j % nd)]
-                            });
-                            scatter(&node_dofs(&[*a, *b], dirs), &ke, None);
-                        }
+                    let mut dofs = node_dofs(&[*a], &Direction::ALL[..nd]);
+                    if let Some(b) = b {
+                        dofs.extend(node_dofs(&[*b], &Direction::ALL[..nd]));
+                    }
+                    scatter(&dofs, &spring_matrix(frame, stiffness, b.is_some()), None);
+                    if !damping.is_empty() {
+                        scatter_into(&free, &mut c, &dofs, &spring_matrix(frame, damping, b.is_some()));
                     }
                 }
                 Element::Mass { node, mass, inertia } => {
@@ -513,6 +553,6 @@ impl FeModel {
                 }
             }
         }
-        Ok(Assembled { free, all, k, m })
+        Ok(Assembled { free, all, k, m, c })
     }
 }

@@ -73,6 +73,7 @@ fn spring_mass_chain_matches_analytic() {
         b: None,
         frame: EYE,
         stiffness: vec![k; 3],
+        damping: vec![],
     })
     .unwrap();
     fe.add_element(Element::Spring {
@@ -80,6 +81,7 @@ fn spring_mass_chain_matches_analytic() {
         b: Some(2),
         frame: EYE,
         stiffness: vec![k; 3],
+        damping: vec![],
     })
     .unwrap();
     let modal = modal_analysis(&fe, &ModalOptions::default()).unwrap();
@@ -120,6 +122,7 @@ fn massless_rotation_is_reported() {
         b: None,
         frame: EYE,
         stiffness: vec![1.0; 6],
+        damping: vec![],
     })
     .unwrap();
     fe.add_element(Element::Mass {
@@ -185,4 +188,44 @@ fn modal_analysis_is_accurate_beyond_128_dofs() {
         let (a, b) = (y.get(f, 0, 0), direct.get(f, 0, 0));
         assert!((a - b).norm() <= 1e-9 * b.norm(), "{} Hz: {a} vs {b}", grid.hz()[f]);
     }
+}
+
+#[test]
+fn dashpot_enters_the_direct_reference_and_is_refused_by_modal_analysis() {
+    let (m, k, c) = (3.0, 2e6, 150.0);
+    let mut fe = FeModel::new("sdof");
+    fe.add_node(1, [0.0; 3]).unwrap();
+    fe.add_element(Element::Mass {
+        node: 1,
+        mass: m,
+        inertia: [0.0; 3],
+    })
+    .unwrap();
+    fe.add_element(Element::Spring {
+        a: 1,
+        b: None,
+        frame: EYE,
+        stiffness: vec![k; 3],
+        damping: vec![c; 3],
+    })
+    .unwrap();
+    let e = modal_analysis(&fe, &ModalOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("non-proportional"), "{e}");
+    let grid = rcsa_core::FrequencyGrid::linear(10.0, 300.0, 9).unwrap();
+    let dof = Dof::new(1, Direction::Uy);
+    let sys = CoupledFeSystem::new("sdof", &[&fe], &[None], &[], &[]).unwrap();
+    let y = sys.frf(&grid, &[(0, dof)], &[(0, dof)]).unwrap();
+    for f in 0..grid.len() {
+        let w = grid.omega(f);
+        let exact = rcsa_core::c64::new(k - w * w * m, w * c).inv();
+        assert!((y.get(f, 0, 0) - exact).norm() <= 1e-12 * exact.norm());
+    }
+    let bad = Element::Spring {
+        a: 1,
+        b: None,
+        frame: EYE,
+        stiffness: vec![k; 3],
+        damping: vec![c; 2],
+    };
+    assert!(fe.add_element(bad).unwrap_err().to_string().contains("dashpot"));
 }
