@@ -250,13 +250,13 @@ impl CouplingPlan {
         }
         // Z = B Y Bᵀ + K⁻¹.
         {
-            let mut z = ws.lu.matrix_mut();
+            let z = ws.lu.matrix_slice_mut();
             for r in 0..nr {
                 let by = &ws.by[r * ng..(r + 1) * ng];
                 for (s, row) in self.rows.iter().enumerate() {
-                    z[(r, s)] = row.iter().map(|e| by[e.global] * e.coef).sum();
+                    z[r * nr + s] = row.iter().map(|e| by[e.global] * e.coef).sum();
                 }
-                z[(r, r)] += self.laws[r].compliance(omega).unwrap_or_default();
+                z[r * nr + r] += self.laws[r].compliance(omega).unwrap_or_default();
             }
         }
         let rcond = ws.lu.factor();
@@ -267,8 +267,7 @@ impl CouplingPlan {
             }
         }
         if nr > 0 {
-            ws.lu
-                .solve_in_place(MatMut::from_row_major_slice_mut(&mut ws.a, nr, no));
+            ws.lu.solve_row_major_in_place(&mut ws.a, no);
         }
         // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
         for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {

@@ -106,6 +106,26 @@ impl DenseLu {
         1.0 / (norm_a * inv_norm)
     }
 
+    /// The matrix to factor as a row-major slice (`n²` entries); fill it, then [`DenseLu::factor`].
+    pub fn matrix_slice_mut(&mut self) -> &mut [c64] {
+        &mut self.lu
+    }
+
+    /// Solves A X = B in place for the factored A, with B row-major `n × k` in a slice.
+    pub fn solve_row_major_in_place(&mut self, rhs: &mut [c64], k: usize) {
+        let n = self.n;
+        debug_assert_eq!(rhs.len(), n * k);
+        for c in 0..k {
+            for i in 0..n {
+                self.probe[i] = rhs[self.perm[i] * k + c];
+            }
+            Self::substitute(n, &self.lu, &self.inv_diag, &mut self.probe);
+            for i in 0..n {
+                rhs[i * k + c] = self.probe[i];
+            }
+        }
+    }
+
     /// Solves A X = B in place for the factored A (B is `n × k`, any layout).
     pub fn solve_in_place(&mut self, mut rhs: MatMut<'_, c64>) {
         for c in 0..rhs.ncols() {
