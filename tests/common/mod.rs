@@ -62,102 +62,124 @@ pub fn toy_part(kind: Kind, base: u64, force_ground: bool) -> impl Strategy<Valu
         (0.005f64..0.05).prop_map(|z| Damping::Modal { zeta: z }),
         (1e-8f64..1e-6).prop_map(|b| Damping::Rayleigh { alpha: 0.0, beta: b }),
     ];
-    (2usize..5, any::<bool>(), damping, 0.5f64..2.0).prop_map(move |(n, grounded, damping, scale)| {
-        let grounded = grounded || force_ground;
-        let mut fe = FeModel::new(&format!("part{base}"));
-        let mut sites = Vec::new();
-        let output = match kind {
-            Kind::Chain => {
-                for i in 0..n {
-                    fe.add_node(base + i as u64, [i as f64, 0.0, 0.0]).unwrap();
-                    fe.add_element(Element::Mass {
-                        node: base + i as u64,
-                        mass: scale * (1.0 + i as f64 * 0.3),
-                        inertia: [0.0; 3],
-                    })
-                    .unwrap();
-                    if i > 0 {
-                        let k = [1e6 * scale, 2e6, 1.5e6 / scale];
+    (2usize..5, any::<bool>(), damping, 0.5f64..2.0, any::<u64>()).prop_map(
+        move |(n, grounded, damping, scale, mask)| {
+            let grounded = grounded || force_ground;
+            let mut fe = FeModel::new(&format!("part{base}"));
+            let mut sites = Vec::new();
+            let output = match kind {
+                Kind::Chain => {
+                    for i in 0..n {
+                        fe.add_node(base + i as u64, [i as f64, 0.0, 0.0]).unwrap();
+                        fe.add_element(Element::Mass {
+                            node: base + i as u64,
+                            mass: scale * (1.0 + i as f64 * 0.3),
+                            inertia: [0.0; 3],
+                        })
+                        .unwrap();
+                        if i > 0 {
+                            let k = [1e6 * scale, 2e6, 1.5e6 / scale];
+                            fe.add_element(Element::Spring {
+                                a: base + i as u64 - 1,
+                                b: Some(base + i as u64),
+                                frame: EYE,
+                                stiffness: k.to_vec(),
+                                damping: vec![],
+                            })
+                            .unwrap();
+                        }
+                    }
+                    if grounded {
                         fe.add_element(Element::Spring {
-                            a: base + i as u64 - 1,
-                            b: Some(base + i as u64),
+                            a: base,
+                            b: None,
                             frame: EYE,
-                            stiffness: k.to_vec(),
+                            stiffness: vec![3e6; 3],
                             damping: vec![],
                         })
                         .unwrap();
                     }
+                    for i in [0, n - 1] {
+                        sites.push(Site {
+                            attachment: Attachment::Node(base + i as u64),
+                            point: base + i as u64,
+                            rotations: false,
+                        });
+                    }
+                    Dof::new(base + (n / 2) as u64, Direction::Ux)
                 }
-                if grounded {
-                    fe.add_element(Element::Spring {
-                        a: base,
-                        b: None,
-                        frame: EYE,
-                        stiffness: vec![3e6; 3],
-                        damping: vec![],
-                    })
-                    .unwrap();
+                Kind::Beam => {
+                    let line = BeamLine::new([0.0; 3], [0.3 * scale, 0.05, 0.0], n, base);
+                    // Soft material for the same reason as the boxes below: the stiffest parts set
+                    // λ_max, and ε·λ_max/ω² is the floor of the reference at low frequency.
+                    fe.add_beam_line(&line, soft_material(), Section::circle(0.03), [0.0, 0.0, 1.0])
+                        .unwrap();
+                    if grounded {
+                        fe.fix(&[base], &Direction::ALL).unwrap();
+                    }
+                    for i in [n / 2, n] {
+                        sites.push(Site {
+                            attachment: Attachment::Node(base + i as u64),
+                            point: base + i as u64,
+                            rotations: true,
+                        });
+                    }
+                    Dof::new(base + n as u64, Direction::Uy)
                 }
-                for i in [0, n - 1] {
-                    sites.push(Site {
-                        attachment: Attachment::Node(base + i as u64),
-                        point: base + i as u64,
-                        rotations: false,
-                    });
+                Kind::Box => {
+                    // A soft (polymer-like) box keeps its modes within two decades of the chains and
+                    // beams. A steel box would put λ_max ~ 1e13 next to ω² ~ 1e5, and the round-off
+                    // of its rigid-body null space (ε·λ_max/ω²) would then limit the agreement with
+                    // the reference, not the coupling being tested.
+                    let mesh = BoxMesh::new([0.0; 3], [0.1 * scale, 0.06, 0.04], [n.min(3), 1, 1], base);
+                    fe.add_box(&mesh, soft_material()).unwrap();
+                    if grounded {
+                        let ids: Vec<u64> = mesh.face(Face::XMin).iter().map(|n| n.0).collect();
+                        fe.fix(&ids, &Direction::TRANSLATIONS).unwrap();
+                    }
+                    for (k, face) in [Face::ZMax, Face::XMax].into_iter().enumerate() {
+                        // A random patch: the face nodes picked by `mask`, or the whole face when
+                        // the pick has fewer than three nodes.
+                        let all = mesh.face(face);
+                        let picked: Vec<(u64, [f64; 3])> = all
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| mask >> ((i + 16 * k) % 64) & 1 == 1)
+                            .map(|(_, n)| *n)
+                            .collect();
+                        let nodes = if picked.len() >= 3 { picked } else { all };
+                        let c = centroid(&nodes);
+                        let id = base + 50_000 + k as u64;
+                        let kind = if k == 0 {
+                            PointKind::Rigid
+                        } else {
+                            PointKind::Translational
+                        };
+                        let vp = VirtualPoint::new(&format!("vp{id}"), id, c, kind, &nodes, None)
+                            .or_else(|_| {
+                                VirtualPoint::new(
+                                    &format!("vp{id}"),
+                                    id,
+                                    centroid(&mesh.face(face)),
+                                    kind,
+                                    &mesh.face(face),
+                                    None,
+                                )
+                            })
+                            .unwrap();
+                        sites.push(Site {
+                            attachment: Attachment::Patch(vp),
+                            point: id,
+                            rotations: kind == PointKind::Rigid,
+                        });
+                    }
+                    Dof::new(mesh.nearest([0.1 * scale, 0.06, 0.0]).0, Direction::Uz)
                 }
-                Dof::new(base + (n / 2) as u64, Direction::Ux)
-            }
-            Kind::Beam => {
-                let line = BeamLine::new([0.0; 3], [0.3 * scale, 0.05, 0.0], n, base);
-                // Soft material for the same reason as the boxes below: the stiffest parts set
-                // λ_max, and ε·λ_max/ω² is the floor of the reference at low frequency.
-                fe.add_beam_line(&line, soft_material(), Section::circle(0.03), [0.0, 0.0, 1.0])
-                    .unwrap();
-                if grounded {
-                    fe.fix(&[base], &Direction::ALL).unwrap();
-                }
-                for i in [n / 2, n] {
-                    sites.push(Site {
-                        attachment: Attachment::Node(base + i as u64),
-                        point: base + i as u64,
-                        rotations: true,
-                    });
-                }
-                Dof::new(base + n as u64, Direction::Uy)
-            }
-            Kind::Box => {
-                // A soft (polymer-like) box keeps its modes within two decades of the chains and
-                // beams. A steel box would put λ_max ~ 1e13 next to ω² ~ 1e5, and the round-off
-                // of its rigid-body null space (ε·λ_max/ω²) would then limit the agreement with
-                // the reference, not the coupling being tested.
-                let mesh = BoxMesh::new([0.0; 3], [0.1 * scale, 0.06, 0.04], [n.min(3), 1, 1], base);
-                fe.add_box(&mesh, soft_material()).unwrap();
-                if grounded {
-                    let ids: Vec<u64> = mesh.face(Face::XMin).iter().map(|n| n.0).collect();
-                    fe.fix(&ids, &Direction::TRANSLATIONS).unwrap();
-                }
-                for (k, face) in [Face::ZMax, Face::XMax].into_iter().enumerate() {
-                    let nodes = mesh.face(face);
-                    let c = centroid(&nodes);
-                    let id = base + 50_000 + k as u64;
-                    let kind = if k == 0 {
-                        PointKind::Rigid
-                    } else {
-                        PointKind::Translational
-                    };
-                    let vp = VirtualPoint::new(&format!("vp{id}"), id, c, kind, &nodes, None).unwrap();
-                    sites.push(Site {
-                        attachment: Attachment::Patch(vp),
-                        point: id,
-                        rotations: kind == PointKind::Rigid,
-                    });
-                }
-                Dof::new(mesh.nearest([0.1 * scale, 0.06, 0.0]).0, Direction::Uz)
-            }
-        };
-        fe.set_damping(damping).unwrap();
-        ToyPart { fe, sites, output }
-    })
+            };
+            fe.set_damping(damping).unwrap();
+            ToyPart { fe, sites, output }
+        },
+    )
 }
 
 /// A polymer-like material (E = 5 GPa, ν = 0.35, ρ = 2000 kg/m³) for the toy beams and boxes.

@@ -1,8 +1,9 @@
 //! Modal analysis of an assembled FE model into an [`rcsa_core::ModalModel`], by a dense
 //! generalised symmetric eigensolver: M = LLᵀ (Cholesky), L⁻¹KL⁻ᵀ ψ = λψ, φ = L⁻ᵀψ.
 //!
-//! Dense cost is O(n³): about 1 s for 1 000 free DOFs and 25–40 s for 3 000 on one core of the
-//! 2-core CI machine; [`DENSE_DOF_LIMIT`] guards against accidental use on large meshes.
+//! Dense cost is O(n³): measured 2.6 s for 1 323 free DOFs and 54 s for 3 630 (hex8 boxes, all
+//! modes, one core of the 2-core CI machine); [`DENSE_DOF_LIMIT`] guards against accidental use
+//! on large meshes, which need a sparse eigensolver for their lowest modes.
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
