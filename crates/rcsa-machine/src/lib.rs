@@ -1,0 +1,28 @@
+//! rcsa-machine: machine descriptions in YAML, validated into a petgraph of substructures
+//! (nodes) and contact pairs (edges).
+//!
+//! [`load::parse_machine`] is the one place YAML is parsed ([`schema`] types, unknown fields
+//! rejected); [`validate::validate`] checks the semantics and reports every problem with its YAML
+//! path and line. The planner and sweep executor come next (issue 3).
+
+pub mod error;
+pub mod load;
+pub mod schema;
+pub mod validate;
+
+pub use error::{MachineError, Problem, Result};
+pub use load::parse_machine;
+pub use validate::{validate, Machine};
+
+/// Parses and validates a machine description.
+pub fn load_machine(text: &str, file: &str) -> Result<Machine> {
+    validate(parse_machine(text, file)?, text, file)
+}
+
+/// The JSON Schema of the machine YAML, generated from the schema types (pretty-printed).
+pub fn json_schema() -> String {
+    let schema = schemars::schema_for!(schema::MachineFile);
+    let mut s = serde_json::to_string_pretty(&schema).expect("a schema always serialises");
+    s.push('\n');
+    s
+}

@@ -1,0 +1,131 @@
+//! Reading a machine description: the one place serde_yaml is called, and a locator that maps
+//! YAML paths back to lines so validation errors can point at the text.
+
+use crate::error::{MachineError, Result};
+use crate::schema::MachineFile;
+
+/// Parses YAML text into the schema types. `file` names the source in errors.
+pub fn parse_machine(text: &str, file: &str) -> Result<MachineFile> {
+    serde_yaml::from_str(text).map_err(|e| {
+        let (line, column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
+        MachineError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            message: e.to_string(),
+        }
+    })
+}
+
+/// One step of a YAML path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Step<'a> {
+    /// A mapping key.
+    Key(&'a str),
+    /// A sequence index.
+    Index(usize),
+}
+
+/// Finds the 1-based line of a YAML path in block-style YAML (the style of the examples).
+/// Flow collections (`[a, b]`) resolve to the line of their key. Returns the deepest line found.
+pub fn locate(text: &str, path: &[Step<'_>]) -> Option<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    let raw_indent = |l: &str| l.len() - l.trim_start().len();
+    let content = |i: usize| {
+        let t = lines[i].trim_start();
+        !(t.is_empty() || t.starts_with('#'))
+    };
+    // Search window [start, end): the lines of the value located so far.
+    let (mut start, mut end) = (0usize, lines.len());
+    let mut found = None;
+    for step in path {
+        let window: Vec<usize> = (start..end).filter(|&i| content(i)).collect();
+        let hit = match step {
+            Step::Key(key) => {
+                let base = window.iter().map(|&i| item_indent(lines[i])).min();
+                window.iter().copied().find(|&i| {
+                    Some(item_indent(lines[i])) == base
+                        && lines[i]
+                            .trim_start()
+                            .trim_start_matches("- ")
+                            .starts_with(&format!("{key}:"))
+                })
+            }
+            Step::Index(n) => {
+                let base = window.iter().map(|&i| raw_indent(lines[i])).min();
+                window
+                    .iter()
+                    .copied()
+                    .filter(|&i| Some(raw_indent(lines[i])) == base && lines[i].trim_start().starts_with('-'))
+                    .nth(*n)
+            }
+        };
+        let Some(i) = hit else { break };
+        found = Some(i + 1);
+        // A key's value is the following deeper-indented lines; an item's is its own line (whose
+        // first key follows the dash) and the deeper lines after it.
+        let (level, first) = match step {
+            Step::Key(_) => (item_indent(lines[i]), i + 1),
+            Step::Index(_) => (raw_indent(lines[i]), i),
+        };
+        start = first;
+        end = (i + 1..lines.len())
+            .find(|&k| content(k) && raw_indent(lines[k]) <= level)
+            .unwrap_or(lines.len());
+    }
+    found
+}
+
+/// Indentation of a line's first key, counting a leading "- " as indentation.
+fn item_indent(l: &str) -> usize {
+    let lead = l.len() - l.trim_start().len();
+    let t = l.trim_start();
+    if let Some(rest) = t.strip_prefix("- ") {
+        lead + 2 + (rest.len() - rest.trim_start().len())
+    } else {
+        lead
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "name: m\ncontacts:\n  - name: a\n    joint:\n      directions: [free]\n  - name: b\n    joint:\n      frame: x\n      directions:\n        - rigid\n        - free\n";
+
+    #[test]
+    fn locates_keys_and_indices() {
+        use Step::*;
+        assert_eq!(locate(TEXT, &[Key("name")]), Some(1));
+        assert_eq!(locate(TEXT, &[Key("contacts"), Index(1)]), Some(6));
+        assert_eq!(locate(TEXT, &[Key("contacts"), Index(1), Key("name")]), Some(6));
+        assert_eq!(
+            locate(TEXT, &[Key("contacts"), Index(0), Key("joint"), Key("directions")]),
+            Some(5)
+        );
+        assert_eq!(
+            locate(
+                TEXT,
+                &[Key("contacts"), Index(1), Key("joint"), Key("directions"), Index(1)]
+            ),
+            Some(11)
+        );
+        // A path that runs out resolves to its deepest located ancestor.
+        assert_eq!(
+            locate(TEXT, &[Key("contacts"), Index(0), Key("joint"), Key("nothing")]),
+            Some(4)
+        );
+    }
+
+    #[test]
+    fn parse_errors_carry_line_and_column() {
+        let e = parse_machine(
+            "name: m\nfrequency: {start_hz: 1, stop_hz: 2, lines: 3, bogus: 1}\n",
+            "m.yaml",
+        )
+        .unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("m.yaml:2:"), "{msg}");
+        assert!(msg.contains("bogus"), "{msg}");
+    }
+}

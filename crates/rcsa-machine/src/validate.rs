@@ -1,0 +1,620 @@
+//! Semantic validation of a parsed description into a [`Machine`]: names, references (with a
+//! "did you mean"), exactly-one-of choices, physical ranges, the kinematic tree, connectivity of
+//! the contact graph to the base, positions inside the strokes and stage overrides. Every
+//! problem is collected with its YAML path and line.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+use petgraph::graph::{NodeIndex, UnGraph};
+use petgraph::visit::Bfs;
+
+use crate::error::{MachineError, Problem, Result};
+use crate::load::{locate, Step};
+use crate::schema::*;
+
+/// A validated machine: the schema data plus the contact graph (substructures as nodes,
+/// contacts as edges) and name indices.
+#[derive(Debug, Clone)]
+pub struct Machine {
+    /// The description as parsed.
+    pub file: MachineFile,
+    /// Substructure nodes and contact edges (edge weight: index into `file.contacts`).
+    pub graph: UnGraph<usize, usize>,
+    /// Graph node of each substructure, by index into `file.substructures`.
+    pub nodes: Vec<NodeIndex>,
+    /// Index of the root (fixed base) substructure.
+    pub root: usize,
+    /// Parent of each substructure in the kinematic tree (`None` for the root).
+    pub parent: Vec<Option<usize>>,
+    /// Axis moving each substructure relative to its parent.
+    pub axis_of: Vec<Option<usize>>,
+}
+
+/// Collects problems with their YAML location.
+struct Report<'a> {
+    text: &'a str,
+    file: &'a str,
+    problems: Vec<Problem>,
+}
+
+/// A YAML path under construction.
+#[derive(Clone)]
+struct Path(Vec<PathStep>);
+
+#[derive(Clone)]
+enum PathStep {
+    Key(&'static str),
+    Index(usize),
+}
+
+impl Path {
+    fn root(key: &'static str) -> Self {
+        Path(vec![PathStep::Key(key)])
+    }
+    fn key(&self, k: &'static str) -> Self {
+        let mut p = self.clone();
+        p.0.push(PathStep::Key(k));
+        p
+    }
+    fn index(&self, i: usize) -> Self {
+        let mut p = self.clone();
+        p.0.push(PathStep::Index(i));
+        p
+    }
+    fn display(&self) -> String {
+        let mut s = String::new();
+        for step in &self.0 {
+            match step {
+                PathStep::Key(k) if s.is_empty() => s.push_str(k),
+                PathStep::Key(k) => {
+                    s.push('.');
+                    s.push_str(k);
+                }
+                PathStep::Index(i) => s.push_str(&format!("[{i}]")),
+            }
+        }
+        s
+    }
+    fn steps(&self) -> Vec<Step<'static>> {
+        self.0
+            .iter()
+            .map(|s| match s {
+                PathStep::Key(k) => Step::Key(k),
+                PathStep::Index(i) => Step::Index(*i),
+            })
+            .collect()
+    }
+}
+
+impl Report<'_> {
+    fn add(&mut self, path: &Path, message: impl Into<String>) {
+        self.problems.push(Problem {
+            file: self.file.to_string(),
+            path: path.display(),
+            line: locate(self.text, &path.steps()),
+            message: message.into(),
+        });
+    }
+}
+
+/// Levenshtein distance, for "did you mean" suggestions.
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, &cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// "unknown X `name`" with the closest known name when one is near.
+fn unknown(kind: &str, name: &str, known: &[&str]) -> String {
+    let best = known.iter().min_by_key(|k| distance(name, k));
+    match best {
+        Some(b) if distance(name, b) <= (name.len().max(b.len()) / 3).max(2) => {
+            format!("unknown {kind} `{name}`; did you mean `{b}`?")
+        }
+        _ if known.is_empty() => format!("unknown {kind} `{name}` (none are defined)"),
+        _ => format!("unknown {kind} `{name}`; known: {}", known.join(", ")),
+    }
+}
+
+fn index_names<'a>(
+    r: &mut Report<'_>,
+    path: &Path,
+    kind: &str,
+    names: impl Iterator<Item = &'a str>,
+) -> HashMap<&'a str, usize> {
+    let mut map = HashMap::new();
+    for (i, n) in names.enumerate() {
+        if n.trim().is_empty() {
+            r.add(&path.index(i).key("name"), format!("{kind} name is empty"));
+        } else if let Some(first) = map.insert(n, i) {
+            r.add(
+                &path.index(i).key("name"),
+                format!("duplicate {kind} name `{n}` (first at index {first})"),
+            );
+            map.insert(n, first);
+        }
+    }
+    map
+}
+
+fn check_ratio(r: &mut Report<'_>, path: &Path, what: &str, v: f64) {
+    if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+        r.add(path, format!("{what} {v} must lie in [0, 1)"));
+    }
+}
+
+fn check_region(r: &mut Report<'_>, path: &Path, region: &RegionSpec) {
+    for a in 0..3 {
+        if !(region.min[a].is_finite() && region.max[a].is_finite()) || region.min[a] > region.max[a] {
+            r.add(
+                path,
+                format!(
+                    "region min {:?} must not exceed max {:?} (axis {a})",
+                    region.min, region.max
+                ),
+            );
+            return;
+        }
+    }
+}
+
+fn check_law(r: &mut Report<'_>, path: &Path, law: &DirectionLaw) {
+    match law {
+        DirectionLaw::Keyword(k) if k == "free" || k == "rigid" => {}
+        DirectionLaw::Keyword(k) => r.add(
+            path,
+            format!("unknown joint direction `{k}`; use `free`, `rigid` or {{stiffness: …}}"),
+        ),
+        DirectionLaw::Flexible {
+            stiffness,
+            damping,
+            damping_ratio,
+            reference_mass,
+        } => {
+            if !(stiffness.is_finite() && *stiffness > 0.0) {
+                r.add(
+                    path,
+                    format!("stiffness {stiffness} must be positive (use `free` for none)"),
+                );
+            }
+            if damping.is_some() && damping_ratio.is_some() {
+                r.add(path, "give `damping` or `damping_ratio`, not both");
+            }
+            if let Some(c) = damping {
+                if !(c.is_finite() && *c >= 0.0) {
+                    r.add(path, format!("damping {c} must be non-negative"));
+                }
+            }
+            if let Some(z) = damping_ratio {
+                check_ratio(r, path, "joint damping ratio", *z);
+            }
+            if let Some(m) = reference_mass {
+                if !(m.is_finite() && *m > 0.0) {
+                    r.add(path, format!("reference mass {m} must be positive"));
+                }
+            }
+        }
+    }
+}
+
+/// Validates a parsed description. `text` and `file` locate problems in the source.
+pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machine> {
+    let mut r = Report {
+        text,
+        file: file_name,
+        problems: Vec::new(),
+    };
+    let f = &file;
+
+    let fp = Path::root("frequency");
+    let grid = match f.frequency.spacing {
+        Spacing::Linear => {
+            rcsa_core::FrequencyGrid::linear(f.frequency.start_hz, f.frequency.stop_hz, f.frequency.lines)
+        }
+        Spacing::Logarithmic => {
+            rcsa_core::FrequencyGrid::logarithmic(f.frequency.start_hz, f.frequency.stop_hz, f.frequency.lines)
+        }
+    };
+    if let Err(e) = grid {
+        r.add(&fp, e.to_string());
+    }
+    check_ratio(
+        &mut r,
+        &Path::root("modal_damping"),
+        "modal damping ratio",
+        f.modal_damping,
+    );
+
+    let sp = Path::root("substructures");
+    let subs = index_names(
+        &mut r,
+        &sp,
+        "substructure",
+        f.substructures.iter().map(|s| s.name.as_str()),
+    );
+    let sub_names: Vec<&str> = f.substructures.iter().map(|s| s.name.as_str()).collect();
+    for (i, s) in f.substructures.iter().enumerate() {
+        let p = sp.index(i);
+        if s.fe.is_none() {
+            r.add(&p, format!("substructure `{}` needs a source: `fe`", s.name));
+        }
+        if let Some(z) = s.modal_damping {
+            check_ratio(&mut r, &p.key("modal_damping"), "modal damping ratio", z);
+        }
+        if let Some(m) = &s.modes {
+            if m.count.is_some() == m.up_to_hz.is_some() {
+                r.add(&p.key("modes"), "give exactly one of `count` or `up_to_hz`");
+            }
+            if m.count == Some(0) {
+                r.add(&p.key("modes").key("count"), "mode count must be at least 1");
+            }
+        }
+        if let Some(fe) = &s.fe {
+            let fp = p.key("fe");
+            if fe.boxes.is_empty() && fe.beams.is_empty() {
+                r.add(&fp, "an FE model needs at least one box or beam");
+            }
+            for (b, bx) in fe.boxes.iter().enumerate() {
+                if bx.size.iter().any(|&v| !(v.is_finite() && v > 0.0)) || bx.divisions.contains(&0) {
+                    r.add(
+                        &fp.key("boxes").index(b),
+                        "box size must be positive and divisions at least 1",
+                    );
+                }
+            }
+            let beams: Vec<&str> = fe.beams.iter().map(|b| b.name.as_str()).collect();
+            for (b, bm) in fe.beams.iter().enumerate() {
+                if bm.elements == 0 || !(bm.diameter.is_finite() && bm.diameter > 0.0) {
+                    r.add(
+                        &fp.key("beams").index(b),
+                        "a beam needs at least one element and a positive diameter",
+                    );
+                }
+            }
+            for (l, link) in fe.links.iter().enumerate() {
+                let lp = fp.key("links").index(l);
+                if !beams.contains(&link.beam.as_str()) {
+                    r.add(&lp.key("beam"), unknown("beam", &link.beam, &beams));
+                }
+                check_region(&mut r, &lp.key("region"), &link.region);
+                if !(link.stiffness > 0.0 && link.rotational_stiffness > 0.0) {
+                    r.add(&lp, "link stiffnesses must be positive");
+                }
+            }
+            for (x, region) in fe.fixed.iter().enumerate() {
+                check_region(&mut r, &fp.key("fixed").index(x), region);
+            }
+        }
+    }
+
+    let ap = Path::root("axes");
+    let axes = index_names(&mut r, &ap, "axis", f.axes.iter().map(|a| a.name.as_str()));
+    let axis_names: Vec<&str> = f.axes.iter().map(|a| a.name.as_str()).collect();
+    for (i, a) in f.axes.iter().enumerate() {
+        let p = ap.index(i);
+        let (dir, range) = match (&a.linear, &a.rotary) {
+            (Some(l), None) => (l.direction, l.stroke),
+            (None, Some(ro)) => (ro.direction, ro.range_deg),
+            _ => {
+                r.add(
+                    &p,
+                    format!("axis `{}` needs exactly one of `linear` or `rotary`", a.name),
+                );
+                continue;
+            }
+        };
+        if !(dir.iter().all(|v| v.is_finite()) && dir.iter().map(|v| v * v).sum::<f64>() > 0.0) {
+            r.add(&p, "axis direction must be a non-zero vector");
+        }
+        if !(range[0].is_finite() && range[1].is_finite() && range[0] <= range[1]) {
+            r.add(&p, format!("axis range {range:?} must be finite with min ≤ max"));
+        }
+    }
+
+    // Kinematic tree: every substructure placed exactly once, one root, parents exist, no cycles.
+    let kp = Path::root("kinematics");
+    let n = f.substructures.len();
+    let mut parent: Vec<Option<usize>> = vec![None; n];
+    let mut axis_of: Vec<Option<usize>> = vec![None; n];
+    let mut placed = vec![false; n];
+    let mut roots = Vec::new();
+    for (i, pl) in f.kinematics.iter().enumerate() {
+        let p = kp.index(i);
+        let Some(&s) = subs.get(pl.substructure.as_str()) else {
+            r.add(
+                &p.key("substructure"),
+                unknown("substructure", &pl.substructure, &sub_names),
+            );
+            continue;
+        };
+        if std::mem::replace(&mut placed[s], true) {
+            r.add(
+                &p.key("substructure"),
+                format!("substructure `{}` is placed twice", pl.substructure),
+            );
+        }
+        match &pl.parent {
+            None => roots.push(s),
+            Some(par) => match subs.get(par.as_str()) {
+                Some(&q) if q == s => r.add(&p.key("parent"), "a substructure cannot be its own parent"),
+                Some(&q) => parent[s] = Some(q),
+                None => r.add(&p.key("parent"), unknown("substructure", par, &sub_names)),
+            },
+        }
+        if let Some(ax) = &pl.axis {
+            match axes.get(ax.as_str()) {
+                Some(&a) => axis_of[s] = Some(a),
+                None => r.add(&p.key("axis"), unknown("axis", ax, &axis_names)),
+            }
+        }
+    }
+    for (s, &done) in placed.iter().enumerate() {
+        if !done && subs.get(f.substructures[s].name.as_str()) == Some(&s) {
+            r.add(
+                &kp,
+                format!(
+                    "substructure `{}` is not placed in the kinematic tree",
+                    f.substructures[s].name
+                ),
+            );
+        }
+    }
+    if roots.len() != 1 && !f.kinematics.is_empty() {
+        let names: Vec<&str> = roots.iter().map(|&s| sub_names[s]).collect();
+        r.add(
+            &kp,
+            format!(
+                "the kinematic tree needs exactly one root (no parent), found {}: {}",
+                roots.len(),
+                names.join(", ")
+            ),
+        );
+    }
+    for s in 0..n {
+        let mut seen = HashSet::new();
+        let mut cur = s;
+        while let Some(p) = parent[cur] {
+            if !seen.insert(cur) {
+                r.add(
+                    &kp,
+                    format!("the kinematic tree has a cycle through `{}`", sub_names[s]),
+                );
+                break;
+            }
+            cur = p;
+        }
+    }
+
+    // Points.
+    let pp = Path::root("points");
+    let points = index_names(&mut r, &pp, "point", f.points.iter().map(|p| p.name.as_str()));
+    let point_names: Vec<&str> = f.points.iter().map(|p| p.name.as_str()).collect();
+    for (i, pt) in f.points.iter().enumerate() {
+        let p = pp.index(i);
+        if !subs.contains_key(pt.substructure.as_str()) {
+            r.add(
+                &p.key("substructure"),
+                unknown("substructure", &pt.substructure, &sub_names),
+            );
+        }
+        let kinds = [pt.node.is_some(), pt.near.is_some(), pt.patch.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count();
+        if kinds != 1 {
+            r.add(
+                &p,
+                format!("point `{}` needs exactly one of `node`, `near` or `patch`", pt.name),
+            );
+        }
+        if let Some(near) = &pt.near {
+            if !(near.tolerance.is_finite() && near.tolerance >= 0.0) {
+                r.add(&p.key("near").key("tolerance"), "tolerance must be non-negative");
+            }
+        }
+        if let Some(patch) = &pt.patch {
+            check_region(&mut r, &p.key("patch").key("region"), &patch.region);
+            if patch.dofs != 3 && patch.dofs != 6 {
+                r.add(
+                    &p.key("patch").key("dofs"),
+                    format!("a virtual point has 3 or 6 DOFs, not {}", patch.dofs),
+                );
+            }
+        }
+    }
+
+    // Contacts: the graph's edges.
+    let cp = Path::root("contacts");
+    let contacts = index_names(&mut r, &cp, "contact", f.contacts.iter().map(|c| c.name.as_str()));
+    let contact_names: Vec<&str> = f.contacts.iter().map(|c| c.name.as_str()).collect();
+    let mut graph = UnGraph::<usize, usize>::new_undirected();
+    let nodes: Vec<NodeIndex> = (0..n).map(|s| graph.add_node(s)).collect();
+    for (i, c) in f.contacts.iter().enumerate() {
+        let p = cp.index(i);
+        let mut ends = Vec::new();
+        for (key, side) in [("carriage", &c.carriage), ("track", &c.track)] {
+            match subs.get(side.substructure.as_str()) {
+                Some(&s) => ends.push(s),
+                None => r.add(
+                    &p.key(key).key("substructure"),
+                    unknown("substructure", &side.substructure, &sub_names),
+                ),
+            }
+            check_region(&mut r, &p.key(key).key("region"), &side.region);
+        }
+        check_region(&mut r, &p.key("window"), &c.window);
+        if c.dofs != 3 && c.dofs != 6 {
+            r.add(
+                &p.key("dofs"),
+                format!("contact points have 3 or 6 DOFs, not {}", c.dofs),
+            );
+        }
+        let nd = c.joint.directions.len();
+        if nd != usize::from(c.dofs) {
+            r.add(
+                &p.key("joint").key("directions"),
+                format!("{nd} joint directions for {}-DOF contact points", c.dofs),
+            );
+        }
+        for (d, law) in c.joint.directions.iter().enumerate() {
+            check_law(&mut r, &p.key("joint").key("directions").index(d), law);
+        }
+        if let Some(frame) = c.joint.frame {
+            let dirs = vec![rcsa_core::JointDirection::Rigid; 3];
+            if let Err(e) = rcsa_core::Joint::new(&c.name, frame, dirs) {
+                r.add(&p.key("joint").key("frame"), e.to_string());
+            }
+        }
+        if let [a, b] = ends[..] {
+            graph.add_edge(nodes[a], nodes[b], i);
+        }
+    }
+
+    // Connectivity: every substructure reaches the root through contacts.
+    let root = roots.first().copied().unwrap_or(0);
+    if n > 0 && r.problems.is_empty() {
+        let mut reached = vec![false; n];
+        let mut bfs = Bfs::new(&graph, nodes[root]);
+        while let Some(nx) = bfs.next(&graph) {
+            reached[graph[nx]] = true;
+        }
+        for s in (0..n).filter(|&s| !reached[s]) {
+            r.add(
+                &sp.index(s),
+                format!(
+                    "substructure `{}` is not connected to the base `{}` by any contact",
+                    sub_names[s], sub_names[root]
+                ),
+            );
+        }
+    }
+
+    // Outputs.
+    let op = Path::root("outputs");
+    index_names(&mut r, &op, "output", f.outputs.iter().map(|o| o.name.as_str()));
+    for (i, o) in f.outputs.iter().enumerate() {
+        let p = op.index(i);
+        for (key, name) in [
+            ("point", Some(&o.point)),
+            ("excitation", o.excitation.as_ref()),
+            ("relative_to", o.relative_to.as_ref()),
+        ] {
+            if let Some(name) = name {
+                if !points.contains_key(name.as_str()) {
+                    r.add(&p.key(key), unknown("point", name, &point_names));
+                }
+            }
+        }
+        if o.directions.is_empty() {
+            r.add(&p.key("directions"), "an output needs at least one direction");
+        }
+        for (d, dir) in o.directions.iter().enumerate() {
+            if rcsa_core::Direction::parse(dir).is_none() {
+                r.add(
+                    &p.key("directions").index(d),
+                    format!("unknown direction `{dir}`; use x, y, z, rx, ry or rz"),
+                );
+            }
+        }
+    }
+
+    // Positions.
+    let pos = Path::root("positions");
+    let kinds = [
+        f.positions.grid.is_some(),
+        f.positions.list.is_some(),
+        f.positions.csv.is_some(),
+    ]
+    .iter()
+    .filter(|&&b| b)
+    .count();
+    if kinds != 1 {
+        r.add(&pos, "give exactly one of `grid`, `list` or `csv`");
+    }
+    let range_of = |a: usize| {
+        let ax = &f.axes[a];
+        ax.linear
+            .as_ref()
+            .map(|l| l.stroke)
+            .or(ax.rotary.as_ref().map(|ro| ro.range_deg))
+    };
+    let check_value = |r: &mut Report<'_>, path: &Path, axis: &str, v: f64| match axes.get(axis) {
+        None => r.add(path, unknown("axis", axis, &axis_names)),
+        Some(&a) => {
+            if let Some([lo, hi]) = range_of(a) {
+                if !(v.is_finite() && v >= lo - 1e-12 && v <= hi + 1e-12) {
+                    r.add(
+                        path,
+                        format!("value {v} of axis `{axis}` lies outside its range [{lo}, {hi}]"),
+                    );
+                }
+            }
+        }
+    };
+    if let Some(grid) = &f.positions.grid {
+        for (axis, range) in grid {
+            if range.count == 0 {
+                r.add(&pos.key("grid"), format!("axis `{axis}`: count must be at least 1"));
+            }
+            check_value(&mut r, &pos.key("grid"), axis, range.from);
+            check_value(&mut r, &pos.key("grid"), axis, range.to);
+        }
+    }
+    if let Some(list) = &f.positions.list {
+        for (i, pose) in list.iter().enumerate() {
+            for (axis, &v) in pose {
+                check_value(&mut r, &pos.key("list").index(i), axis, v);
+            }
+        }
+    }
+
+    // Stage override: every contact exactly once.
+    if let Some(stages) = &f.stages {
+        let stp = Path::root("stages");
+        let mut count: BTreeMap<&str, usize> = BTreeMap::new();
+        for (i, st) in stages.iter().enumerate() {
+            if st.contacts.is_empty() {
+                r.add(&stp.index(i), "a stage must couple at least one contact");
+            }
+            for (j, c) in st.contacts.iter().enumerate() {
+                if contacts.contains_key(c.as_str()) {
+                    *count.entry(c.as_str()).or_default() += 1;
+                } else {
+                    r.add(
+                        &stp.index(i).key("contacts").index(j),
+                        unknown("contact", c, &contact_names),
+                    );
+                }
+            }
+        }
+        for name in &contact_names {
+            match count.get(name).copied().unwrap_or(0) {
+                1 => {}
+                0 => r.add(&stp, format!("contact `{name}` is not coupled by any stage")),
+                k => r.add(
+                    &stp,
+                    format!("contact `{name}` is coupled by {k} stages; each contact exactly once"),
+                ),
+            }
+        }
+    }
+
+    if !r.problems.is_empty() {
+        return Err(MachineError::Invalid(r.problems));
+    }
+    Ok(Machine {
+        file,
+        graph,
+        nodes,
+        root,
+        parent,
+        axis_of,
+    })
+}

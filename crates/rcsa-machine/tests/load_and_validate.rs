@@ -1,0 +1,154 @@
+//! Machine descriptions: the bundled examples load, broken descriptions produce the message
+//! they must (with file, line and YAML path), and the committed JSON Schema is in sync.
+
+use std::path::Path;
+
+use rcsa_machine::*;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+}
+
+fn example_files() -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(root().join("examples/machines"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn bundled_examples_validate() {
+    let files = example_files();
+    assert!(!files.is_empty());
+    for path in files {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let m = load_machine(&text, &path.display().to_string()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(m.graph.node_count(), m.file.substructures.len());
+        assert_eq!(m.graph.edge_count(), m.file.contacts.len());
+    }
+}
+
+fn example() -> String {
+    std::fs::read_to_string(root().join("examples/machines/three_axis_column.yaml")).unwrap()
+}
+
+/// Applies a text substitution to the example and returns the validation error text.
+fn broken(from: &str, to: &str) -> String {
+    let text = example();
+    assert!(text.contains(from), "fixture text not found: {from}");
+    let text = text.replacen(from, to, 1);
+    match load_machine(&text, "broken.yaml") {
+        Ok(_) => panic!("`{from}` → `{to}` was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn broken_descriptions_name_the_culprit() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "{ substructure: column, parent: bed }",
+            "{ substructure: colum, parent: bed }",
+            &["kinematics[1].substructure", "did you mean `column`"],
+        ),
+        (
+            "track: { substructure: bed,",
+            "track: { substructure: bde,",
+            &["contacts[4].track.substructure", "did you mean `bed`"],
+        ),
+        (
+            "name: table\n",
+            "name: saddle\n",
+            &["duplicate substructure name `saddle`"],
+        ),
+        (
+            "{ stiffness: 187.0e6, damping_ratio: 0.1 }, free] }\n  - name: z_block_2",
+            "{ stiffness: -1, damping_ratio: 0.1 }, free] }\n  - name: z_block_2",
+            &["contacts[0].joint.directions[1]", "stiffness -1 must be positive"],
+        ),
+        (
+            "modal_damping: 0.02",
+            "modal_damping: 1.2",
+            &["broken.yaml:8: modal_damping", "must lie in [0, 1)"],
+        ),
+        (
+            "z: { from: 0.1, to: 0.6, count: 3 }",
+            "z: { from: 0.1, to: 0.9, count: 3 }",
+            &["value 0.9 of axis `z` lies outside its range [0.1, 0.6]"],
+        ),
+        (
+            "frequency: { start_hz: 5,",
+            "frequency: { start_hz: 5000,",
+            &["frequency", "stop 2000 Hz must exceed start 5000 Hz"],
+        ),
+        (
+            "    dofs: 6\n    joint:\n      directions:\n        - { stiffness: 2.0e9",
+            "    dofs: 3\n    joint:\n      directions:\n        - { stiffness: 2.0e9",
+            &["6 joint directions for 3-DOF contact points"],
+        ),
+        (
+            "{ name: tool_point, point: tool,",
+            "{ name: tool_point, point: tol,",
+            &["outputs[0].point", "did you mean `tool`"],
+        ),
+        (
+            "directions: [x, y, z] }\n  - { name: tool_workpiece",
+            "directions: [x, q, z] }\n  - { name: tool_workpiece",
+            &["unknown direction `q`"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let msg = broken(from, to);
+        for n in *needles {
+            assert!(msg.contains(n), "`{to}`: expected `{n}` in:\n{msg}");
+        }
+    }
+}
+
+#[test]
+fn unknown_fields_and_syntax_errors_carry_line_and_column() {
+    let msg = broken("modal_damping: 0.02", "modal_damping: 0.02\nmodal_dampnig: 0.03");
+    assert!(msg.starts_with("broken.yaml:9:"), "{msg}");
+    assert!(msg.contains("modal_dampnig"), "{msg}");
+    let msg = broken("lines: 1000 }", "lines: [1000 }");
+    assert!(msg.starts_with("broken.yaml:7:"), "{msg}");
+}
+
+#[test]
+fn disconnected_substructure_and_stage_override_are_reported() {
+    // Remove every contact of the table: it is then not connected to the base.
+    let text = example();
+    let cut = text.find("  - name: x_guides").unwrap();
+    let end = text.find("\noutputs:").unwrap();
+    let text2 = format!("{}{}", &text[..cut], &text[end + 1..]);
+    let e = load_machine(&text2, "m.yaml").unwrap_err().to_string();
+    assert!(e.contains("`table` is not connected to the base `bed`"), "{e}");
+    // A stage override must couple every contact exactly once.
+    let text3 = format!("{text}\nstages:\n  - contacts: [z_block_1, z_block_2, z_block_3, z_block_4]\n  - contacts: [column_bolts, y_guides, z_block_1]\n");
+    let e = load_machine(&text3, "m.yaml").unwrap_err().to_string();
+    assert!(e.contains("contact `x_guides` is not coupled by any stage"), "{e}");
+    assert!(e.contains("contact `z_block_1` is coupled by 2 stages"), "{e}");
+}
+
+#[test]
+fn committed_json_schema_is_in_sync() {
+    let path = root().join("schemas/machine.schema.json");
+    let generated = json_schema();
+    if std::env::var_os("RCSA_WRITE_SCHEMA").is_some() {
+        std::fs::write(&path, &generated).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "schemas/machine.schema.json is stale; regenerate with `RCSA_WRITE_SCHEMA=1 cargo test -p rcsa-machine --test load_and_validate`"
+    );
+    // Descriptions with units reach the schema.
+    assert!(generated.contains("Young's modulus (Pa)"));
+}
