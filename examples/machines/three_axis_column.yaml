@@ -64,7 +64,7 @@ kinematics:
 
 points:
   - { name: tool, substructure: spindle_head, near: { at: [0.0, 0.275, -0.18], tolerance: 0.001 } }
-  - { name: workpiece, substructure: table, near: { at: [0.0, 0.0, 0.18], tolerance: 0.06 } }
+  - { name: workpiece, substructure: table, near: { at: [0.05, 0.05, 0.18], tolerance: 0.001 } }
 
 contacts:
   # Four guide blocks on the spindle head's back face (y = 0.15) on two column rails (y = 0.4).

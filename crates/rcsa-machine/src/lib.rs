@@ -5,8 +5,10 @@
 //! rejected); [`validate::validate`] checks the semantics and reports every problem with its YAML
 //! path and line. The planner and sweep executor come next (issue 3).
 
+pub mod build;
 pub mod error;
 pub mod load;
+pub mod pose;
 pub mod schema;
 pub mod validate;
 

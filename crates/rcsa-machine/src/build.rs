@@ -1,0 +1,159 @@
+//! Building a substructure's FE model and modal model from its description.
+
+use rcsa_core::{Direction, ModalModel, PointKind, VirtualPoint};
+use rcsa_fe::{modal_analysis, BeamLine, BoxMesh, Damping, Element, FeModel, Material, ModalOptions, Section};
+
+use crate::error::{MachineError, Problem, Result};
+use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
+
+/// A substructure ready for coupling: its FE model (for references), node coordinates in its
+/// body frame, and its (truncated) modal model at all nodal DOFs.
+#[derive(Debug, Clone)]
+pub struct Substructure {
+    /// Name.
+    pub name: String,
+    /// The FE model.
+    pub fe: FeModel,
+    /// Solid (box) node ids and body-frame coordinates: the candidates for patches and tracks.
+    pub solid_nodes: Vec<(u64, [f64; 3])>,
+    /// All node ids and coordinates (solids and beams).
+    pub nodes: Vec<(u64, [f64; 3])>,
+    /// The full modal basis of the FE model (for residuals and references).
+    pub full_modal: ModalModel,
+    /// The retained modes.
+    pub modal: ModalModel,
+}
+
+fn material(spec: &MaterialSpec, what: &str) -> std::result::Result<Material, String> {
+    match spec {
+        MaterialSpec::Named(n) if n == "steel" => Ok(Material::steel()),
+        MaterialSpec::Named(n) if n == "cast_iron" => Ok(Material::cast_iron()),
+        MaterialSpec::Named(n) => Err(format!(
+            "{what}: unknown material `{n}`; use `steel`, `cast_iron` or explicit constants"
+        )),
+        MaterialSpec::Custom {
+            youngs_modulus,
+            poisson_ratio,
+            density,
+        } => Material::new(*youngs_modulus, *poisson_ratio, *density).map_err(|e| format!("{what}: {e}")),
+    }
+}
+
+/// Whether `x` lies in the region (inclusive, with a tolerance relative to the region's size).
+pub fn in_region(region: &RegionSpec, x: [f64; 3]) -> bool {
+    let span = (0..3)
+        .map(|a| region.max[a] - region.min[a])
+        .fold(0.0f64, f64::max)
+        .max(1.0);
+    let tol = 1e-9 * span;
+    (0..3).all(|a| x[a] >= region.min[a] - tol && x[a] <= region.max[a] + tol)
+}
+
+/// Builds substructure `index` of a validated description.
+pub fn build_substructure(
+    spec: &SubstructureSpec,
+    index: usize,
+    default_zeta: f64,
+    file: &str,
+) -> Result<Substructure> {
+    let path = format!("substructures[{index}]");
+    let fail = |p: String, message: String| {
+        MachineError::Invalid(vec![Problem {
+            file: file.into(),
+            path: p,
+            line: None,
+            message,
+        }])
+    };
+    let fe_spec: &FeSpec = spec
+        .fe
+        .as_ref()
+        .ok_or_else(|| fail(path.clone(), "no `fe` source".into()))?;
+    let default_mat = material(&fe_spec.material, &spec.name).map_err(|m| fail(format!("{path}.fe.material"), m))?;
+    let mut fe = FeModel::new(&spec.name);
+    let mut next_id = 1u64;
+    let mut solid_nodes = Vec::new();
+    for (b, bx) in fe_spec.boxes.iter().enumerate() {
+        let mat = match &bx.material {
+            Some(m) => material(m, &spec.name).map_err(|m| fail(format!("{path}.fe.boxes[{b}].material"), m))?,
+            None => default_mat,
+        };
+        let mesh = BoxMesh::new(bx.origin, bx.size, bx.divisions, next_id);
+        next_id += mesh.nodes.len() as u64;
+        fe.add_box(&mesh, mat)?;
+        solid_nodes.extend(mesh.nodes.iter().copied());
+    }
+    let mut beam_ends = std::collections::HashMap::new();
+    for (b, bm) in fe_spec.beams.iter().enumerate() {
+        let mat = match &bm.material {
+            Some(m) => material(m, &spec.name).map_err(|m| fail(format!("{path}.fe.beams[{b}].material"), m))?,
+            None => default_mat,
+        };
+        let line = BeamLine::new(bm.from, bm.to, bm.elements, next_id);
+        next_id += line.nodes.len() as u64;
+        // Any vector not along the beam fixes the section axes (round sections: irrelevant).
+        let d = [bm.to[0] - bm.from[0], bm.to[1] - bm.from[1], bm.to[2] - bm.from[2]];
+        let orientation = if d[0].abs() < 0.9 * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        fe.add_beam_line(&line, mat, Section::circle(bm.diameter), orientation)?;
+        beam_ends.insert(
+            bm.name.as_str(),
+            (line.nodes[0], *line.nodes.last().expect("a beam line has nodes")),
+        );
+    }
+    for (l, link) in fe_spec.links.iter().enumerate() {
+        let lp = format!("{path}.fe.links[{l}]");
+        let (start, end) = beam_ends[link.beam.as_str()];
+        let node = if link.end == BeamEnd::Start { start } else { end };
+        let patch: Vec<(u64, [f64; 3])> = solid_nodes
+            .iter()
+            .copied()
+            .filter(|n| in_region(&link.region, n.1))
+            .collect();
+        if patch.is_empty() {
+            return Err(fail(
+                format!("{lp}.region"),
+                format!("no solid node of `{}` lies in the link region", spec.name),
+            ));
+        }
+        let vp = VirtualPoint::new(&format!("{lp} patch"), 0, node.1, PointKind::Rigid, &patch, None)
+            .map_err(|e| fail(format!("{lp}.region"), e.to_string()))?;
+        let (k, kr) = (link.stiffness, link.rotational_stiffness);
+        fe.add_element(Element::PatchLink {
+            node: node.0,
+            patch: vp,
+            stiffness: [k, k, k, kr, kr, kr],
+        })?;
+    }
+    for (x, region) in fe_spec.fixed.iter().enumerate() {
+        let ids: Vec<u64> = fe.nodes().filter(|n| in_region(region, n.1)).map(|n| n.0).collect();
+        if ids.is_empty() {
+            return Err(fail(
+                format!("{path}.fe.fixed[{x}]"),
+                format!("no node of `{}` lies in the fixed region", spec.name),
+            ));
+        }
+        fe.fix(&ids, &Direction::ALL)?;
+    }
+    let zeta = spec.modal_damping.unwrap_or(default_zeta);
+    fe.set_damping(Damping::Modal { zeta })?;
+    let full_modal = modal_analysis(&fe, &ModalOptions::default())?;
+    let modal = match &spec.modes {
+        None => full_modal.clone(),
+        Some(ModeSelection { count: Some(n), .. }) => full_modal.truncated(*n),
+        Some(ModeSelection { up_to_hz: Some(f), .. }) => full_modal.modes_up_to_hz(*f),
+        Some(_) => full_modal.clone(),
+    };
+    let nodes = fe.nodes().collect();
+    Ok(Substructure {
+        name: spec.name.clone(),
+        fe,
+        solid_nodes,
+        nodes,
+        full_modal,
+        modal,
+    })
+}

@@ -1,0 +1,529 @@
+//! Kinematics and one-shot coupling at a pose: body frames from axis values, the track nodes in
+//! each contact window, virtual points on both sides, and the coupled receptance at the outputs.
+
+use std::collections::BTreeMap;
+
+use faer::Mat;
+use rcsa_core::{
+    ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint,
+    JointDirection, ModalModel, OutputRef, PointKind, PointRef, VirtualPoint,
+};
+
+use crate::build::{in_region, Substructure};
+use crate::error::{MachineError, Problem, Result};
+use crate::schema::{DirectionLaw, MachineFile};
+use crate::validate::Machine;
+
+/// A rigid placement: x_machine = r · x_body + t.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// Rotation (body → machine).
+    pub r: [[f64; 3]; 3],
+    /// Translation (m).
+    pub t: [f64; 3],
+}
+
+impl Frame {
+    /// The identity.
+    pub const IDENTITY: Frame = Frame {
+        r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        t: [0.0; 3],
+    };
+
+    /// Maps a body point to the machine frame.
+    pub fn apply(&self, x: [f64; 3]) -> [f64; 3] {
+        let mut y = self.t;
+        for i in 0..3 {
+            for j in 0..3 {
+                y[i] += self.r[i][j] * x[j];
+            }
+        }
+        y
+    }
+
+    /// Maps a machine point to the body frame.
+    pub fn inverse_apply(&self, y: [f64; 3]) -> [f64; 3] {
+        let d = [y[0] - self.t[0], y[1] - self.t[1], y[2] - self.t[2]];
+        let mut x = [0.0; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                x[i] += self.r[j][i] * d[j];
+            }
+        }
+        x
+    }
+
+    /// self ∘ other (apply `other` first).
+    pub fn then(&self, inner: &Frame) -> Frame {
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = (0..3).map(|k| self.r[i][k] * inner.r[k][j]).sum();
+            }
+        }
+        Frame {
+            r,
+            t: self.apply(inner.t),
+        }
+    }
+
+    /// Rotation by `angle` (rad) about the line through `p` along unit `n` (right-hand rule).
+    pub fn rotation_about(p: [f64; 3], n: [f64; 3], angle: f64) -> Frame {
+        let (c, s) = (angle.cos(), angle.sin());
+        let [x, y, z] = n;
+        let r = [
+            [
+                c + x * x * (1.0 - c),
+                x * y * (1.0 - c) - z * s,
+                x * z * (1.0 - c) + y * s,
+            ],
+            [
+                y * x * (1.0 - c) + z * s,
+                c + y * y * (1.0 - c),
+                y * z * (1.0 - c) - x * s,
+            ],
+            [
+                z * x * (1.0 - c) - y * s,
+                z * y * (1.0 - c) + x * s,
+                c + z * z * (1.0 - c),
+            ],
+        ];
+        let rot = Frame { r, t: [0.0; 3] };
+        let rp = rot.apply(p);
+        Frame {
+            r,
+            t: [p[0] - rp[0], p[1] - rp[1], p[2] - rp[2]],
+        }
+    }
+
+    /// Whether the rotation is the identity (to round-off).
+    pub fn is_translation(&self) -> bool {
+        (0..3).all(|i| (0..3).all(|j| (self.r[i][j] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12))
+    }
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [v[0] / n, v[1] / n, v[2] / n]
+}
+
+/// A pose: axis name → value (m for linear axes, degrees for rotary ones).
+pub type Pose = BTreeMap<String, f64>;
+
+fn problem(file: &str, path: String, message: String) -> MachineError {
+    MachineError::Invalid(vec![Problem {
+        file: file.into(),
+        path,
+        line: None,
+        message,
+    }])
+}
+
+/// Body frames of all substructures at `pose`.
+pub fn body_frames(m: &Machine, pose: &Pose, file: &str) -> Result<Vec<Frame>> {
+    let f = &m.file;
+    let n = f.substructures.len();
+    let mut frames: Vec<Option<Frame>> = vec![None; n];
+    let place = |s: usize| {
+        f.kinematics
+            .iter()
+            .find(|p| p.substructure == f.substructures[s].name)
+            .expect("validated")
+    };
+    // Parents before children: walk up from each substructure.
+    fn resolve(
+        s: usize,
+        m: &Machine,
+        pose: &Pose,
+        frames: &mut Vec<Option<Frame>>,
+        file: &str,
+        place: &dyn Fn(usize) -> Frame,
+    ) -> Result<Frame> {
+        if let Some(fr) = frames[s] {
+            return Ok(fr);
+        }
+        let parent = match m.parent[s] {
+            Some(p) => resolve(p, m, pose, frames, file, place)?,
+            None => Frame::IDENTITY,
+        };
+        let mut local = place(s);
+        if let Some(a) = m.axis_of[s] {
+            let axis = &m.file.axes[a];
+            let v = *pose.get(&axis.name).ok_or_else(|| {
+                problem(
+                    file,
+                    "positions".into(),
+                    format!("the pose gives no value for axis `{}`", axis.name),
+                )
+            })?;
+            let motion = if let Some(l) = &axis.linear {
+                let d = unit(l.direction);
+                Frame {
+                    t: [v * d[0], v * d[1], v * d[2]],
+                    ..Frame::IDENTITY
+                }
+            } else {
+                let ro = axis.rotary.as_ref().expect("validated");
+                Frame::rotation_about(ro.point, unit(ro.direction), v.to_radians())
+            };
+            local = motion.then(&local);
+        }
+        let fr = parent.then(&local);
+        frames[s] = Some(fr);
+        Ok(fr)
+    }
+    let offsets = |s: usize| Frame {
+        t: place(s).offset,
+        ..Frame::IDENTITY
+    };
+    for s in 0..n {
+        resolve(s, m, pose, &mut frames, file, &offsets)?;
+    }
+    Ok(frames.into_iter().map(|f| f.expect("resolved")).collect())
+}
+
+/// The virtual points of one contact at a pose, each in its own body frame.
+#[derive(Debug, Clone)]
+pub struct ContactPoints {
+    /// Carriage virtual point.
+    pub carriage: VirtualPoint,
+    /// Track virtual point (window nodes).
+    pub track: VirtualPoint,
+}
+
+/// Id of contact k's carriage point; the track point is this + 1.
+fn contact_point_id(k: usize) -> u64 {
+    1_000_000 + 2 * k as u64
+}
+
+/// Id of named point i.
+fn named_point_id(i: usize) -> u64 {
+    2_000_000 + i as u64
+}
+
+/// The carriage patch and the track window nodes of every contact at a pose.
+pub fn contact_points(
+    m: &Machine,
+    subs: &[Substructure],
+    frames: &[Frame],
+    pose: &Pose,
+    file: &str,
+) -> Result<Vec<ContactPoints>> {
+    let f: &MachineFile = &m.file;
+    let idx = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    f.contacts
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let path = format!("contacts[{k}]");
+            let (cs, ts) = (idx(&c.carriage.substructure), idx(&c.track.substructure));
+            let kind = if c.dofs == 6 {
+                PointKind::Rigid
+            } else {
+                PointKind::Translational
+            };
+            let patch: Vec<(u64, [f64; 3])> = subs[cs]
+                .solid_nodes
+                .iter()
+                .copied()
+                .filter(|n| in_region(&c.carriage.region, n.1))
+                .collect();
+            if patch.is_empty() {
+                return Err(problem(
+                    file,
+                    format!("{path}.carriage.region"),
+                    format!(
+                        "contact `{}`: no node of `{}` lies in the carriage region",
+                        c.name, c.carriage.substructure
+                    ),
+                ));
+            }
+            let centroid = |nodes: &[(u64, [f64; 3])]| {
+                let n = nodes.len() as f64;
+                [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n)
+            };
+            let carriage = VirtualPoint::new(
+                &format!("{} (carriage)", c.name),
+                contact_point_id(k),
+                centroid(&patch),
+                kind,
+                &patch,
+                None,
+            )
+            .map_err(|e| problem(file, format!("{path}.carriage.region"), e.to_string()))?;
+            // Track nodes in the window, tested in the carriage frame.
+            let (fc, ft) = (frames[cs], frames[ts]);
+            let window: Vec<(u64, [f64; 3])> = subs[ts]
+                .solid_nodes
+                .iter()
+                .copied()
+                .filter(|n| in_region(&c.track.region, n.1) && in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
+                .collect();
+            let pose_text = pose
+                .iter()
+                .map(|(a, v)| format!("{a} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            if window.is_empty() {
+                return Err(problem(
+                    file,
+                    format!("{path}.window"),
+                    format!(
+                        "contact `{}`: the window holds no track node at pose {pose_text}",
+                        c.name
+                    ),
+                ));
+            }
+            let wc = [0, 1, 2].map(|a| 0.5 * (c.window.min[a] + c.window.max[a]));
+            let centre = ft.inverse_apply(fc.apply(wc));
+            let track = VirtualPoint::new(
+                &format!("{} (track window)", c.name),
+                contact_point_id(k) + 1,
+                centre,
+                kind,
+                &window,
+                None,
+            )
+            .map_err(|e| problem(file, format!("{path}.window"), format!("at pose {pose_text}: {e}")))?;
+            Ok(ContactPoints { carriage, track })
+        })
+        .collect()
+}
+
+/// The core joint of a contact with its axes in the machine frame.
+pub fn joint_in_machine_frame(c: &crate::schema::ContactSpec, carriage: &Frame) -> Result<Joint> {
+    let q = c.joint.frame.unwrap_or(Frame::IDENTITY.r);
+    let mut rows = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for a in 0..3 {
+            rows[i][a] = (0..3).map(|b| carriage.r[a][b] * q[i][b]).sum();
+        }
+    }
+    let laws = c
+        .joint
+        .directions
+        .iter()
+        .map(|d| match d {
+            DirectionLaw::Keyword(k) if k == "rigid" => JointDirection::Rigid,
+            DirectionLaw::Keyword(_) => JointDirection::Free,
+            DirectionLaw::Flexible {
+                stiffness,
+                damping,
+                damping_ratio,
+                reference_mass,
+            } => match (damping, damping_ratio) {
+                (Some(cc), _) => JointDirection::flexible(*stiffness, *cc),
+                (None, Some(z)) => JointDirection::with_damping_ratio(
+                    *stiffness,
+                    *z,
+                    reference_mass.unwrap_or(rcsa_core::joint::DEFAULT_REFERENCE_MASS),
+                ),
+                (None, None) => JointDirection::flexible(*stiffness, 0.0),
+            },
+        })
+        .collect();
+    Ok(Joint::new(&c.name, rows, laws)?)
+}
+
+/// Rotates the translation (and rotation) rows of every point of `model` from the body frame
+/// to the machine frame.
+fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<ModalModel> {
+    let dofs = model.dofs();
+    let s = model.shapes();
+    let mut out = Mat::<f64>::from_fn(s.nrows(), s.ncols(), |i, j| s[(i, j)]);
+    for (i, d) in dofs.iter().enumerate() {
+        let base = if d.dir.is_rotation() { 3 } else { 0 };
+        let k = d.dir.index() - base;
+        for col in 0..s.ncols() {
+            let mut acc = 0.0;
+            for b in 0..3 {
+                let label = Dof::new(d.point, Direction::from_index(base + b).expect("index < 6"));
+                let Some(row) = dofs.position(&label) else { continue };
+                acc += r[k][b] * s[(row, col)];
+            }
+            out[(i, col)] = acc;
+        }
+    }
+    let mut rotated = ModalModel::new(
+        model.name(),
+        dofs.clone(),
+        out,
+        model.omega().to_vec(),
+        model.zeta().to_vec(),
+        model.modal_mass().to_vec(),
+    )?;
+    if let Some(res) = model.residual() {
+        // R' = Q R Qᵀ with Q the row rotation; rebuilt from the rotated identity.
+        let n = res.nrows();
+        let q = Mat::<f64>::from_fn(n, n, |i, j| {
+            let (di, dj) = (dofs.get(i), dofs.get(j));
+            if di.point != dj.point || di.dir.is_rotation() != dj.dir.is_rotation() {
+                return 0.0;
+            }
+            let base = if di.dir.is_rotation() { 3 } else { 0 };
+            r[di.dir.index() - base][dj.dir.index() - base]
+        });
+        rotated = rotated.with_residual(&q * res * q.transpose())?;
+    }
+    Ok(rotated)
+}
+
+/// The coupled receptance of the whole machine at one pose, at every named point's translations
+/// (machine frame), all contacts coupled in one stage.
+#[derive(Debug, Clone)]
+pub struct PoseResult {
+    /// Coupled receptance; DOF labels are named-point ids (see [`PoseResult::point_dofs`]).
+    pub coupled: CoupledFrf,
+    /// For each named point, its x, y, z labels in `coupled`.
+    pub point_dofs: Vec<[Dof; 3]>,
+    /// For each named point, its substructure index and node id.
+    pub point_nodes: Vec<(usize, u64)>,
+    /// The contact points used at this pose.
+    pub contacts: Vec<ContactPoints>,
+}
+
+/// Couples all contacts at `pose` in one stage.
+pub fn couple_at_pose(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    file: &str,
+) -> Result<PoseResult> {
+    let f = &m.file;
+    let frames = body_frames(m, pose, file)?;
+    let points = contact_points(m, subs, &frames, pose, file)?;
+    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    // Named points: the node (or nearest node) DOFs, relabelled to the point's unique id.
+    let mut keep: Vec<Vec<(Dof, Dof)>> = vec![Vec::new(); subs.len()];
+    let mut point_dofs = Vec::new();
+    let mut point_nodes = Vec::new();
+    for (i, p) in f.points.iter().enumerate() {
+        let s = sub_index(&p.substructure);
+        let node = match (&p.node, &p.near) {
+            (Some(id), _) => subs[s].nodes.iter().find(|n| n.0 == *id).map(|n| n.0).ok_or_else(|| {
+                problem(
+                    file,
+                    format!("points[{i}].node"),
+                    format!("point `{}`: `{}` has no node {id}", p.name, p.substructure),
+                )
+            })?,
+            (None, Some(near)) => {
+                let d = |x: [f64; 3]| {
+                    ((x[0] - near.at[0]).powi(2) + (x[1] - near.at[1]).powi(2) + (x[2] - near.at[2]).powi(2)).sqrt()
+                };
+                let best = subs[s]
+                    .nodes
+                    .iter()
+                    .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
+                    .expect("a model has nodes");
+                if d(best.1) > near.tolerance {
+                    return Err(problem(
+                        file,
+                        format!("points[{i}].near"),
+                        format!(
+                            "point `{}`: the nearest node of `{}` is {:.4} m from {:?}, beyond the tolerance {} m",
+                            p.name,
+                            p.substructure,
+                            d(best.1),
+                            near.at,
+                            near.tolerance
+                        ),
+                    ));
+                }
+                best.0
+            }
+            _ => {
+                return Err(problem(
+                    file,
+                    format!("points[{i}]"),
+                    format!("point `{}`: patch points are not supported as outputs yet", p.name),
+                ))
+            }
+        };
+        let labels = Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d));
+        for (k, d) in Direction::TRANSLATIONS.iter().enumerate() {
+            keep[s].push((Dof::new(node, *d), labels[k]));
+        }
+        point_dofs.push(labels);
+        point_nodes.push((s, node));
+    }
+    // Project every substructure onto its contact points and kept DOFs, in the machine frame.
+    let mut vps: Vec<Vec<&VirtualPoint>> = vec![Vec::new(); subs.len()];
+    let points_ref = &points;
+    for (k, c) in f.contacts.iter().enumerate() {
+        vps[sub_index(&c.carriage.substructure)].push(&points_ref[k].carriage);
+        vps[sub_index(&c.track.substructure)].push(&points_ref[k].track);
+    }
+    let mut frfs = Vec::with_capacity(subs.len());
+    let mut projected = Vec::with_capacity(subs.len());
+    for (s, sub) in subs.iter().enumerate() {
+        let node_dofs: Vec<Dof> = keep[s].iter().map(|k| k.0).collect();
+        let p = sub.modal.project(&vps[s], &node_dofs)?;
+        // Relabel kept node DOFs to their point ids (node ids repeat across substructures).
+        let labels: Vec<Dof> = p
+            .dofs()
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                if i < p.dofs().len() - node_dofs.len() {
+                    *d
+                } else {
+                    keep[s][i - (p.dofs().len() - node_dofs.len())].1
+                }
+            })
+            .collect();
+        let relabelled = ModalModel::new(
+            sub.modal.name(),
+            DofSet::new(labels, &sub.name)?,
+            p.shapes().to_owned(),
+            p.omega().to_vec(),
+            p.zeta().to_vec(),
+            p.modal_mass().to_vec(),
+        )?;
+        projected.push(rotate_rows(&relabelled, &frames[s].r)?);
+    }
+    let pairs: Vec<ContactPair> = f
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let (cs, ts) = (sub_index(&c.carriage.substructure), sub_index(&c.track.substructure));
+            Ok(ContactPair {
+                name: c.name.clone(),
+                a: PointRef {
+                    component: ts,
+                    point: contact_point_id(k) + 1,
+                },
+                b: PointRef {
+                    component: cs,
+                    point: contact_point_id(k),
+                },
+                joint: joint_in_machine_frame(c, &frames[cs])?,
+            })
+        })
+        .collect::<Result<_>>()?;
+    let outputs: Vec<OutputRef> = keep
+        .iter()
+        .enumerate()
+        .flat_map(|(s, k)| {
+            k.iter().map(move |(_, label)| OutputRef {
+                component: s,
+                dof: *label,
+            })
+        })
+        .collect();
+    let sets: Vec<&DofSet> = projected.iter().map(|p| p.dofs()).collect();
+    let plan = CouplingPlan::new(&sets, &pairs, &outputs)?;
+    for (s, p) in projected.iter().enumerate() {
+        frfs.push(p.receptance(grid, plan.required_dofs(s))?);
+    }
+    let refs: Vec<&FrfArray> = frfs.iter().collect();
+    let coupled = plan.couple(&refs, &CouplingOptions::default())?;
+    Ok(PoseResult {
+        coupled,
+        point_dofs,
+        point_nodes,
+        contacts: points,
+    })
+}

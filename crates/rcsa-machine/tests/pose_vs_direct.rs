@@ -1,0 +1,86 @@
+//! The whole machine at a pose: FBS through the YAML pipeline (kinematics, contact windows,
+//! virtual points, one-shot coupling) against direct assembly of the full-order FE models with
+//! the same idealisation. With every substructure's full modal basis the two must agree to
+//! round-off; that checks window selection, projection, relabelling and joint frames.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::{Direction, Dof, FrequencyGrid};
+use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
+use rcsa_machine::build::build_substructure;
+use rcsa_machine::load_machine;
+use rcsa_machine::pose::{body_frames, couple_at_pose, joint_in_machine_frame};
+
+#[test]
+fn three_axis_column_pose_matches_direct_assembly() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(&root).unwrap();
+    let m = load_machine(&text, "three_axis_column.yaml").unwrap();
+    let mut subs: Vec<_> = m
+        .file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "three_axis_column.yaml").unwrap())
+        .collect();
+    for s in &mut subs {
+        s.modal = s.full_modal.clone();
+    }
+    let grid = FrequencyGrid::from_hz(vec![40.0, 180.0, 650.0]).unwrap();
+    for z in [0.1, 0.6] {
+        let pose: BTreeMap<String, f64> =
+            [("x".to_string(), 0.2), ("y".to_string(), -0.2), ("z".to_string(), z)].into();
+        let fbs = couple_at_pose(&m, &subs, &pose, &grid, "three_axis_column.yaml").unwrap();
+        let frames = body_frames(&m, &pose, "t").unwrap();
+        let idx = |n: &str| m.file.substructures.iter().position(|s| s.name == n).unwrap();
+        let joints: Vec<FeJoint> = m
+            .file
+            .contacts
+            .iter()
+            .enumerate()
+            .map(|(k, c)| FeJoint {
+                name: c.name.clone(),
+                a: (
+                    idx(&c.track.substructure),
+                    Attachment::Patch(fbs.contacts[k].track.clone()),
+                ),
+                b: (
+                    idx(&c.carriage.substructure),
+                    Attachment::Patch(fbs.contacts[k].carriage.clone()),
+                ),
+                joint: joint_in_machine_frame(c, &frames[idx(&c.carriage.substructure)]).unwrap(),
+            })
+            .collect();
+        let parts: Vec<_> = subs.iter().map(|s| &s.fe).collect();
+        let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
+        let sys = CoupledFeSystem::new("machine", &parts, &modal, &joints, &[]).unwrap();
+        // Node ids repeat across substructures, so the reference is solved point by point
+        // (three DOFs of one node have distinct labels).
+        for (p, &(sub, node)) in fbs.point_nodes.iter().enumerate() {
+            let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
+                .iter()
+                .map(|&d| (sub, Dof::new(node, d)))
+                .collect();
+            let direct = sys.frf(&grid, &io, &io).unwrap();
+            for f in 0..grid.len() {
+                let scale = (0..3)
+                    .flat_map(|i| (0..3).map(move |j| (i, j)))
+                    .map(|(i, j)| direct.get(f, i, j).norm())
+                    .fold(0.0, f64::max);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let (li, lj) = (fbs.point_dofs[p][i], fbs.point_dofs[p][j]);
+                        let a = fbs.coupled.receptance.get_by_label(f, &li, &lj).unwrap();
+                        let b = direct.get(f, i, j);
+                        assert!(
+                            (a - b).norm() <= 1e-8 * scale,
+                            "z = {z}, point {p} ({i},{j}), {} Hz: FBS {a} vs direct {b}",
+                            grid.hz()[f]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
