@@ -8,8 +8,10 @@
 pub mod build;
 pub mod error;
 pub mod load;
+pub mod plan;
 pub mod pose;
 pub mod schema;
+pub mod stages;
 pub mod validate;
 
 pub use error::{MachineError, Problem, Result};

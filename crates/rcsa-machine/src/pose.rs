@@ -110,7 +110,7 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
 /// A pose: axis name → value (m for linear axes, degrees for rotary ones).
 pub type Pose = BTreeMap<String, f64>;
 
-fn problem(file: &str, path: String, message: String) -> MachineError {
+pub(crate) fn problem(file: &str, path: String, message: String) -> MachineError {
     MachineError::Invalid(vec![Problem {
         file: file.into(),
         path,
@@ -192,7 +192,7 @@ pub struct ContactPoints {
 }
 
 /// Id of contact k's carriage point; the track point is this + 1.
-fn contact_point_id(k: usize) -> u64 {
+pub(crate) fn contact_point_id(k: usize) -> u64 {
     1_000_000 + 2 * k as u64
 }
 
@@ -327,7 +327,7 @@ pub fn joint_in_machine_frame(c: &crate::schema::ContactSpec, carriage: &Frame) 
 
 /// Rotates the translation (and rotation) rows of every point of `model` from the body frame
 /// to the machine frame.
-fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<ModalModel> {
+pub(crate) fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<ModalModel> {
     let dofs = model.dofs();
     let s = model.shapes();
     let mut out = Mat::<f64>::from_fn(s.nrows(), s.ncols(), |i, j| s[(i, j)]);
@@ -368,36 +368,22 @@ fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<ModalModel> {
     Ok(rotated)
 }
 
-/// The coupled receptance of the whole machine at one pose, at every named point's translations
-/// (machine frame), all contacts coupled in one stage.
+/// A named point resolved to a node.
 #[derive(Debug, Clone)]
-pub struct PoseResult {
-    /// Coupled receptance; DOF labels are named-point ids (see [`PoseResult::point_dofs`]).
-    pub coupled: CoupledFrf,
-    /// For each named point, its x, y, z labels in `coupled`.
-    pub point_dofs: Vec<[Dof; 3]>,
-    /// For each named point, its substructure index and node id.
-    pub point_nodes: Vec<(usize, u64)>,
-    /// The contact points used at this pose.
-    pub contacts: Vec<ContactPoints>,
+pub struct NamedPoint {
+    /// Substructure index.
+    pub substructure: usize,
+    /// Node id in that substructure.
+    pub node: u64,
+    /// Its x, y, z labels in coupled results (unique across the machine).
+    pub labels: [Dof; 3],
 }
 
-/// Couples all contacts at `pose` in one stage.
-pub fn couple_at_pose(
-    m: &Machine,
-    subs: &[Substructure],
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    file: &str,
-) -> Result<PoseResult> {
+/// Resolves every named point to a node (by id, or the nearest node within the tolerance).
+pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Vec<NamedPoint>> {
     let f = &m.file;
-    let frames = body_frames(m, pose, file)?;
-    let points = contact_points(m, subs, &frames, pose, file)?;
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    // Named points: the node (or nearest node) DOFs, relabelled to the point's unique id.
-    let mut keep: Vec<Vec<(Dof, Dof)>> = vec![Vec::new(); subs.len()];
-    let mut point_dofs = Vec::new();
-    let mut point_nodes = Vec::new();
+    let mut out = Vec::new();
     for (i, p) in f.points.iter().enumerate() {
         let s = sub_index(&p.substructure);
         let node = match (&p.node, &p.near) {
@@ -441,12 +427,52 @@ pub fn couple_at_pose(
                 ))
             }
         };
-        let labels = Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d));
+        out.push(NamedPoint {
+            substructure: s,
+            node,
+            labels: Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d)),
+        });
+    }
+    Ok(out)
+}
+
+/// The coupled receptance of the whole machine at one pose, at every named point's translations
+/// (machine frame), all contacts coupled in one stage.
+#[derive(Debug, Clone)]
+pub struct PoseResult {
+    /// Coupled receptance; DOF labels are named-point ids (see [`PoseResult::point_dofs`]).
+    pub coupled: CoupledFrf,
+    /// For each named point, its x, y, z labels in `coupled`.
+    pub point_dofs: Vec<[Dof; 3]>,
+    /// For each named point, its substructure index and node id.
+    pub point_nodes: Vec<(usize, u64)>,
+    /// The contact points used at this pose.
+    pub contacts: Vec<ContactPoints>,
+}
+
+/// Couples all contacts at `pose` in one stage.
+pub fn couple_at_pose(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    file: &str,
+) -> Result<PoseResult> {
+    let f = &m.file;
+    let frames = body_frames(m, pose, file)?;
+    let points = contact_points(m, subs, &frames, pose, file)?;
+    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    // Named points: the node (or nearest node) DOFs, relabelled to the point's unique id.
+    let named = named_points(m, subs, file)?;
+    let mut keep: Vec<Vec<(Dof, Dof)>> = vec![Vec::new(); subs.len()];
+    let mut point_dofs = Vec::new();
+    let mut point_nodes = Vec::new();
+    for np in &named {
         for (k, d) in Direction::TRANSLATIONS.iter().enumerate() {
-            keep[s].push((Dof::new(node, *d), labels[k]));
+            keep[np.substructure].push((Dof::new(np.node, *d), np.labels[k]));
         }
-        point_dofs.push(labels);
-        point_nodes.push((s, node));
+        point_dofs.push(np.labels);
+        point_nodes.push((np.substructure, np.node));
     }
     // Project every substructure onto its contact points and kept DOFs, in the machine frame.
     let mut vps: Vec<Vec<&VirtualPoint>> = vec![Vec::new(); subs.len()];

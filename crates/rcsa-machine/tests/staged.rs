@@ -1,0 +1,65 @@
+//! The planner on the example machine, and staged coupling (with its cache) against one-shot
+//! coupling of all contacts at once: exact algebra, so they agree to round-off.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::build_substructure;
+use rcsa_machine::load_machine;
+use rcsa_machine::plan::plan;
+use rcsa_machine::pose::couple_at_pose;
+use rcsa_machine::stages::{couple_staged, StageCache};
+
+#[test]
+fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let m = load_machine(&text, "three_axis_column.yaml").unwrap();
+    let p = plan(&m).unwrap();
+    let text_plan = p.to_text();
+    // Bolts first (invariant), then single-axis branches, the full assembly last.
+    assert!(
+        text_plan.starts_with("stage 1: couple column_bolts (position-invariant)"),
+        "{text_plan}"
+    );
+    let singles: Vec<Vec<String>> = p.stages[1..3].iter().map(|s| s.depends_on.clone()).collect();
+    assert!(
+        singles.contains(&vec!["x".to_string()]) && singles.contains(&vec!["z".to_string()]),
+        "{text_plan}"
+    );
+    assert_eq!(p.stages.last().unwrap().depends_on, ["x", "y", "z"], "{text_plan}");
+    assert!(p.to_json().contains("\"depends_on\""));
+
+    let subs: Vec<_> = m
+        .file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
+        .collect();
+    let grid = FrequencyGrid::from_hz(vec![60.0, 300.0]).unwrap();
+    let mut cache = StageCache::default();
+    for (x, z) in [(0.0, 0.1), (0.0, 0.35), (0.2, 0.6)] {
+        let pose: BTreeMap<String, f64> = [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into();
+        let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
+        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &mut cache, "t").unwrap();
+        for f in 0..grid.len() {
+            let scale = staged.at(f).norm_max();
+            for a in named.iter().flat_map(|n| n.labels) {
+                for b in named.iter().flat_map(|n| n.labels) {
+                    let (u, v) = (
+                        staged.get_by_label(f, &a, &b).unwrap(),
+                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
+                    );
+                    assert!(
+                        (u - v).norm() <= 1e-9 * scale,
+                        "pose x={x} z={z}, {a}/{b}: staged {u} vs one-shot {v}"
+                    );
+                }
+            }
+        }
+    }
+    // Three poses: the invariant stage once; x takes two values, so x_guides twice.
+    assert!(cache.hits >= 2, "hits {} misses {}", cache.hits, cache.misses);
+}
