@@ -84,13 +84,31 @@ pub fn build_substructure(
         solid_nodes.extend(mesh.nodes.iter().copied());
     }
     let mut beam_ends = std::collections::HashMap::new();
+    let mut beam_nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for (b, bm) in fe_spec.beams.iter().enumerate() {
         let mat = match &bm.material {
             Some(m) => material(m, &spec.name).map_err(|m| fail(format!("{path}.fe.beams[{b}].material"), m))?,
             None => default_mat,
         };
-        let line = BeamLine::new(bm.from, bm.to, bm.elements, next_id);
+        let mut line = BeamLine::new(bm.from, bm.to, bm.elements, next_id);
         next_id += line.nodes.len() as u64;
+        // Beams meeting at an end point share that node (a spindle and its tool, say).
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-9 * (1.0 + a[k].abs()));
+        for end in [0, line.nodes.len() - 1] {
+            let x = line.nodes[end].1;
+            if let Some(&(id, _)) = beam_nodes.iter().find(|n: &&(u64, [f64; 3])| close(n.1, x)) {
+                let old = line.nodes[end].0;
+                line.nodes[end].0 = id;
+                for e in &mut line.elements {
+                    for n in e.iter_mut() {
+                        if *n == old {
+                            *n = id;
+                        }
+                    }
+                }
+            }
+        }
+        beam_nodes.extend(line.nodes.iter().copied());
         // Any vector not along the beam fixes the section axes (round sections: irrelevant).
         let d = [bm.to[0] - bm.from[0], bm.to[1] - bm.from[1], bm.to[2] - bm.from[2]];
         let orientation = if d[0].abs() < 0.9 * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() {
@@ -141,6 +159,20 @@ pub fn build_substructure(
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
     fe.set_damping(Damping::Modal { zeta })?;
     let full_modal = modal_analysis(&fe, &ModalOptions::default())?;
+    // A connected free model has 6 rigid-body modes and a fixed one none; more means a part of
+    // the model floats (a beam with no link, boxes that do not touch).
+    let expected = if fe_spec.fixed.is_empty() { 6 } else { 0 };
+    if full_modal.rigid_mode_count() > expected {
+        return Err(fail(
+            format!("{path}.fe"),
+            format!(
+                "`{}` has {} rigid-body modes where a connected model has {expected}: part of it is not connected \
+                 (link every beam to a solid, or join beams at a shared end point)",
+                spec.name,
+                full_modal.rigid_mode_count()
+            ),
+        ));
+    }
     let modal = match &spec.modes {
         None => full_modal.clone(),
         Some(ModeSelection { count: Some(n), .. }) => full_modal.truncated(*n),

@@ -12,6 +12,7 @@ pub mod plan;
 pub mod pose;
 pub mod schema;
 pub mod stages;
+pub mod sweep;
 pub mod validate;
 
 pub use error::{MachineError, Problem, Result};

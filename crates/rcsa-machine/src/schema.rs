@@ -157,7 +157,7 @@ pub struct BoxSpec {
     pub material: Option<MaterialSpec>,
 }
 
-/// A straight beam line of round section.
+/// A straight beam line of round section. Beams whose end points coincide share that node.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BeamSpec {

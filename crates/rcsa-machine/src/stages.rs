@@ -8,6 +8,8 @@
 //! earlier results valid for every position of later axes (projection is linear, hence exact).
 
 use std::collections::{BTreeSet, HashMap};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
     ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray, ModalModel, OutputRef,
@@ -22,14 +24,46 @@ use crate::pose::{
 };
 use crate::validate::Machine;
 
-/// Stage results kept across poses.
+/// A stage index and the bit patterns of the values of the axes it depends on.
+type StageKey = (usize, Vec<u64>);
+/// A cached stage result, filled once.
+type Slot = Arc<Mutex<Option<Arc<FrfArray>>>>;
+
+/// Stage results kept across poses, shared between threads of a sweep. The last stage (which
+/// depends on every axis that changes anything) is never stored, so memory grows with the number
+/// of distinct values of the earlier stages' axes, not with the number of poses.
 #[derive(Debug, Default)]
 pub struct StageCache {
-    map: HashMap<(usize, Vec<u64>), FrfArray>,
+    /// One slot per key; a slot's own lock makes other threads wait for a result being computed
+    /// instead of computing it again. Stages only wait on lower-numbered stages, so locks are
+    /// always taken in decreasing stage order and cannot deadlock.
+    map: Mutex<HashMap<StageKey, Slot>>,
+    hits: AtomicUsize,
+    misses: AtomicUsize,
+}
+
+impl StageCache {
     /// Stage evaluations answered from the cache.
-    pub hits: usize,
+    pub fn hits(&self) -> usize {
+        self.hits.load(Ordering::Relaxed)
+    }
+
     /// Stage evaluations computed.
-    pub misses: usize,
+    pub fn misses(&self) -> usize {
+        self.misses.load(Ordering::Relaxed)
+    }
+
+    /// Number of stored stage results.
+    pub fn len(&self) -> usize {
+        self.map.lock().map_or(0, |m| {
+            m.values().filter(|v| v.lock().is_ok_and(|x| x.is_some())).count()
+        })
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// Label of track node `node` of substructure `s`, kept as nodal DOFs between stages (shared
@@ -228,13 +262,28 @@ impl Ctx<'_> {
             .collect()
     }
 
-    fn stage(&self, i: usize, cache: &mut StageCache) -> Result<FrfArray> {
+    fn stage(&self, i: usize, cache: &StageCache) -> Result<Arc<FrfArray>> {
         let key = (i, self.key(i));
-        if let Some(hit) = cache.map.get(&key) {
-            cache.hits += 1;
+        if i + 1 == self.plan.stages.len() {
+            cache.misses.fetch_add(1, Ordering::Relaxed);
+            return self.compute_stage(i, cache).map(Arc::new);
+        }
+        let slot = {
+            let mut map = cache.map.lock().unwrap_or_else(|e| e.into_inner());
+            map.entry(key).or_default().clone()
+        };
+        let mut guard = slot.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(hit) = guard.as_ref() {
+            cache.hits.fetch_add(1, Ordering::Relaxed);
             return Ok(hit.clone());
         }
-        cache.misses += 1;
+        cache.misses.fetch_add(1, Ordering::Relaxed);
+        let result = Arc::new(self.compute_stage(i, cache)?);
+        *guard = Some(result.clone());
+        Ok(result)
+    }
+
+    fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<FrfArray> {
         let f = &self.m.file;
         let stage = &self.plan.stages[i];
         let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
@@ -252,11 +301,11 @@ impl Ctx<'_> {
                 inputs.push((prev, BTreeSet::from([s])));
             }
         }
-        let mut frfs: Vec<FrfArray> = Vec::new();
+        let mut frfs: Vec<Arc<FrfArray>> = Vec::new();
         for (prev, members) in &inputs {
             let frf = match prev {
                 Some(j) => self.stage(*j, cache)?,
-                None => self.raw(*members.iter().next().expect("one member"))?,
+                None => Arc::new(self.raw(*members.iter().next().expect("one member"))?),
             };
             frfs.push(frf);
         }
@@ -291,7 +340,7 @@ impl Ctx<'_> {
                 .collect();
             let refs: Vec<&VirtualPoint> = vps.iter().collect();
             let proj = Projection::new(frfs[c].outputs(), &refs, &keep)?;
-            frfs[c] = proj.apply_frf(&frfs[c])?;
+            frfs[c] = Arc::new(proj.apply_frf(&frfs[c])?);
         }
         let pairs: Vec<ContactPair> = stage
             .contacts
@@ -337,10 +386,8 @@ impl Ctx<'_> {
             .collect();
         let sets: Vec<&DofSet> = frfs.iter().map(|x| x.outputs()).collect();
         let plan = CouplingPlan::new(&sets, &pairs, &outputs)?;
-        let refs: Vec<&FrfArray> = frfs.iter().collect();
-        let result = plan.couple(&refs, &CouplingOptions::default())?.receptance;
-        cache.map.insert(key, result.clone());
-        Ok(result)
+        let refs: Vec<&FrfArray> = frfs.iter().map(|a| a.as_ref()).collect();
+        Ok(plan.couple(&refs, &CouplingOptions::default())?.receptance)
     }
 }
 
@@ -352,7 +399,7 @@ pub fn couple_staged(
     plan: &Plan,
     pose: &Pose,
     grid: &FrequencyGrid,
-    cache: &mut StageCache,
+    cache: &StageCache,
     file: &str,
 ) -> Result<(FrfArray, Vec<NamedPoint>)> {
     let f = &m.file;

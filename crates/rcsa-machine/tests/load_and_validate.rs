@@ -152,3 +152,27 @@ fn committed_json_schema_is_in_sync() {
     // Descriptions with units reach the schema.
     assert!(generated.contains("Young's modulus (Pa)"));
 }
+
+#[test]
+fn floating_parts_of_a_model_are_reported() {
+    // The nose no longer touches the spindle end (0.0 → 0.01 in z): it floats free.
+    let text = example().replacen(
+        "{ name: nose, from: [0.0, 0.275, 0.0]",
+        "{ name: nose, from: [0.0, 0.275, -0.01]",
+        1,
+    );
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let head = m
+        .file
+        .substructures
+        .iter()
+        .position(|s| s.name == "spindle_head")
+        .unwrap();
+    let e = rcsa_machine::build::build_substructure(&m.file.substructures[head], head, 0.02, "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("12 rigid-body modes") && e.contains("substructures[2].fe"),
+        "{e}"
+    );
+}

@@ -39,11 +39,11 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
         .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
         .collect();
     let grid = FrequencyGrid::from_hz(vec![60.0, 300.0]).unwrap();
-    let mut cache = StageCache::default();
+    let cache = StageCache::default();
     for (x, z) in [(0.0, 0.1), (0.0, 0.35), (0.2, 0.6)] {
         let pose: BTreeMap<String, f64> = [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into();
         let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
-        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &mut cache, "t").unwrap();
+        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
         for f in 0..grid.len() {
             let scale = staged.at(f).norm_max();
             for a in named.iter().flat_map(|n| n.labels) {
@@ -61,5 +61,5 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
         }
     }
     // Three poses: the invariant stage once; x takes two values, so x_guides twice.
-    assert!(cache.hits >= 2, "hits {} misses {}", cache.hits, cache.misses);
+    assert!(cache.hits() >= 2, "hits {} misses {}", cache.hits(), cache.misses());
 }

@@ -1,0 +1,204 @@
+//! The sweep executor: the poses of a description, their coupled outputs computed stage by
+//! stage with a shared cache, in parallel over poses (rayon) and delivered in pose order through
+//! a callback, a bounded chunk at a time so long sweeps do not hold every result.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+use rcsa_core::{Direction, Dof, DofSet, FrequencyGrid, FrfArray};
+
+use crate::build::Substructure;
+use crate::error::{MachineError, Problem, Result};
+use crate::plan::Plan;
+use crate::pose::{NamedPoint, Pose};
+use crate::schema::MachineFile;
+use crate::stages::{couple_staged, StageCache};
+use crate::validate::Machine;
+
+fn problem(file: &str, path: &str, message: String) -> MachineError {
+    MachineError::Invalid(vec![Problem {
+        file: file.into(),
+        path: path.into(),
+        line: None,
+        message,
+    }])
+}
+
+/// The poses of a description, in a deterministic order (grid: the last axis name varies
+/// fastest). A CSV path is relative to `base_dir`.
+pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
+    let p = &m.file.positions;
+    if let Some(grid) = &p.grid {
+        let mut out = vec![Pose::new()];
+        for (axis, r) in grid {
+            let vals: Vec<f64> = if r.count == 1 {
+                vec![r.from]
+            } else {
+                (0..r.count)
+                    .map(|i| r.from + (r.to - r.from) * i as f64 / (r.count - 1) as f64)
+                    .collect()
+            };
+            out = out
+                .into_iter()
+                .flat_map(|pose| {
+                    vals.iter().map(move |&v| {
+                        let mut q = pose.clone();
+                        q.insert(axis.clone(), v);
+                        q
+                    })
+                })
+                .collect();
+        }
+        return Ok(out);
+    }
+    if let Some(list) = &p.list {
+        return Ok(list.clone());
+    }
+    let csv_path = p
+        .csv
+        .as_ref()
+        .ok_or_else(|| problem(file, "positions", "no positions".into()))?;
+    let full = base_dir.join(csv_path);
+    let mut reader = csv::Reader::from_path(&full)
+        .map_err(|e| problem(file, "positions.csv", format!("{}: {e}", full.display())))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| problem(file, "positions.csv", format!("{}: {e}", full.display())))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect();
+    for h in &header {
+        if !m.file.axes.iter().any(|a| &a.name == h) {
+            return Err(problem(
+                file,
+                "positions.csv",
+                format!("{}: column `{h}` is not an axis", full.display()),
+            ));
+        }
+    }
+    let mut out = Vec::new();
+    for (row, rec) in reader.records().enumerate() {
+        let rec = rec.map_err(|e| problem(file, "positions.csv", format!("{}: {e}", full.display())))?;
+        let mut pose = Pose::new();
+        for (h, v) in header.iter().zip(rec.iter()) {
+            let x: f64 = v.trim().parse().map_err(|_| {
+                problem(
+                    file,
+                    "positions.csv",
+                    format!(
+                        "{}, row {}: `{v}` in column `{h}` is not a number",
+                        full.display(),
+                        row + 2
+                    ),
+                )
+            })?;
+            pose.insert(h.clone(), x);
+        }
+        out.push(pose);
+    }
+    Ok(out)
+}
+
+/// The receptances of the description's outputs from the coupled matrix at the named points.
+/// Rows and columns are labelled with the output's directions at point id 0 (response) and 1
+/// (excitation).
+pub fn outputs(file: &MachineFile, coupled: &FrfArray, named: &[NamedPoint]) -> Result<Vec<(String, FrfArray)>> {
+    let point = |name: &str| file.points.iter().position(|p| p.name == name).expect("validated");
+    file.outputs
+        .iter()
+        .map(|o| {
+            let dirs: Vec<Direction> = o
+                .directions
+                .iter()
+                .map(|d| Direction::parse(d).expect("validated"))
+                .collect();
+            let label = |p: usize, d: Direction| named[p].labels[d.index()];
+            let resp = point(&o.point);
+            let exc = o.excitation.as_deref().map_or(resp, point);
+            let wp = o.relative_to.as_deref().map(point);
+            let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), &o.name)?;
+            let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), &o.name)?;
+            let mut frf = FrfArray::zeros(coupled.grid().clone(), rows, cols);
+            for f in 0..coupled.grid().len() {
+                for (i, &di) in dirs.iter().enumerate() {
+                    for (j, &dj) in dirs.iter().enumerate() {
+                        let g = |a: usize, b: usize| coupled.get_by_label(f, &label(a, di), &label(b, dj));
+                        // Relative receptance: displacement tool − workpiece for the force pair
+                        // +F at the tool, −F at the workpiece.
+                        let v = match wp {
+                            None => g(resp, exc)?,
+                            Some(w) => g(resp, exc)? - g(resp, w)? - g(w, exc)? + g(w, w)?,
+                        };
+                        frf.at_mut(f)[(i, j)] = v;
+                    }
+                }
+            }
+            Ok((o.name.clone(), frf))
+        })
+        .collect()
+}
+
+/// The outputs at one pose.
+#[derive(Debug, Clone)]
+pub struct PoseOutputs {
+    /// Index of the pose in the sweep.
+    pub index: usize,
+    /// The pose.
+    pub pose: Pose,
+    /// Output name and receptance, in the description's order.
+    pub outputs: Vec<(String, FrfArray)>,
+}
+
+/// Figures of a finished sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepStats {
+    /// Poses evaluated.
+    pub poses: usize,
+    /// Stage evaluations answered from the cache.
+    pub cache_hits: usize,
+    /// Stage evaluations computed.
+    pub stage_evaluations: usize,
+}
+
+/// Evaluates every pose. Results reach `on_result` in pose order; `on_progress(done, total)` is
+/// called as poses finish (from worker threads). At most `chunk` poses are held at once.
+pub fn sweep(
+    m: &Machine,
+    subs: &[Substructure],
+    plan: &Plan,
+    poses: &[Pose],
+    grid: &FrequencyGrid,
+    file: &str,
+    chunk: usize,
+    mut on_result: impl FnMut(PoseOutputs) -> Result<()>,
+    on_progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SweepStats> {
+    let cache = StageCache::default();
+    let done = AtomicUsize::new(0);
+    let total = poses.len();
+    for (c, block) in poses.chunks(chunk.max(1)).enumerate() {
+        let results: Vec<Result<PoseOutputs>> = block
+            .par_iter()
+            .enumerate()
+            .map(|(i, pose)| {
+                let (coupled, named) = couple_staged(m, subs, plan, pose, grid, &cache, file)?;
+                let outs = outputs(&m.file, &coupled, &named)?;
+                on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                Ok(PoseOutputs {
+                    index: c * chunk.max(1) + i,
+                    pose: pose.clone(),
+                    outputs: outs,
+                })
+            })
+            .collect();
+        for r in results {
+            on_result(r?)?;
+        }
+    }
+    Ok(SweepStats {
+        poses: total,
+        cache_hits: cache.hits(),
+        stage_evaluations: cache.misses(),
+    })
+}

@@ -1,0 +1,97 @@
+//! The sweep executor on the example machine: results in pose order, equal to one-shot
+//! coupling, stage work shared through the cache exactly as the plan's dependencies say, and a
+//! response that changes with the axis that moves the spindle head.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::build_substructure;
+use rcsa_machine::load_machine;
+use rcsa_machine::plan::plan;
+use rcsa_machine::pose::couple_at_pose;
+use rcsa_machine::sweep::{outputs, poses, sweep};
+
+#[test]
+fn sweep_is_ordered_exact_and_cached() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
+    let text = std::fs::read_to_string(dir.join("three_axis_column.yaml")).unwrap();
+    let m = load_machine(&text, "three_axis_column.yaml").unwrap();
+    assert_eq!(poses(&m, &dir, "t").unwrap().len(), 27);
+    let subs: Vec<_> = m
+        .file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
+        .collect();
+    let p = plan(&m).unwrap();
+    let grid = FrequencyGrid::linear(20.0, 800.0, 40).unwrap();
+    let mut list = Vec::new();
+    for x in [0.0, 0.2] {
+        for z in [0.1, 0.6] {
+            list.push(BTreeMap::from([
+                ("x".to_string(), x),
+                ("y".to_string(), 0.0),
+                ("z".to_string(), z),
+            ]));
+        }
+    }
+    let mut got = Vec::new();
+    let progress = std::sync::atomic::AtomicUsize::new(0);
+    let stats = sweep(
+        &m,
+        &subs,
+        &p,
+        &list,
+        &grid,
+        "t",
+        3,
+        |r| {
+            got.push(r);
+            Ok(())
+        },
+        &|done, total| {
+            assert!(done <= total);
+            progress.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+        },
+    )
+    .unwrap();
+    assert_eq!(progress.into_inner(), 4);
+    assert_eq!(got.iter().map(|r| r.index).collect::<Vec<_>>(), [0, 1, 2, 3]);
+    // Stage work: bolts once, the z branch per z value, the x branch per x value, the final
+    // stage per pose.
+    assert_eq!(stats.stage_evaluations, 1 + 2 + 2 + 4, "{stats:?}");
+    for r in &got {
+        let one = couple_at_pose(&m, &subs, &r.pose, &grid, "t").unwrap();
+        let labels: Vec<_> = one.point_dofs.iter().flatten().copied().collect();
+        let named = rcsa_machine::pose::named_points(&m, &subs, "t").unwrap();
+        let expect = outputs(
+            &m.file,
+            &one.coupled.receptance.select(&labels, &labels).unwrap(),
+            &named,
+        )
+        .unwrap();
+        for ((name, a), (_, b)) in r.outputs.iter().zip(&expect) {
+            for f in 0..grid.len() {
+                let scale = b.at(f).norm_max();
+                for i in 0..3 {
+                    for j in 0..3 {
+                        assert!(
+                            (a.get(f, i, j) - b.get(f, i, j)).norm() <= 1e-9 * scale,
+                            "{name} at pose {}",
+                            r.index
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // Moving the head along z changes the tool-point receptance (the column's rails support
+    // it at different heights).
+    let tool = |r: usize| &got[r].outputs[0].1;
+    let change = (0..grid.len())
+        .map(|f| (tool(0).get(f, 1, 1) - tool(1).get(f, 1, 1)).norm() / tool(1).get(f, 1, 1).norm())
+        .fold(0.0, f64::max);
+    assert!(change > 0.05, "z moved the tool-point response by only {change:e}");
+}
