@@ -39,6 +39,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     println!("built and analysed in {:.2} s\n", t.elapsed().as_secs_f64());
+    // Every contact window must hold track nodes over the whole stroke, not only at the poses.
+    rcsa::machine::pose::check_windows(&m, &subs, &path)?;
     let p = plan(&m)?;
     print!("{}", p.to_text());
     let fs = &m.file.frequency;

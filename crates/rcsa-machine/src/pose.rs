@@ -553,3 +553,80 @@ pub fn couple_at_pose(
         contacts: points,
     })
 }
+
+/// Checks every contact's window over its axes' ranges: at each combination of the minimum,
+/// middle and maximum of the axes on the kinematic path of the contact's two bodies (others at
+/// their middle), the window must hold track nodes that form a non-degenerate patch. Returns
+/// every problem, naming the contact and the pose.
+pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
+    let f = &m.file;
+    let mid: Pose = f
+        .axes
+        .iter()
+        .map(|a| {
+            let r = a
+                .linear
+                .as_ref()
+                .map(|l| l.stroke)
+                .or(a.rotary.as_ref().map(|ro| ro.range_deg))
+                .expect("validated");
+            (a.name.clone(), 0.5 * (r[0] + r[1]))
+        })
+        .collect();
+    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    let path_axes = |mut s: usize| {
+        let mut v = Vec::new();
+        loop {
+            if let Some(a) = m.axis_of[s] {
+                v.push(a);
+            }
+            match m.parent[s] {
+                Some(p) => s = p,
+                None => return v,
+            }
+        }
+    };
+    let mut problems = Vec::new();
+    for (k, c) in f.contacts.iter().enumerate() {
+        let mut axes = path_axes(sub_index(&c.carriage.substructure));
+        axes.extend(path_axes(sub_index(&c.track.substructure)));
+        axes.sort_unstable();
+        axes.dedup();
+        // 3^n poses over the contact's axes (n is 1–3 in practice).
+        let mut poses = vec![mid.clone()];
+        for &a in &axes {
+            let ax = &f.axes[a];
+            let r = ax
+                .linear
+                .as_ref()
+                .map(|l| l.stroke)
+                .or(ax.rotary.as_ref().map(|ro| ro.range_deg))
+                .expect("validated");
+            poses = poses
+                .into_iter()
+                .flat_map(|p| {
+                    [r[0], 0.5 * (r[0] + r[1]), r[1]].into_iter().map(move |v| {
+                        let mut q = p.clone();
+                        q.insert(ax.name.clone(), v);
+                        q
+                    })
+                })
+                .collect();
+        }
+        for pose in &poses {
+            let frames = body_frames(m, pose, file)?;
+            if let Err(MachineError::Invalid(ps)) = contact_points(m, subs, &frames, pose, file) {
+                for p in ps.into_iter().filter(|p| p.path.starts_with(&format!("contacts[{k}]"))) {
+                    if !problems.contains(&p) {
+                        problems.push(p);
+                    }
+                }
+            }
+        }
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(MachineError::Invalid(problems))
+    }
+}

@@ -176,3 +176,28 @@ fn floating_parts_of_a_model_are_reported() {
         "{e}"
     );
 }
+
+#[test]
+fn contact_windows_are_checked_over_the_strokes() {
+    let build = |text: &str| {
+        let m = load_machine(text, "m.yaml").unwrap();
+        let subs: Vec<_> = m
+            .file
+            .substructures
+            .iter()
+            .enumerate()
+            .map(|(i, s)| rcsa_machine::build::build_substructure(s, i, 0.02, "m.yaml").unwrap())
+            .collect();
+        rcsa_machine::pose::check_windows(&m, &subs, "m.yaml")
+    };
+    build(&example()).unwrap();
+    // A z stroke that runs the upper blocks off the top of the column (1.2 m).
+    let e = build(&example().replacen("stroke: [0.1, 0.6]", "stroke: [0.1, 0.9]", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("contacts[2].window") && e.contains("z_block_3") && e.contains("z = 0.9"),
+        "{e}"
+    );
+    assert!(e.contains("holds no track node"), "{e}");
+}
