@@ -1,5 +1,7 @@
 //! Building a substructure's FE model and modal model from its description.
 
+use std::collections::HashMap;
+
 use rcsa_core::{Direction, ModalModel, PointKind, VirtualPoint};
 use rcsa_fe::{modal_analysis, BeamLine, BoxMesh, Damping, Element, FeModel, Material, ModalOptions, Section};
 
@@ -39,6 +41,11 @@ fn material(spec: &MaterialSpec, what: &str) -> std::result::Result<Material, St
     }
 }
 
+/// Coordinates rounded to 1 nm, for merging coincident nodes.
+fn position_key(x: [f64; 3]) -> [i64; 3] {
+    x.map(|v| (v * 1e9).round() as i64)
+}
+
 /// Whether `x` lies in the region (inclusive, with a tolerance relative to the region's size).
 pub fn in_region(region: &RegionSpec, x: [f64; 3]) -> bool {
     let span = (0..3)
@@ -73,6 +80,7 @@ pub fn build_substructure(
     let mut fe = FeModel::new(&spec.name);
     let mut next_id = 1u64;
     let mut solid_nodes = Vec::new();
+    let mut by_position: HashMap<[i64; 3], u64> = HashMap::new();
     for (b, bx) in fe_spec.boxes.iter().enumerate() {
         let mat = match &bx.material {
             Some(m) => material(m, &spec.name).map_err(|m| fail(format!("{path}.fe.boxes[{b}].material"), m))?,
@@ -80,10 +88,27 @@ pub fn build_substructure(
         };
         let mesh = BoxMesh::new(bx.origin, bx.size, bx.divisions, next_id);
         next_id += mesh.nodes.len() as u64;
-        fe.add_box(&mesh, mat)?;
-        solid_nodes.extend(mesh.nodes.iter().copied());
+        // Boxes that touch share their coincident nodes, so a model built of several boxes is
+        // one connected solid (conforming faces are the user's responsibility).
+        let mut remap = HashMap::new();
+        for &(id, x) in &mesh.nodes {
+            match by_position.get(&position_key(x)) {
+                Some(&existing) => {
+                    remap.insert(id, existing);
+                }
+                None => {
+                    fe.add_node(id, x)?;
+                    by_position.insert(position_key(x), id);
+                    solid_nodes.push((id, x));
+                }
+            }
+        }
+        for hex in &mesh.hexes {
+            let nodes = hex.map(|n| *remap.get(&n).unwrap_or(&n));
+            fe.add_element(Element::Hex8 { nodes, material: mat })?;
+        }
     }
-    let mut beam_ends = std::collections::HashMap::new();
+    let mut beam_ends = HashMap::new();
     let mut beam_nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for (b, bm) in fe_spec.beams.iter().enumerate() {
         let mat = match &bm.material {

@@ -63,3 +63,53 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
     // Three poses: the invariant stage once; x takes two values, so x_guides twice.
     assert!(cache.hits() >= 2, "hits {} misses {}", cache.hits(), cache.misses());
 }
+
+/// Rotary axes: the five-axis trunnion at tilted and turned poses. The one-shot path builds
+/// virtual points in body frames and rotates their rows; the staged path builds them in the
+/// machine frame from rotated coordinates. Agreement checks the rotation handling of both.
+#[test]
+fn trunnion_staged_equals_one_shot_at_rotated_poses() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let m = load_machine(&text, "five_axis_trunnion.yaml").unwrap();
+    let subs: Vec<_> = m
+        .file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
+        .collect();
+    rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
+    let p = plan(&m).unwrap();
+    let grid = FrequencyGrid::from_hz(vec![80.0, 400.0]).unwrap();
+    let cache = StageCache::default();
+    let poses = rcsa_machine::sweep::poses(&m, Path::new("."), "t").unwrap();
+    for pose in &poses {
+        let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
+        let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
+        for f in 0..grid.len() {
+            let scale = staged.at(f).norm_max();
+            for a in named.iter().flat_map(|n| n.labels) {
+                for b in named.iter().flat_map(|n| n.labels) {
+                    let (u, v) = (
+                        staged.get_by_label(f, &a, &b).unwrap(),
+                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
+                    );
+                    assert!(
+                        (u - v).norm() <= 1e-9 * scale,
+                        "pose {pose:?}, {a}/{b}: staged {u} vs one-shot {v}"
+                    );
+                }
+            }
+        }
+    }
+    // Tilting and turning the workpiece changes the tool–workpiece dynamics.
+    let rel = |pose| {
+        let (s, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
+        rcsa_machine::sweep::outputs(&m.file, &s, &named).unwrap()[1]
+            .1
+            .get(0, 1, 1)
+    };
+    let (a, b) = (rel(&poses[0]), rel(&poses[1]));
+    assert!((a - b).norm() > 1e-3 * a.norm(), "{a} vs {b}");
+}
