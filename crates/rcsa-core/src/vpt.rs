@@ -112,10 +112,14 @@ impl VirtualPoint {
             let rows = rigid_body_rows([x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]]);
             sqrt_w(p) * rows[r % 3][c]
         });
-        let svd = rw.thin_svd().map_err(|e| err(format!("SVD did not converge: {e:?}")))?;
+        // Full SVD: with fewer nodal DOFs than point DOFs (one node, rigid point) there are fewer
+        // singular values than columns, and the missing ones are zeros whose V columns name the
+        // unobservable motions.
+        let svd = rw.svd().map_err(|e| err(format!("SVD did not converge: {e:?}")))?;
         let s = svd.S().column_vector();
-        let smax = (0..nd).map(|i| s[i]).fold(0.0f64, f64::max);
-        let weak: Vec<usize> = (0..nd).filter(|&i| s[i] <= RANK_TOLERANCE * smax).collect();
+        let sv = |i: usize| if i < s.nrows() { s[i] } else { 0.0 };
+        let smax = (0..nd).map(sv).fold(0.0f64, f64::max);
+        let weak: Vec<usize> = (0..nd).filter(|&i| sv(i) <= RANK_TOLERANCE * smax).collect();
         if !weak.is_empty() {
             let v = svd.V();
             let dirs = kind.directions();
@@ -364,6 +368,14 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn single_node_rigid_point_is_an_error_not_a_panic() {
+        let e = VirtualPoint::new("one", 1, [0.0; 3], PointKind::Rigid, &[(7, [0.1, 0.0, 0.0])], None).unwrap_err();
+        assert!(matches!(e, CoreError::RankDeficientPatch { nodes: 1, .. }), "{e}");
+        let two = [(1, [0.0; 3]), (2, [1.0, 0.0, 0.0])];
+        assert!(VirtualPoint::new("two", 1, [0.5, 0.0, 0.0], PointKind::Rigid, &two, None).is_err());
     }
 
     #[test]

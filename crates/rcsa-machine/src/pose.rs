@@ -613,16 +613,26 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
                 })
                 .collect();
         }
+        // Report the first three failing poses of a contact and count the rest.
+        let mut failing = Vec::new();
         for pose in &poses {
             let frames = body_frames(m, pose, file)?;
             if let Err(MachineError::Invalid(ps)) = contact_points(m, subs, &frames, pose, file) {
                 for p in ps.into_iter().filter(|p| p.path.starts_with(&format!("contacts[{k}]"))) {
-                    if !problems.contains(&p) {
-                        problems.push(p);
+                    if !failing.contains(&p) {
+                        failing.push(p);
                     }
                 }
             }
         }
+        let extra = failing.len().saturating_sub(3);
+        failing.truncate(3);
+        if extra > 0 {
+            if let Some(last) = failing.last_mut() {
+                last.message.push_str(&format!(" (and {extra} more poses)"));
+            }
+        }
+        problems.extend(failing);
     }
     if problems.is_empty() {
         Ok(())

@@ -113,3 +113,51 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     let (a, b) = (rel(&poses[0]), rel(&poses[1]));
     assert!((a - b).norm() > 1e-3 * a.norm(), "{a} vs {b}");
 }
+
+/// A closed loop: the gantry beam on two columns. The loop's two rail contacts move with the same
+/// axis and must be coupled in one stage; staged still equals one-shot.
+#[test]
+fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/gantry.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let m = load_machine(&text, "gantry.yaml").unwrap();
+    let p = plan(&m).unwrap();
+    assert!(
+        p.stages.iter().any(|s| s.contact_names == ["left_rail", "right_rail"]),
+        "{}",
+        p.to_text()
+    );
+    let subs: Vec<_> = m
+        .file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
+        .collect();
+    rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
+    let grid = FrequencyGrid::from_hz(vec![50.0, 250.0]).unwrap();
+    let cache = StageCache::default();
+    for pose in rcsa_machine::sweep::poses(&m, Path::new("."), "t")
+        .unwrap()
+        .iter()
+        .step_by(3)
+    {
+        let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
+        let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
+        for f in 0..grid.len() {
+            let scale = staged.at(f).norm_max();
+            for a in named.iter().flat_map(|n| n.labels) {
+                for b in named.iter().flat_map(|n| n.labels) {
+                    let (u, v) = (
+                        staged.get_by_label(f, &a, &b).unwrap(),
+                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
+                    );
+                    assert!(
+                        (u - v).norm() <= 1e-9 * scale,
+                        "pose {pose:?}, {a}/{b}: staged {u} vs one-shot {v}"
+                    );
+                }
+            }
+        }
+    }
+}
