@@ -1,7 +1,7 @@
 //! Example 02: a whole machine from YAML — load and validate
 //! `examples/machines/three_axis_column.yaml`, build its FE substructures, print the coupling
 //! plan, sweep the file's positions (staged coupling with a cache, parallel over poses) and write
-//! the tool-point and tool–workpiece receptances to `out/02_three_axis_column.csv`.
+//! the tool-point and tool–workpiece receptances to `out/02_<file stem>.csv`.
 //!
 //! Run: `cargo run --release --example 02_machine_sweep [FILE.yaml]`.
 
@@ -53,7 +53,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(std::path::Path::new("."));
     let list = poses(&m, dir, &path)?;
     std::fs::create_dir_all("out")?;
-    let out = std::path::Path::new("out/02_three_axis_column.csv");
+    let stem = std::path::Path::new(&path)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("machine")
+        .to_string();
+    let out_name = format!("out/02_{stem}.csv");
+    let out = std::path::Path::new(&out_name);
     let tmp = out.with_extension("csv.tmp");
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
     let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
