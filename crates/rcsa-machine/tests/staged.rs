@@ -11,6 +11,30 @@ use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
 use rcsa_machine::stages::{couple_staged, StageCache};
 
+/// Staged and one-shot results agree at every named-point DOF pair to 1e-9 of the largest entry.
+fn assert_same(
+    staged: &rcsa_core::FrfArray,
+    one: &rcsa_core::FrfArray,
+    named: &[rcsa_machine::pose::NamedPoint],
+    pose: &BTreeMap<String, f64>,
+) {
+    for f in 0..staged.grid().len() {
+        let scale = staged.at(f).norm_max();
+        for a in named.iter().flat_map(|n| n.labels) {
+            for b in named.iter().flat_map(|n| n.labels) {
+                let (u, v) = (
+                    staged.get_by_label(f, &a, &b).unwrap(),
+                    one.get_by_label(f, &a, &b).unwrap(),
+                );
+                assert!(
+                    (u - v).norm() <= 1e-9 * scale,
+                    "pose {pose:?}, {a}/{b}: staged {u} vs one-shot {v}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
@@ -44,21 +68,7 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
         let pose: BTreeMap<String, f64> = [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into();
         let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
         let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
-        for f in 0..grid.len() {
-            let scale = staged.at(f).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let (u, v) = (
-                        staged.get_by_label(f, &a, &b).unwrap(),
-                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
-                    );
-                    assert!(
-                        (u - v).norm() <= 1e-9 * scale,
-                        "pose x={x} z={z}, {a}/{b}: staged {u} vs one-shot {v}"
-                    );
-                }
-            }
-        }
+        assert_same(&staged, &one.coupled.receptance, &named, &pose);
     }
     // Three poses: the invariant stage once; x takes two values, so x_guides twice.
     assert!(cache.hits() >= 2, "hits {} misses {}", cache.hits(), cache.misses());
@@ -87,21 +97,7 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     for pose in &poses {
         let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
         let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
-        for f in 0..grid.len() {
-            let scale = staged.at(f).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let (u, v) = (
-                        staged.get_by_label(f, &a, &b).unwrap(),
-                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
-                    );
-                    assert!(
-                        (u - v).norm() <= 1e-9 * scale,
-                        "pose {pose:?}, {a}/{b}: staged {u} vs one-shot {v}"
-                    );
-                }
-            }
-        }
+        assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
     // Tilting and turning the workpiece changes the tool–workpiece dynamics.
     let rel = |pose| {
@@ -144,20 +140,6 @@ fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
     {
         let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
         let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
-        for f in 0..grid.len() {
-            let scale = staged.at(f).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let (u, v) = (
-                        staged.get_by_label(f, &a, &b).unwrap(),
-                        one.coupled.receptance.get_by_label(f, &a, &b).unwrap(),
-                    );
-                    assert!(
-                        (u - v).norm() <= 1e-9 * scale,
-                        "pose {pose:?}, {a}/{b}: staged {u} vs one-shot {v}"
-                    );
-                }
-            }
-        }
+        assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
 }
