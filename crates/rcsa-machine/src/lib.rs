@@ -14,6 +14,7 @@ pub mod schema;
 pub mod stages;
 pub mod sweep;
 pub mod validate;
+pub mod verify;
 
 pub use error::{MachineError, Problem, Result};
 pub use load::parse_machine;

@@ -450,14 +450,27 @@ pub struct PoseResult {
     pub contacts: Vec<ContactPoints>,
 }
 
-/// Couples all contacts at `pose` in one stage.
-pub fn couple_at_pose(
-    m: &Machine,
-    subs: &[Substructure],
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    file: &str,
-) -> Result<PoseResult> {
+/// Everything a pose contributes before coupling: each substructure's modal model projected
+/// onto its contact points and named points (machine frame, unique labels), the contact pairs
+/// and the output DOFs.
+#[derive(Debug, Clone)]
+pub struct PoseModels {
+    /// Projected modal model of each substructure.
+    pub projected: Vec<ModalModel>,
+    /// Contact pairs between the projected models.
+    pub pairs: Vec<ContactPair>,
+    /// The named points' DOFs, as coupling outputs.
+    pub outputs: Vec<OutputRef>,
+    /// For each named point, its x, y, z labels.
+    pub point_dofs: Vec<[Dof; 3]>,
+    /// For each named point, its substructure index and node id.
+    pub point_nodes: Vec<(usize, u64)>,
+    /// The contact points used at this pose.
+    pub contacts: Vec<ContactPoints>,
+}
+
+/// The projected models, pairs and outputs of a pose.
+pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) -> Result<PoseModels> {
     let f = &m.file;
     let frames = body_frames(m, pose, file)?;
     let points = contact_points(m, subs, &frames, pose, file)?;
@@ -481,7 +494,6 @@ pub fn couple_at_pose(
         vps[sub_index(&c.carriage.substructure)].push(&points_ref[k].carriage);
         vps[sub_index(&c.track.substructure)].push(&points_ref[k].track);
     }
-    let mut frfs = Vec::with_capacity(subs.len());
     let mut projected = Vec::with_capacity(subs.len());
     for (s, sub) in subs.iter().enumerate() {
         let node_dofs: Vec<Dof> = keep[s].iter().map(|k| k.0).collect();
@@ -539,6 +551,33 @@ pub fn couple_at_pose(
             })
         })
         .collect();
+    Ok(PoseModels {
+        projected,
+        pairs,
+        outputs,
+        point_dofs,
+        point_nodes,
+        contacts: points,
+    })
+}
+
+/// Couples all contacts at `pose` in one stage.
+pub fn couple_at_pose(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    file: &str,
+) -> Result<PoseResult> {
+    let PoseModels {
+        projected,
+        pairs,
+        outputs,
+        point_dofs,
+        point_nodes,
+        contacts,
+    } = pose_models(m, subs, pose, file)?;
+    let mut frfs = Vec::with_capacity(projected.len());
     let sets: Vec<&DofSet> = projected.iter().map(|p| p.dofs()).collect();
     let plan = CouplingPlan::new(&sets, &pairs, &outputs)?;
     for (s, p) in projected.iter().enumerate() {
@@ -550,7 +589,7 @@ pub fn couple_at_pose(
         coupled,
         point_dofs,
         point_nodes,
-        contacts: points,
+        contacts,
     })
 }
 

@@ -1,0 +1,136 @@
+//! Independent checks of a machine's FBS result: the coupled model assembled directly in the
+//! modal coordinates of the same retained modes (issue 3 check (a)).
+//!
+//! Each substructure contributes diag(m_r (ω_r² − ω² + 2i ζ_r ω ω_r)) in its modal coordinates
+//! η_s; each joint direction with gap g = ψ η (ψ = axis · (φ_b − φ_a) at the virtual points)
+//! adds (k + iωc) ψᵀψ, and rigid directions become constraints ψ η = 0. The response at the
+//! outputs is Φ_O (Z)⁻¹ Φ_Oᵀ. This solves one assembled system per line, where FBS couples
+//! receptances, so agreement to round-off shows the coupling exact for any truncation.
+
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, JointDirection};
+
+use crate::build::Substructure;
+use crate::error::Result;
+use crate::pose::{pose_models, Pose};
+use crate::validate::Machine;
+
+/// The receptance at every named point's x, y, z at `pose` (labels as in FBS results), from the
+/// modal-coordinate assembly of the retained modes.
+pub fn modal_assembly_at_pose(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    file: &str,
+) -> Result<FrfArray> {
+    let pm = pose_models(m, subs, pose, file)?;
+    let offsets: Vec<usize> = pm
+        .projected
+        .iter()
+        .scan(0, |acc, p| {
+            let o = *acc;
+            *acc += p.nmodes();
+            Some(o)
+        })
+        .collect();
+    let nmodes: usize = pm.projected.iter().map(|p| p.nmodes()).sum();
+    // Joint rows ψ over all modal coordinates, with their laws.
+    let mut rows: Vec<(Vec<f64>, JointDirection)> = Vec::new();
+    for pair in &pm.pairs {
+        let q = pair.joint.frame();
+        for (d, &law) in pair.joint.directions().iter().enumerate() {
+            if law == JointDirection::Free {
+                continue;
+            }
+            let base = if d < 3 { 0 } else { 3 };
+            let axis = q[d % 3];
+            let mut psi = vec![0.0; nmodes];
+            for (side, sign) in [(pair.b, 1.0), (pair.a, -1.0)] {
+                let model = &pm.projected[side.component];
+                let shapes = model.shapes();
+                for (k, &ak) in axis.iter().enumerate() {
+                    if ak == 0.0 {
+                        continue;
+                    }
+                    let dof = Dof::new(side.point, Direction::from_index(base + k).expect("index < 6"));
+                    let row = model.dofs().require(&dof, "modal assembly")?;
+                    for r in 0..model.nmodes() {
+                        psi[offsets[side.component] + r] += sign * ak * shapes[(row, r)];
+                    }
+                }
+            }
+            rows.push((psi, law));
+        }
+    }
+    let rigid: Vec<&Vec<f64>> = rows
+        .iter()
+        .filter(|r| r.1 == JointDirection::Rigid)
+        .map(|r| &r.0)
+        .collect();
+    let n = nmodes + rigid.len();
+    // Output shapes Φ_O (outputs × modes).
+    let labels: Vec<Dof> = pm.point_dofs.iter().flatten().copied().collect();
+    let out_of = |label: &Dof| {
+        *pm.outputs
+            .iter()
+            .find(|o| o.dof == *label)
+            .expect("every point label is an output")
+    };
+    let phi_o = Mat::<f64>::from_fn(labels.len(), nmodes, |i, j| {
+        let out = out_of(&labels[i]);
+        let model = &pm.projected[out.component];
+        let lo = offsets[out.component];
+        if j < lo || j >= lo + model.nmodes() {
+            return 0.0;
+        }
+        let row = model.dofs().position(&out.dof).expect("outputs are model DOFs");
+        model.shapes()[(row, j - lo)]
+    });
+    let set = DofSet::new(labels.clone(), "modal assembly outputs")?;
+    let mut result = FrfArray::zeros(grid.clone(), set.clone(), set);
+    for f in 0..grid.len() {
+        let w = grid.omega(f);
+        let mut z = Mat::<c64>::zeros(n, n);
+        for (s, p) in pm.projected.iter().enumerate() {
+            for r in 0..p.nmodes() {
+                let (wr, zr, mr) = (p.omega()[r], p.zeta()[r], p.modal_mass()[r]);
+                z[(offsets[s] + r, offsets[s] + r)] = c64::new(wr * wr - w * w, 2.0 * zr * w * wr) * mr;
+            }
+        }
+        for (psi, law) in &rows {
+            if let Some(k) = law.stiffness(w) {
+                for a in 0..nmodes {
+                    if psi[a] == 0.0 {
+                        continue;
+                    }
+                    for b in 0..nmodes {
+                        z[(a, b)] += k * (psi[a] * psi[b]);
+                    }
+                }
+            }
+        }
+        for (l, psi) in rigid.iter().enumerate() {
+            for a in 0..nmodes {
+                z[(nmodes + l, a)] = c64::new(psi[a], 0.0);
+                z[(a, nmodes + l)] = c64::new(psi[a], 0.0);
+            }
+        }
+        let rhs = Mat::<c64>::from_fn(n, labels.len(), |a, j| {
+            c64::new(if a < nmodes { phi_o[(j, a)] } else { 0.0 }, 0.0)
+        });
+        let eta = z.partial_piv_lu().solve(&rhs);
+        let mut blk = result.at_mut(f);
+        for i in 0..labels.len() {
+            for j in 0..labels.len() {
+                let mut acc = c64::new(0.0, 0.0);
+                for a in 0..nmodes {
+                    acc += eta[(a, j)] * phi_o[(i, a)];
+                }
+                blk[(i, j)] = acc;
+            }
+        }
+    }
+    Ok(result)
+}

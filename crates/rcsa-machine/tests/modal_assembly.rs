@@ -1,0 +1,68 @@
+//! Issue 3 check (a): for every example machine, at three poses (every axis at its minimum,
+//! its middle, its maximum), staged FBS with the files' retained modes equals the coupled model
+//! assembled directly in those modal coordinates, to round-off. The two share the projected mode
+//! shapes but nothing of the coupling algebra (receptances and LU per interface vs one assembled
+//! modal system), so agreement shows the staged coupling exact whatever the truncation.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::build_substructure;
+use rcsa_machine::load_machine;
+use rcsa_machine::plan::plan;
+use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::verify::modal_assembly_at_pose;
+
+#[test]
+fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
+    for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let m = load_machine(&text, name).unwrap();
+        let subs: Vec<_> = m
+            .file
+            .substructures
+            .iter()
+            .enumerate()
+            .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, name).unwrap())
+            .collect();
+        let p = plan(&m).unwrap();
+        let cache = StageCache::default();
+        let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();
+        for t in [0.0, 0.5, 1.0] {
+            let pose: BTreeMap<String, f64> = m
+                .file
+                .axes
+                .iter()
+                .map(|a| {
+                    let r = a
+                        .linear
+                        .as_ref()
+                        .map(|l| l.stroke)
+                        .or(a.rotary.as_ref().map(|ro| ro.range_deg))
+                        .unwrap();
+                    (a.name.clone(), r[0] + t * (r[1] - r[0]))
+                })
+                .collect();
+            let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
+            let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
+            for f in 0..grid.len() {
+                let scale = reference.at(f).norm_max();
+                for a in named.iter().flat_map(|n| n.labels) {
+                    for b in named.iter().flat_map(|n| n.labels) {
+                        let (u, v) = (
+                            fbs.get_by_label(f, &a, &b).unwrap(),
+                            reference.get_by_label(f, &a, &b).unwrap(),
+                        );
+                        assert!(
+                            (u - v).norm() <= 1e-9 * scale,
+                            "{name} at {pose:?}, {} Hz, {a}/{b}: FBS {u} vs modal assembly {v}",
+                            grid.hz()[f]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
