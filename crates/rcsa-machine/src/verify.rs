@@ -134,3 +134,72 @@ pub fn modal_assembly_at_pose(
     }
     Ok(result)
 }
+
+/// The direct full-order reference (issue 3 check (b)): every substructure's full FE model
+/// coupled with the same idealisation as FBS (joints between the virtual-point motions of the
+/// pose's patches and windows), at the x, y, z of named point `point`. Dense solves (modal
+/// damping makes C full): meant for a few lines. Poses that rotate a body are refused, since the
+/// reference expresses each side's DOFs in its own body frame.
+pub fn direct_at_pose(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    point: usize,
+    file: &str,
+) -> Result<FrfArray> {
+    use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
+    let frames = crate::pose::body_frames(m, pose, file)?;
+    if let Some(s) = frames.iter().position(|f| !f.is_translation()) {
+        return Err(crate::pose::problem(
+            file,
+            "positions".into(),
+            format!(
+                "the direct reference supports poses without rotation; `{}` is rotated",
+                m.file.substructures[s].name
+            ),
+        ));
+    }
+    let points = crate::pose::contact_points(m, subs, &frames, pose, file)?;
+    let idx = |n: &str| {
+        m.file
+            .substructures
+            .iter()
+            .position(|s| s.name == n)
+            .expect("validated")
+    };
+    let joints = m
+        .file
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            Ok(FeJoint {
+                name: c.name.clone(),
+                a: (idx(&c.track.substructure), Attachment::Patch(points[k].track.clone())),
+                b: (
+                    idx(&c.carriage.substructure),
+                    Attachment::Patch(points[k].carriage.clone()),
+                ),
+                joint: crate::pose::joint_in_machine_frame(c, &frames[idx(&c.carriage.substructure)])?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let parts: Vec<_> = subs.iter().map(|s| &s.fe).collect();
+    let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
+    let sys = CoupledFeSystem::new(&m.file.name, &parts, &modal, &joints, &[])?;
+    let np = &crate::pose::named_points(m, subs, file)?[point];
+    let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
+        .iter()
+        .map(|&d| (np.substructure, Dof::new(np.node, d)))
+        .collect();
+    let raw = sys.frf(grid, &io, &io)?;
+    // Relabel to the point's FBS labels.
+    let set = DofSet::new(np.labels.to_vec(), "direct reference")?;
+    Ok(FrfArray::from_data(
+        grid.clone(),
+        set.clone(),
+        set,
+        raw.data().to_vec(),
+    )?)
+}

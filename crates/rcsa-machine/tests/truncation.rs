@@ -1,0 +1,94 @@
+//! Issue 3 check (b): FBS with each file's retained modes against direct assembly of the
+//! full-order models with the same idealisation, per output direction and frequency band; the
+//! error must fall when the retained modes are doubled (truncation is the only difference).
+//! Run with `--nocapture` to print the table recorded in docs/verification.md.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::build_substructure;
+use rcsa_machine::load_machine;
+use rcsa_machine::pose::couple_at_pose;
+use rcsa_machine::verify::direct_at_pose;
+
+#[test]
+fn truncation_error_falls_when_modes_are_doubled() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
+    let bands = [
+        ("5–300 Hz", 5.0, 300.0),
+        ("300–1000 Hz", 300.0, 1000.0),
+        ("1000–2000 Hz", 1000.0, 2000.0),
+    ];
+    let grid = FrequencyGrid::from_hz(vec![40.0, 120.0, 250.0, 450.0, 700.0, 950.0, 1300.0, 1800.0]).unwrap();
+    println!("| machine | pose | band | modes as in file (x / y / z) | doubled (x / y / z) |");
+    println!("| --- | --- | --- | --- | --- |");
+    for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let m = load_machine(&text, name).unwrap();
+        let base: Vec<_> = m
+            .file
+            .substructures
+            .iter()
+            .enumerate()
+            .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, name).unwrap())
+            .collect();
+        let mut doubled = base.clone();
+        for (s, spec) in doubled.iter_mut().zip(&m.file.substructures) {
+            let limit = spec
+                .modes
+                .as_ref()
+                .and_then(|x| x.up_to_hz)
+                .expect("examples select modes by frequency");
+            s.modal = s.full_modal.modes_up_to_hz(2.0 * limit);
+        }
+        for t in [0.0, 1.0] {
+            // Rotary axes stay at 0: the direct reference needs unrotated bodies.
+            let pose: BTreeMap<String, f64> = m
+                .file
+                .axes
+                .iter()
+                .map(|a| match &a.linear {
+                    Some(l) => (a.name.clone(), l.stroke[0] + t * (l.stroke[1] - l.stroke[0])),
+                    None => (a.name.clone(), 0.0),
+                })
+                .collect();
+            let direct = direct_at_pose(&m, &base, &pose, &grid, 0, name).unwrap();
+            let err = |subs: &[_]| {
+                let c = couple_at_pose(&m, subs, &pose, &grid, name).unwrap();
+                let labels = c.point_dofs[0];
+                bands.map(|(_, lo, hi)| {
+                    [0, 1, 2].map(|d| {
+                        (0..grid.len())
+                            .filter(|&f| grid.hz()[f] >= lo && grid.hz()[f] < hi)
+                            .map(|f| {
+                                let (a, b) = (
+                                    c.coupled.receptance.get_by_label(f, &labels[d], &labels[d]).unwrap(),
+                                    direct.get(f, d, d),
+                                );
+                                (a - b).norm() / b.norm()
+                            })
+                            .fold(0.0, f64::max)
+                    })
+                })
+            };
+            let (e1, e2) = (err(&base), err(&doubled));
+            for (b, (band, _, _)) in bands.iter().enumerate() {
+                let fmt = |e: [f64; 3]| format!("{:.1e} / {:.1e} / {:.1e}", e[0], e[1], e[2]);
+                println!(
+                    "| {name} | {} | {band} | {} | {} |",
+                    if t == 0.0 { "axes at min" } else { "axes at max" },
+                    fmt(e1[b]),
+                    fmt(e2[b])
+                );
+            }
+            let worst = |e: [[f64; 3]; 3]| e.iter().flatten().copied().fold(0.0, f64::max);
+            assert!(
+                worst(e2) < worst(e1),
+                "{name} at {pose:?}: doubling the modes did not reduce the error ({:e} → {:e})",
+                worst(e1),
+                worst(e2)
+            );
+        }
+    }
+}
