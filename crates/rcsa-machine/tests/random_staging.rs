@@ -16,7 +16,7 @@ use rcsa_machine::validate;
 
 /// Body i is a 0.3 × 0.3 × 0.1 m box stacked at height 0.1·i.
 fn body(i: usize) -> SubstructureSpec {
-    let fixed = (i == 0).then(|| RegionSpec {
+    let fixed = (i == 0).then_some(RegionSpec {
         min: [0.0, 0.0, 0.0],
         max: [0.3, 0.3, 0.0],
     });
