@@ -1,7 +1,7 @@
 //! Virtual-point transformation (THEORY §3): replace an interface node patch by one point with 3
 //! translational or 6 rigid DOFs through the weighted least-squares rigid fit T = (RᵀWR)⁻¹RᵀW.
 
-use faer::{Mat, MatRef};
+use faer::{Mat, MatMut, MatRef};
 
 use crate::c64;
 use crate::dof::{Direction, Dof, DofSet};
@@ -202,6 +202,15 @@ impl VirtualPoint {
     }
 }
 
+/// Buffers of [`Projection::apply_two_sided_into`], reused across frequency lines. A workspace
+/// belongs to one projection: it records the old DOFs that projection touches on first use.
+#[derive(Debug, Clone, Default)]
+pub struct TwoSidedWorkspace {
+    touched: Vec<usize>,
+    slot: Vec<usize>,
+    ypt: Vec<c64>,
+}
+
 /// A linear map from an old DOF set to a new one: rows are virtual points (through T) or kept
 /// DOFs (identity). Stored sparsely since each row touches only one patch.
 #[derive(Debug, Clone)]
@@ -265,16 +274,37 @@ impl Projection {
 
     /// P · Y · Pᵀ for a complex square matrix (projected receptances, two-sided).
     pub fn apply_two_sided(&self, y: MatRef<'_, c64>) -> Mat<c64> {
+        let mut out = Mat::zeros(self.rows.len(), self.rows.len());
+        let mut ws = TwoSidedWorkspace::default();
+        self.apply_two_sided_into(y, &mut ws, out.as_mut());
+        out
+    }
+
+    /// P · Y · Pᵀ into `out`, as (Y Pᵀ) restricted to the old DOFs P touches, then P · that:
+    /// |touched| · n · nnz + n² · nnz products instead of n² · nnz².
+    pub fn apply_two_sided_into(&self, y: MatRef<'_, c64>, ws: &mut TwoSidedWorkspace, mut out: MatMut<'_, c64>) {
         let n = self.rows.len();
-        Mat::from_fn(n, n, |i, k| {
-            let mut acc = c64::new(0.0, 0.0);
-            for &(a, ta) in &self.rows[i] {
-                for &(b, tb) in &self.rows[k] {
-                    acc += y[(a, b)] * (ta * tb);
-                }
+        if ws.touched.is_empty() {
+            let mut t: Vec<usize> = self.rows.iter().flatten().map(|&(a, _)| a).collect();
+            t.sort_unstable();
+            t.dedup();
+            ws.slot = vec![usize::MAX; y.nrows()];
+            for (i, &a) in t.iter().enumerate() {
+                ws.slot[a] = i;
             }
-            acc
-        })
+            ws.touched = t;
+            ws.ypt = vec![c64::new(0.0, 0.0); ws.touched.len() * n];
+        }
+        for (ti, &a) in ws.touched.iter().enumerate() {
+            for (k, row) in self.rows.iter().enumerate() {
+                ws.ypt[ti * n + k] = row.iter().map(|&(b, tb)| y[(a, b)] * tb).sum();
+            }
+        }
+        for (i, row) in self.rows.iter().enumerate() {
+            for k in 0..n {
+                out[(i, k)] = row.iter().map(|&(a, ta)| ws.ypt[ws.slot[a] * n + k] * ta).sum();
+            }
+        }
     }
 
     /// Two-sided projection of a square FRF array whose outputs and inputs are both `old`
@@ -286,9 +316,9 @@ impl Projection {
             });
         }
         let mut out = FrfArray::zeros(frf.grid().clone(), self.new_dofs.clone(), self.new_dofs.clone());
+        let mut ws = TwoSidedWorkspace::default();
         for f in 0..frf.grid().len() {
-            let p = self.apply_two_sided(frf.at(f));
-            out.at_mut(f).copy_from(&p);
+            self.apply_two_sided_into(frf.at(f), &mut ws, out.at_mut(f));
         }
         Ok(out)
     }
