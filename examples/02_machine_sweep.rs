@@ -9,7 +9,7 @@ use std::io::Write;
 use std::time::Instant;
 
 use rcsa::core::FrequencyGrid;
-use rcsa::machine::build::build_substructure;
+use rcsa::machine::build::build_all;
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
 use rcsa::machine::schema::Spacing;
@@ -22,13 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
     let m = load_machine(&text, &path)?;
     let t = Instant::now();
-    let subs = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, &path))
-        .collect::<Result<Vec<_>, _>>()?;
+    let subs = build_all(&m, &path)?;
     for s in &subs {
         println!(
             "{:<14} {:>5} DOFs, {:>4} modes kept of {}",

@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 
 use rcsa::core::FrequencyGrid;
-use rcsa::machine::build::build_substructure;
+use rcsa::machine::build::build_all;
 use rcsa::machine::plan::plan;
 use rcsa::machine::schema::*;
 use rcsa::machine::sweep::sweep;
@@ -203,13 +203,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect(),
     );
     let m = validate(file, "", "boring mill (API)")?;
-    let subs = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "boring mill (API)"))
-        .collect::<Result<Vec<_>, _>>()?;
+    let subs = build_all(&m, "boring mill (API)")?;
     rcsa::machine::pose::check_windows(&m, &subs, "boring mill (API)")?;
     let p = plan(&m)?;
     print!("{}", p.to_text());

@@ -214,3 +214,13 @@ pub fn build_substructure(
         modal,
     })
 }
+
+/// Builds every substructure of a validated machine, in description order.
+pub fn build_all(m: &crate::validate::Machine, file: &str) -> Result<Vec<Substructure>> {
+    m.file
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, file))
+        .collect()
+}

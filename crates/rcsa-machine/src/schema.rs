@@ -226,6 +226,16 @@ pub struct AxisSpec {
     pub rotary: Option<RotaryAxisSpec>,
 }
 
+impl AxisSpec {
+    /// The stroke (m) of a linear axis or the range (degrees) of a rotary one.
+    pub fn range(&self) -> Option<[f64; 2]> {
+        self.linear
+            .as_ref()
+            .map(|l| l.stroke)
+            .or(self.rotary.as_ref().map(|r| r.range_deg))
+    }
+}
+
 /// A linear axis: motion along a direction of the parent frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

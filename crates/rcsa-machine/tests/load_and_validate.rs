@@ -181,13 +181,7 @@ fn floating_parts_of_a_model_are_reported() {
 fn contact_windows_are_checked_over_the_strokes() {
     let build = |text: &str| {
         let m = load_machine(text, "m.yaml").unwrap();
-        let subs: Vec<_> = m
-            .file
-            .substructures
-            .iter()
-            .enumerate()
-            .map(|(i, s)| rcsa_machine::build::build_substructure(s, i, 0.02, "m.yaml").unwrap())
-            .collect();
+        let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
         rcsa_machine::pose::check_windows(&m, &subs, "m.yaml")
     };
     build(&example()).unwrap();

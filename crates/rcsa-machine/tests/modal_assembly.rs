@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::stages::{couple_staged, StageCache};
@@ -20,13 +20,7 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
     for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let m = load_machine(&text, name).unwrap();
-        let subs: Vec<_> = m
-            .file
-            .substructures
-            .iter()
-            .enumerate()
-            .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, name).unwrap())
-            .collect();
+        let subs: Vec<_> = build_all(&m, name).unwrap();
         let p = plan(&m).unwrap();
         let cache = StageCache::default();
         let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();

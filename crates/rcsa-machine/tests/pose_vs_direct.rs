@@ -8,7 +8,7 @@ use std::path::Path;
 
 use rcsa_core::{Direction, Dof, FrequencyGrid};
 use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::pose::{body_frames, couple_at_pose, joint_in_machine_frame};
 
@@ -17,13 +17,7 @@ fn three_axis_column_pose_matches_direct_assembly() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
     let text = std::fs::read_to_string(&root).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
-    let mut subs: Vec<_> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "three_axis_column.yaml").unwrap())
-        .collect();
+    let mut subs: Vec<_> = build_all(&m, "three_axis_column.yaml").unwrap();
     for s in &mut subs {
         s.modal = s.full_modal.clone();
     }

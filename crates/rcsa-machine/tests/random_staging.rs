@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use proptest::prelude::*;
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
 use rcsa_machine::schema::*;
@@ -226,7 +226,7 @@ proptest! {
     fn every_staging_equals_one_shot(c in case()) {
         let file = machine(&c);
         let m = validate(file, "", "random").map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let subs: Vec<_> = m.file.substructures.iter().enumerate().map(|(i, s)| build_substructure(s, i, 0.02, "random").unwrap()).collect();
+        let subs = build_all(&m, "random").unwrap();
         let p = plan(&m).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let pose: BTreeMap<String, f64> = m.file.axes.iter().enumerate().map(|(i, a)| (a.name.clone(), 0.02 * c.values[i % c.values.len()])).collect();
         let grid = FrequencyGrid::from_hz(vec![150.0, 1200.0]).unwrap();

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
@@ -55,13 +55,7 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
     assert_eq!(p.stages.last().unwrap().depends_on, ["x", "y", "z"], "{text_plan}");
     assert!(p.to_json().contains("\"depends_on\""));
 
-    let subs: Vec<_> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
-        .collect();
+    let subs: Vec<_> = build_all(&m, "t").unwrap();
     let grid = FrequencyGrid::from_hz(vec![60.0, 300.0]).unwrap();
     let cache = StageCache::default();
     for (x, z) in [(0.0, 0.1), (0.0, 0.35), (0.2, 0.6)] {
@@ -82,13 +76,7 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
     let text = std::fs::read_to_string(&path).unwrap();
     let m = load_machine(&text, "five_axis_trunnion.yaml").unwrap();
-    let subs: Vec<_> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
-        .collect();
+    let subs: Vec<_> = build_all(&m, "t").unwrap();
     rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![80.0, 400.0]).unwrap();
@@ -123,13 +111,7 @@ fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
         "{}",
         p.to_text()
     );
-    let subs: Vec<_> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
-        .collect();
+    let subs: Vec<_> = build_all(&m, "t").unwrap();
     rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
     let grid = FrequencyGrid::from_hz(vec![50.0, 250.0]).unwrap();
     let cache = StageCache::default();

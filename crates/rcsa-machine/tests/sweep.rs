@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
@@ -18,13 +18,7 @@ fn sweep_is_ordered_exact_and_cached() {
     let text = std::fs::read_to_string(dir.join("three_axis_column.yaml")).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
     assert_eq!(poses(&m, &dir, "t").unwrap().len(), 27);
-    let subs: Vec<_> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, "t").unwrap())
-        .collect();
+    let subs: Vec<_> = build_all(&m, "t").unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::linear(20.0, 800.0, 40).unwrap();
     let mut list = Vec::new();

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_substructure;
+use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::pose::couple_at_pose;
 use rcsa_machine::verify::direct_at_pose;
@@ -26,13 +26,7 @@ fn truncation_error_falls_when_modes_are_doubled() {
     for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let m = load_machine(&text, name).unwrap();
-        let base: Vec<_> = m
-            .file
-            .substructures
-            .iter()
-            .enumerate()
-            .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, name).unwrap())
-            .collect();
+        let base: Vec<_> = build_all(&m, name).unwrap();
         let mut doubled = base.clone();
         for (s, spec) in doubled.iter_mut().zip(&m.file.substructures) {
             let limit = spec
