@@ -2,9 +2,11 @@
 //! estimate of the reciprocal 1-norm condition number: the per-frequency interface solve.
 //!
 //! Interface systems are tiny (3–6 DOFs per pair, a few pairs) and solved once per frequency
-//! line, thousands of times per position. At these sizes faer's blocked, recursive LU spends most
-//! of its time in dispatch (measured: 12 µs per 20 × 20 line with faer against 2 µs here), so this
-//! file holds a plain row-major Doolittle kernel; faer remains the solver for everything large.
+//! line, thousands of times per position. Measured with `cargo bench --bench per_position`
+//! (20 constraints, 2000 lines): faer's LU and this plain row-major Doolittle kernel cost about
+//! the same (30–32 ms); keeping the kernel here let the solve reuse reciprocal pivots and avoid
+//! `hypot`, which brought it to 21–23 ms. Whether faer's LU with the same estimator changes would
+//! match it was not measured. faer remains the solver for everything large.
 
 use faer::MatMut;
 
