@@ -195,3 +195,20 @@ fn contact_windows_are_checked_over_the_strokes() {
     );
     assert!(e.contains("holds no track node"), "{e}");
 }
+
+#[test]
+fn zero_hz_with_free_substructures_names_the_model() {
+    let text = example().replacen("frequency: { start_hz: 5,", "frequency: { start_hz: 0,", 1);
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
+    let grid = rcsa_core::FrequencyGrid::linear(0.0, 100.0, 3).unwrap();
+    let pose =
+        std::collections::BTreeMap::from([("x".to_string(), 0.0), ("y".to_string(), 0.0), ("z".to_string(), 0.3)]);
+    let e = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid, "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("0 Hz") && e.contains("rigid-body mode") && e.contains("model `"),
+        "{e}"
+    );
+}
