@@ -327,8 +327,10 @@ impl CouplingPlan {
             .keep_a
             .then(|| Vec::with_capacity(grid.len() * self.rows.len() * no));
         let threshold = options.singular_rcond;
+        let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(selected.len());
         for f in 0..grid.len() {
-            let blocks: Vec<MatRef<'_, c64>> = selected.iter().map(|s| s.at(f)).collect();
+            blocks.clear();
+            blocks.extend(selected.iter().map(|s| s.at(f)));
             let rc = self.solve_line(grid.omega(f), &blocks, &mut ws, out.at_mut(f));
             if !(rc > threshold) && !self.rows.is_empty() {
                 return Err(CoreError::SingularInterface {

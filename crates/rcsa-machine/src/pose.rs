@@ -593,25 +593,25 @@ pub fn couple_at_pose(
     })
 }
 
+/// The pose with every axis at fraction `t` of its range (0 = minimum, 1 = maximum).
+pub fn pose_at(m: &Machine, t: f64) -> Pose {
+    m.file
+        .axes
+        .iter()
+        .map(|a| {
+            let r = a.range().expect("validated");
+            (a.name.clone(), r[0] + t * (r[1] - r[0]))
+        })
+        .collect()
+}
+
 /// Checks every contact's window over its axes' ranges: at each combination of the minimum,
 /// middle and maximum of the axes on the kinematic path of the contact's two bodies (others at
 /// their middle), the window must hold track nodes that form a non-degenerate patch. Returns
 /// every problem, naming the contact and the pose.
 pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
     let f = &m.file;
-    let mid: Pose = f
-        .axes
-        .iter()
-        .map(|a| {
-            let r = a
-                .linear
-                .as_ref()
-                .map(|l| l.stroke)
-                .or(a.rotary.as_ref().map(|ro| ro.range_deg))
-                .expect("validated");
-            (a.name.clone(), 0.5 * (r[0] + r[1]))
-        })
-        .collect();
+    let mid = pose_at(m, 0.5);
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
     let path_axes = |mut s: usize| {
         let mut v = Vec::new();

@@ -4,13 +4,13 @@
 //! shapes but nothing of the coupling algebra (receptances and LU per interface vs one assembled
 //! modal system), so agreement shows the staged coupling exact whatever the truncation.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
 use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
+use rcsa_machine::pose::pose_at;
 use rcsa_machine::stages::{couple_staged, StageCache};
 use rcsa_machine::verify::modal_assembly_at_pose;
 
@@ -25,20 +25,7 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
         let cache = StageCache::default();
         let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();
         for t in [0.0, 0.5, 1.0] {
-            let pose: BTreeMap<String, f64> = m
-                .file
-                .axes
-                .iter()
-                .map(|a| {
-                    let r = a
-                        .linear
-                        .as_ref()
-                        .map(|l| l.stroke)
-                        .or(a.rotary.as_ref().map(|ro| ro.range_deg))
-                        .unwrap();
-                    (a.name.clone(), r[0] + t * (r[1] - r[0]))
-                })
-                .collect();
+            let pose = pose_at(&m, t);
             let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
             let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
             for f in 0..grid.len() {
