@@ -133,6 +133,7 @@ struct Buffers {
     column_y: Vec<c64>,
     synth: SynthesisWorkspace,
     coupling: coupling::CouplingWorkspace,
+    omegas: Vec<f64>,
     out: Vec<c64>,
 }
 
@@ -164,16 +165,30 @@ fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
         .synthesize_symmetric(projected.shapes(), None, &mut b.synth, &mut b.column_y);
 }
 
-/// Stage 3: coupling on every line.
+/// Stage 3: coupling on every line, [`LANES`](batch_lu::LANES) lines per batch.
 fn couple(c: &Case, b: &mut Buffers) {
     let n1 = c.plan.required_dofs(1).len();
-    for f in 0..c.grid.len() {
-        let blocks = [
-            c.housing_y.at(f),
-            MatRef::from_row_major_slice(&b.column_y[f * n1 * n1..(f + 1) * n1 * n1], n1, n1),
-        ];
-        let out = faer::MatMut::from_row_major_slice_mut(&mut b.out[f * 9..(f + 1) * 9], 3, 3);
-        c.plan.solve_line(c.grid.omega(f), &blocks, &mut b.coupling, out);
+    let lanes = batch_lu::LANES;
+    let mut blocks = Vec::with_capacity(2 * lanes);
+    let mut rcond = [0.0; batch_lu::LANES];
+    for f0 in (0..c.grid.len()).step_by(lanes) {
+        let nl = lanes.min(c.grid.len() - f0);
+        blocks.clear();
+        for f in f0..f0 + nl {
+            blocks.push(c.housing_y.at(f));
+            blocks.push(MatRef::from_row_major_slice(
+                &b.column_y[f * n1 * n1..(f + 1) * n1 * n1],
+                n1,
+                n1,
+            ));
+        }
+        c.plan.solve_lines(
+            &b.omegas[f0..f0 + nl],
+            &blocks,
+            &mut b.coupling,
+            &mut b.out[f0 * 9..(f0 + nl) * 9],
+            &mut rcond[..nl],
+        );
     }
 }
 
@@ -194,6 +209,7 @@ fn bench(cr: &mut Criterion) {
             column_y: vec![c64::new(0.0, 0.0); LINES * n1 * n1],
             synth: SynthesisWorkspace::default(),
             coupling: c.plan.workspace(),
+            omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),
             out: vec![c64::new(0.0, 0.0); LINES * 9],
         };
         let mut z = 0.1;

@@ -12,8 +12,8 @@
 
 use faer::{MatMut, MatRef};
 
+use crate::batch_lu::{BatchLu, LANES};
 use crate::c64;
-use crate::dense_lu::DenseLu;
 use crate::dof::{Direction, Dof, DofSet};
 use crate::error::{CoreError, Result};
 use crate::frf::FrfArray;
@@ -208,16 +208,20 @@ impl CouplingPlan {
         &self.pair_names
     }
 
-    /// Buffers for [`CouplingPlan::solve_line`], allocated once per sweep.
+    /// Buffers for [`CouplingPlan::solve_lines`], allocated once per sweep.
     pub fn workspace(&self) -> CouplingWorkspace {
         let (nr, ng, no) = (self.rows.len(), *self.offsets.last().unwrap_or(&0), self.outputs.len());
         let zero = c64::new(0.0, 0.0);
         CouplingWorkspace {
-            by: vec![zero; nr * ng],
+            by: vec![zero; LANES * nr * ng],
             ybt: vec![zero; no * nr],
-            a: vec![zero; nr * no],
+            a: vec![zero; LANES * nr * no],
+            rhs_re: vec![[0.0; LANES]; nr * no],
+            rhs_im: vec![[0.0; LANES]; nr * no],
+            line_out: vec![zero; no * no],
             noutputs: no,
-            lu: DenseLu::new(nr),
+            last_line: 0,
+            lu: BatchLu::new(nr),
         }
     }
 
@@ -225,6 +229,7 @@ impl CouplingPlan {
     /// [`CouplingPlan::required_dofs`]`(c)`. Writes the coupled receptance at the outputs into
     /// `out` (`outputs × outputs`) and returns the reciprocal condition estimate of the
     /// interface system; the A matrix stays in the workspace ([`CouplingWorkspace::a`]).
+    /// Sweeps should prefer [`CouplingPlan::solve_lines`], which is several times faster.
     pub fn solve_line(
         &self,
         omega: f64,
@@ -232,64 +237,130 @@ impl CouplingPlan {
         ws: &mut CouplingWorkspace,
         mut out: MatMut<'_, c64>,
     ) -> f64 {
+        let mut rcond = [0.0];
+        let mut line_out = std::mem::take(&mut ws.line_out);
+        self.solve_lines(&[omega], blocks, ws, &mut line_out, &mut rcond);
+        let no = self.outputs.len();
+        for i in 0..no {
+            for j in 0..no {
+                out[(i, j)] = line_out[i * no + j];
+            }
+        }
+        ws.line_out = line_out;
+        rcond[0]
+    }
+
+    /// Couples up to [`LANES`] frequency lines at once, vectorised across lines.
+    ///
+    /// `blocks` holds, line by line, each component's receptance over
+    /// [`CouplingPlan::required_dofs`] (`omegas.len() × components` views); `out` receives the
+    /// lines' coupled receptances at the outputs, each row-major `outputs × outputs`, one after
+    /// the other (the [`FrfArray`] layout); `rcond` receives each line's reciprocal condition
+    /// estimate of the interface system. The lines' A matrices stay in the workspace.
+    ///
+    /// # Panics
+    /// If more than [`LANES`] lines are passed or the slice lengths do not match the plan
+    /// (a programming error, not an input error).
+    pub fn solve_lines(
+        &self,
+        omegas: &[f64],
+        blocks: &[MatRef<'_, c64>],
+        ws: &mut CouplingWorkspace,
+        out: &mut [c64],
+        rcond: &mut [f64],
+    ) {
+        let (nl, nc) = (omegas.len(), self.required.len());
         let nr = self.rows.len();
         let no = self.outputs.len();
         let ng = *self.offsets.last().unwrap_or(&0);
+        assert!(nl <= LANES, "at most {LANES} lines per batch, got {nl}");
+        assert_eq!(blocks.len(), nl * nc, "one block per line and component");
+        assert_eq!(out.len(), nl * no * no, "outputs² values per line");
+        assert_eq!(rcond.len(), nl, "one condition estimate per line");
         let zero = c64::new(0.0, 0.0);
-        debug_assert_eq!(blocks.len(), self.required.len());
-        // B Y over all required DOFs (only same-component entries are non-zero).
-        for (r, row) in self.rows.iter().enumerate() {
-            let by = &mut ws.by[r * ng..(r + 1) * ng];
-            by.fill(zero);
-            for e in row {
-                let (off, blk) = (self.offsets[e.component], blocks[e.component]);
-                for (h, v) in blk.row(e.local).iter().enumerate() {
-                    by[off + h] += v * e.coef;
+        for (lane, &omega) in omegas.iter().enumerate() {
+            let blocks = &blocks[lane * nc..(lane + 1) * nc];
+            let by_line = &mut ws.by[lane * nr * ng..(lane + 1) * nr * ng];
+            // B Y over all required DOFs (only same-component entries are non-zero).
+            for (r, row) in self.rows.iter().enumerate() {
+                let by = &mut by_line[r * ng..(r + 1) * ng];
+                by.fill(zero);
+                for e in row {
+                    let (off, blk) = (self.offsets[e.component], blocks[e.component]);
+                    let dst = &mut by[off..off + blk.ncols()];
+                    // Row-major blocks (the FrfArray layout) take the contiguous path.
+                    match blk.try_as_row_major() {
+                        Some(rm) => {
+                            for (d, v) in dst.iter_mut().zip(rm.row(e.local).as_slice()) {
+                                *d += v * e.coef;
+                            }
+                        }
+                        None => {
+                            for (d, v) in dst.iter_mut().zip(blk.row(e.local).iter()) {
+                                *d += v * e.coef;
+                            }
+                        }
+                    }
                 }
             }
-        }
-        // Z = B Y Bᵀ + K⁻¹.
-        {
-            let z = ws.lu.matrix_slice_mut();
+            // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
             for r in 0..nr {
-                let by = &ws.by[r * ng..(r + 1) * ng];
+                let by = &by_line[r * ng..(r + 1) * ng];
                 for (s, row) in self.rows.iter().enumerate() {
-                    z[r * nr + s] = row.iter().map(|e| by[e.global] * e.coef).sum();
+                    let mut z: c64 = row.iter().map(|e| by[e.global] * e.coef).sum();
+                    if r == s {
+                        z += self.laws[r].compliance(omega).unwrap_or_default();
+                    }
+                    ws.lu.set(lane, r, s, z);
                 }
-                z[r * nr + r] += self.laws[r].compliance(omega).unwrap_or_default();
+                for (k, &o) in self.outputs.iter().enumerate() {
+                    ws.rhs_re[r * no + k][lane] = -by[o].re;
+                    ws.rhs_im[r * no + k][lane] = -by[o].im;
+                }
             }
         }
-        let rcond = ws.lu.factor();
-        // A = −Z⁻¹ (B Y)_{:,O}.
-        for r in 0..nr {
-            for (k, &o) in self.outputs.iter().enumerate() {
-                ws.a[r * no + k] = -ws.by[r * ng + o];
+        for lane in nl..LANES {
+            ws.lu.set_identity(lane);
+            for (re, im) in ws.rhs_re.iter_mut().zip(ws.rhs_im.iter_mut()) {
+                re[lane] = 0.0;
+                im[lane] = 0.0;
             }
         }
+        // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
+        let rc = ws.lu.factor();
         if nr > 0 {
-            ws.lu.solve_row_major_in_place(&mut ws.a, no);
+            ws.lu.solve_in_place(&mut ws.rhs_re, &mut ws.rhs_im, no);
         }
-        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
-        for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
-            let y = blocks[oc].row(ol);
-            for (s, row) in self.rows.iter().enumerate() {
-                ws.ybt[k * nr + s] = row
-                    .iter()
-                    .filter(|e| e.component == oc)
-                    .map(|e| y[e.local] * e.coef)
-                    .sum();
+        for lane in 0..nl {
+            let blocks = &blocks[lane * nc..(lane + 1) * nc];
+            let a = &mut ws.a[lane * nr * no..(lane + 1) * nr * no];
+            for (i, v) in a.iter_mut().enumerate() {
+                *v = c64::new(ws.rhs_re[i][lane], ws.rhs_im[i][lane]);
             }
-        }
-        for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
-            for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
-                let mut acc = if ci == cj { blocks[ci][(li, lj)] } else { zero };
-                for s in 0..nr {
-                    acc += ws.ybt[i * nr + s] * ws.a[s * no + j];
+            // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
+            for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
+                let y = blocks[oc].row(ol);
+                for (s, row) in self.rows.iter().enumerate() {
+                    ws.ybt[k * nr + s] = row
+                        .iter()
+                        .filter(|e| e.component == oc)
+                        .map(|e| y[e.local] * e.coef)
+                        .sum();
                 }
-                out[(i, j)] = acc;
             }
+            let out = &mut out[lane * no * no..(lane + 1) * no * no];
+            for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
+                for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
+                    let mut acc = if ci == cj { blocks[ci][(li, lj)] } else { zero };
+                    for s in 0..nr {
+                        acc += ws.ybt[i * nr + s] * a[s * no + j];
+                    }
+                    out[i * no + j] = acc;
+                }
+            }
+            rcond[lane] = rc[lane];
         }
-        rcond
+        ws.last_line = nl.saturating_sub(1);
     }
 
     /// Couples every line of the components' FRF arrays. Each array must hold (at least) the
@@ -327,22 +398,38 @@ impl CouplingPlan {
             .keep_a
             .then(|| Vec::with_capacity(grid.len() * self.rows.len() * no));
         let threshold = options.singular_rcond;
-        let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(selected.len());
-        for f in 0..grid.len() {
+        let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(LANES * selected.len());
+        let mut line_rcond = [0.0; LANES];
+        let nr = self.rows.len();
+        let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
+        let out_data = out.data_mut();
+        for f0 in (0..grid.len()).step_by(LANES) {
+            let nl = LANES.min(grid.len() - f0);
             blocks.clear();
-            blocks.extend(selected.iter().map(|s| s.at(f)));
-            let rc = self.solve_line(grid.omega(f), &blocks, &mut ws, out.at_mut(f));
-            if !(rc > threshold) && !self.rows.is_empty() {
-                return Err(CoreError::SingularInterface {
-                    frequency_hz: grid.hz()[f],
-                    index: f,
-                    rcond: rc,
-                    pairs: self.pair_names.clone(),
-                });
+            for f in f0..f0 + nl {
+                blocks.extend(selected.iter().map(|s| s.at(f)));
             }
-            rcond.push(rc);
+            self.solve_lines(
+                &omegas[f0..f0 + nl],
+                &blocks,
+                &mut ws,
+                &mut out_data[f0 * no * no..(f0 + nl) * no * no],
+                &mut line_rcond[..nl],
+            );
+            for (lane, &rc) in line_rcond[..nl].iter().enumerate() {
+                let f = f0 + lane;
+                if !(rc > threshold) && nr > 0 {
+                    return Err(CoreError::SingularInterface {
+                        frequency_hz: grid.hz()[f],
+                        index: f,
+                        rcond: rc,
+                        pairs: self.pair_names.clone(),
+                    });
+                }
+                rcond.push(rc);
+            }
             if let Some(store) = a_store.as_mut() {
-                store.extend_from_slice(&ws.a);
+                store.extend_from_slice(&ws.a[..nl * nr * no]);
             }
         }
         Ok(CoupledFrf {
@@ -374,23 +461,34 @@ impl Default for CouplingOptions {
     }
 }
 
-/// Per-line work buffers of a [`CouplingPlan`].
+/// Work buffers of a [`CouplingPlan`] for one batch of up to [`LANES`] lines.
 #[derive(Debug)]
 pub struct CouplingWorkspace {
-    /// B Y, row-major `constraints × required DOFs`.
+    /// B Y per line, row-major `constraints × required DOFs`.
     by: Vec<c64>,
-    /// (Y Bᵀ)_{O,:}, row-major `outputs × constraints`.
+    /// (Y Bᵀ)_{O,:} of the line being finished, row-major `outputs × constraints`.
     ybt: Vec<c64>,
-    /// A, row-major `constraints × outputs`.
+    /// A per line, row-major `constraints × outputs`.
     a: Vec<c64>,
+    /// Right-hand sides −(B Y)_{:,O}, then A, split by lane: `constraints × outputs`.
+    rhs_re: Vec<[f64; LANES]>,
+    rhs_im: Vec<[f64; LANES]>,
+    /// One line's outputs for [`CouplingPlan::solve_line`].
+    line_out: Vec<c64>,
     noutputs: usize,
-    lu: DenseLu,
+    last_line: usize,
+    lu: BatchLu,
 }
 
 impl CouplingWorkspace {
     /// The A matrix of the last solved line, `constraints × outputs`.
     pub fn a(&self) -> MatRef<'_, c64> {
-        MatRef::from_row_major_slice(&self.a, self.lu.size(), self.noutputs)
+        let size = self.lu.size() * self.noutputs;
+        MatRef::from_row_major_slice(
+            &self.a[self.last_line * size..(self.last_line + 1) * size],
+            self.lu.size(),
+            self.noutputs,
+        )
     }
 }
 

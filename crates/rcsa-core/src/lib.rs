@@ -5,8 +5,8 @@
 //! and multi-point coupling ([`coupling`]). No I/O, no serde: everything here is numbers in SI
 //! units with the conventions of THEORY.md (complex-symmetric receptances, right-hand rotations).
 
+pub mod batch_lu;
 pub mod coupling;
-pub mod dense_lu;
 pub mod dof;
 pub mod error;
 pub mod frf;

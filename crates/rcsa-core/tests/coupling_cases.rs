@@ -226,3 +226,51 @@ fn bad_setups_are_reported_by_name() {
         .to_string()
         .contains("to itself"));
 }
+
+/// `couple` solves lines in batches of `LANES` (the last one partial); every line must match
+/// the one-line path exactly in value, condition estimate and A.
+#[test]
+fn batched_lines_match_one_line_solves() {
+    let grid = FrequencyGrid::linear(5.0, 800.0, 2 * batch_lu::LANES + 3).unwrap();
+    let a = oscillator("ground", 1, 2.0, 4e6, 0.03);
+    let b = oscillator("free", 2, 0.5, 0.0, 0.0);
+    let (ya, yb) = (one_dof(&a, &grid), one_dof(&b, &grid));
+    let outputs = [
+        OutputRef {
+            component: 0,
+            dof: ux(1),
+        },
+        OutputRef {
+            component: 1,
+            dof: ux(2),
+        },
+    ];
+    let plan = CouplingPlan::new(
+        &[ya.outputs(), yb.outputs()],
+        &[pair(JointDirection::flexible(1e6, 40.0))],
+        &outputs,
+    )
+    .unwrap();
+    let options = CouplingOptions {
+        keep_a: true,
+        ..Default::default()
+    };
+    let batched = plan.couple(&[&ya, &yb], &options).unwrap();
+    let stored_a = batched.a.as_ref().unwrap();
+    let mut ws = plan.workspace();
+    let (sa, sb) = (
+        ya.select(plan.required_dofs(0), plan.required_dofs(0)).unwrap(),
+        yb.select(plan.required_dofs(1), plan.required_dofs(1)).unwrap(),
+    );
+    for f in 0..grid.len() {
+        let mut out = Mat::<c64>::zeros(2, 2);
+        let rcond = plan.solve_line(grid.omega(f), &[sa.at(f), sb.at(f)], &mut ws, out.as_mut());
+        assert_eq!(rcond, batched.rcond[f], "line {f}");
+        for i in 0..2 {
+            for j in 0..2 {
+                assert_eq!(out[(i, j)], batched.receptance.get(f, i, j), "line {f} ({i},{j})");
+            }
+            assert_eq!(ws.a()[(0, i)], stored_a[f * 2 + i], "line {f} A");
+        }
+    }
+}

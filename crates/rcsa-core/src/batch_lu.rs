@@ -1,0 +1,499 @@
+//! Batched small dense complex LU (partial pivoting) with a Hager–Higham estimate of each
+//! system's reciprocal 1-norm condition number: the per-frequency interface solve.
+//!
+//! Interface systems are tiny (3–6 DOFs per pair, a few pairs) and solved once per frequency
+//! line, thousands of times per position. Solved one at a time they are latency-bound scalar
+//! complex arithmetic (about 2 µs per 8 × 8 line with the condition estimate). Here [`LANES`]
+//! lines of the same size are stored split into real and imaginary parts, lane-minor, so every
+//! step of the elimination, the substitutions and the estimator is a vector operation across
+//! lines. Pivoting stays per lane: the pivot search and row swaps are scalar, O(n²) per line,
+//! against the O(n³) vectorised elimination; each lane gets exactly the factors and estimate the
+//! one-line algorithm would give it.
+
+/// Number of systems factored together: one AVX-512 register of f64 (two AVX2 registers).
+pub const LANES: usize = 8;
+
+/// One value per lane.
+type Lanes = [f64; LANES];
+
+const ZERO: Lanes = [0.0; LANES];
+
+/// Factorisation buffers for [`LANES`] systems of one size, allocated once, reused per batch.
+#[derive(Debug, Clone)]
+pub struct BatchLu {
+    n: usize,
+    /// Row-major matrices (entry i·n + j), overwritten by L (unit lower) and U.
+    re: Vec<Lanes>,
+    im: Vec<Lanes>,
+    /// Row permutation per lane: row i of lane l's factors is row `perm[i][l]` of its matrix.
+    perm: Vec<[usize; LANES]>,
+    /// Reciprocals of U's diagonal: divisions dominate tiny solves otherwise.
+    inv_re: Vec<Lanes>,
+    inv_im: Vec<Lanes>,
+    /// Estimator probe and scratch vectors.
+    x_re: Vec<Lanes>,
+    x_im: Vec<Lanes>,
+    t_re: Vec<Lanes>,
+    t_im: Vec<Lanes>,
+}
+
+impl BatchLu {
+    /// Buffers for `n × n` systems.
+    pub fn new(n: usize) -> Self {
+        let v = || vec![ZERO; n];
+        Self {
+            n,
+            re: vec![ZERO; n * n],
+            im: vec![ZERO; n * n],
+            perm: vec![[0; LANES]; n],
+            inv_re: v(),
+            inv_im: v(),
+            x_re: v(),
+            x_im: v(),
+            t_re: v(),
+            t_im: v(),
+        }
+    }
+
+    /// The system size n.
+    pub fn size(&self) -> usize {
+        self.n
+    }
+
+    /// Sets entry (i, j) of lane `lane`'s matrix (before [`BatchLu::factor`]).
+    #[inline]
+    pub fn set(&mut self, lane: usize, i: usize, j: usize, z: crate::c64) {
+        self.re[i * self.n + j][lane] = z.re;
+        self.im[i * self.n + j][lane] = z.im;
+    }
+
+    /// Makes lane `lane` the identity: unused lanes of a partial batch stay finite and cheap.
+    pub fn set_identity(&mut self, lane: usize) {
+        for i in 0..self.n {
+            for j in 0..self.n {
+                self.re[i * self.n + j][lane] = if i == j { 1.0 } else { 0.0 };
+                self.im[i * self.n + j][lane] = 0.0;
+            }
+        }
+    }
+
+    /// Factors every lane in place and returns each lane's reciprocal condition estimate
+    /// 1 / (‖A‖₁ ‖A⁻¹‖₁): 0 when singular or not finite, 1 for n = 0.
+    pub fn factor(&mut self) -> [f64; LANES] {
+        let n = self.n;
+        if n == 0 {
+            return [1.0; LANES];
+        }
+        let mut norm_a = ZERO;
+        for j in 0..n {
+            let mut col = ZERO;
+            for i in 0..n {
+                let (r, m) = (&self.re[i * n + j], &self.im[i * n + j]);
+                for l in 0..LANES {
+                    col[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
+                }
+            }
+            for l in 0..LANES {
+                norm_a[l] = norm_a[l].max(col[l]);
+            }
+        }
+        for (i, p) in self.perm.iter_mut().enumerate() {
+            *p = [i; LANES];
+        }
+        let mut singular = [false; LANES];
+        for k in 0..n {
+            self.pivot(k, &mut singular);
+            let (pr, pi) = (self.re[k * n + k], self.im[k * n + k]);
+            let (mut ir, mut ii) = (ZERO, ZERO);
+            for l in 0..LANES {
+                // A zero pivot gives inf/NaN confined to its own lane, which is flagged singular.
+                let d = pr[l] * pr[l] + pi[l] * pi[l];
+                ir[l] = pr[l] / d;
+                ii[l] = -pi[l] / d;
+            }
+            self.inv_re[k] = ir;
+            self.inv_im[k] = ii;
+            let (top_re, rest_re) = self.re.split_at_mut((k + 1) * n);
+            let (top_im, rest_im) = self.im.split_at_mut((k + 1) * n);
+            let (prow_re, prow_im) = (&top_re[k * n..], &top_im[k * n..]);
+            for (row_re, row_im) in rest_re.chunks_exact_mut(n).zip(rest_im.chunks_exact_mut(n)) {
+                let (ar, ai) = (row_re[k], row_im[k]);
+                if ar.iter().chain(&ai).all(|&v| v == 0.0) {
+                    continue; // structurally zero in every lane: keeps block-sparse Z cheap
+                }
+                let (lr, li) = cmul(ar, ai, ir, ii);
+                row_re[k] = lr;
+                row_im[k] = li;
+                for j in k + 1..n {
+                    let (zr, zi) = cmul_sub(row_re[j], row_im[j], lr, li, prow_re[j], prow_im[j]);
+                    row_re[j] = zr;
+                    row_im[j] = zi;
+                }
+            }
+        }
+        let mut finite = [true; LANES];
+        for (r, m) in self.re.iter().zip(&self.im) {
+            for l in 0..LANES {
+                finite[l] &= r[l].is_finite() && m[l].is_finite();
+            }
+        }
+        let inv_norm = self.inverse_norm1_estimate();
+        let mut rcond = [0.0; LANES];
+        for l in 0..LANES {
+            let ok = !singular[l] && finite[l] && norm_a[l].is_finite() && norm_a[l] > 0.0;
+            if ok && inv_norm[l].is_finite() && inv_norm[l] > 0.0 {
+                rcond[l] = 1.0 / (norm_a[l] * inv_norm[l]);
+            }
+        }
+        rcond
+    }
+
+    /// Per lane: moves the largest remaining entry of column k onto the diagonal.
+    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
+        let n = self.n;
+        for l in 0..LANES {
+            let mag = |i: usize| {
+                let (r, m) = (self.re[i * n + k][l], self.im[i * n + k][l]);
+                r * r + m * m
+            };
+            let (mut piv, mut best) = (k, mag(k));
+            for i in k + 1..n {
+                let v = mag(i);
+                if v > best {
+                    piv = i;
+                    best = v;
+                }
+            }
+            // `!(best > 0)` also catches NaN.
+            if !(best > 0.0) {
+                singular[l] = true;
+            }
+            if piv != k {
+                for j in 0..n {
+                    let (a, b) = (k * n + j, piv * n + j);
+                    let t = self.re[a][l];
+                    self.re[a][l] = self.re[b][l];
+                    self.re[b][l] = t;
+                    let t = self.im[a][l];
+                    self.im[a][l] = self.im[b][l];
+                    self.im[b][l] = t;
+                }
+                let t = self.perm[k][l];
+                self.perm[k][l] = self.perm[piv][l];
+                self.perm[piv][l] = t;
+            }
+        }
+    }
+
+    /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
+    /// split into real and imaginary parts.
+    pub fn solve_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
+        let n = self.n;
+        debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
+        for c in 0..k {
+            for i in 0..n {
+                for l in 0..LANES {
+                    let src = self.perm[i][l] * k + c;
+                    self.x_re[i][l] = rhs_re[src][l];
+                    self.x_im[i][l] = rhs_im[src][l];
+                }
+            }
+            self.substitute();
+            for i in 0..n {
+                rhs_re[i * k + c] = self.x_re[i];
+                rhs_im[i * k + c] = self.x_im[i];
+            }
+        }
+    }
+
+    /// x ← U⁻¹ L⁻¹ x for an already permuted x.
+    fn substitute(&mut self) {
+        let n = self.n;
+        let (xr, xi) = (&mut self.x_re, &mut self.x_im);
+        for i in 0..n {
+            let (mut sr, mut si) = (xr[i], xi[i]);
+            for j in 0..i {
+                (sr, si) = cmul_sub(sr, si, self.re[i * n + j], self.im[i * n + j], xr[j], xi[j]);
+            }
+            xr[i] = sr;
+            xi[i] = si;
+        }
+        for i in (0..n).rev() {
+            let (mut sr, mut si) = (xr[i], xi[i]);
+            for j in i + 1..n {
+                (sr, si) = cmul_sub(sr, si, self.re[i * n + j], self.im[i * n + j], xr[j], xi[j]);
+            }
+            (xr[i], xi[i]) = cmul(sr, si, self.inv_re[i], self.inv_im[i]);
+        }
+    }
+
+    /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
+    fn solve_adjoint(&mut self) {
+        let n = self.n;
+        let (xr, xi) = (&mut self.x_re, &mut self.x_im);
+        for i in 0..n {
+            let (mut sr, mut si) = (xr[i], xi[i]);
+            for k in 0..i {
+                (sr, si) = cconj_mul_sub(sr, si, self.re[k * n + i], self.im[k * n + i], xr[k], xi[k]);
+            }
+            let (ir, ii) = (self.inv_re[i], self.inv_im[i]);
+            (xr[i], xi[i]) = cmul(sr, si, ir, ii.map(|v| -v));
+        }
+        for i in (0..n).rev() {
+            let (mut sr, mut si) = (xr[i], xi[i]);
+            for k in i + 1..n {
+                (sr, si) = cconj_mul_sub(sr, si, self.re[k * n + i], self.im[k * n + i], xr[k], xi[k]);
+            }
+            xr[i] = sr;
+            xi[i] = si;
+        }
+        // Undo the row permutation: A⁻ᴴ x = Pᵀ z, i.e. entry perm[i] takes z_i.
+        self.t_re.copy_from_slice(xr);
+        self.t_im.copy_from_slice(xi);
+        for i in 0..n {
+            for l in 0..LANES {
+                let dst = self.perm[i][l];
+                xr[dst][l] = self.t_re[i][l];
+                xi[dst][l] = self.t_im[i][l];
+            }
+        }
+    }
+
+    /// x ← A⁻¹ x.
+    fn solve_probe(&mut self) {
+        for i in 0..self.n {
+            for l in 0..LANES {
+                let src = self.perm[i][l];
+                self.t_re[i][l] = self.x_re[src][l];
+                self.t_im[i][l] = self.x_im[src][l];
+            }
+        }
+        self.x_re.copy_from_slice(&self.t_re);
+        self.x_im.copy_from_slice(&self.t_im);
+        self.substitute();
+    }
+
+    /// Hager (1984) / Higham (1988) 1-norm estimator of A⁻¹ using solves with A and Aᴴ, run on
+    /// all lanes at once; a lane that has converged keeps its estimate while the others go on.
+    fn inverse_norm1_estimate(&mut self) -> Lanes {
+        let n = self.n;
+        for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
+            *r = [1.0 / n as f64; LANES];
+            *m = ZERO;
+        }
+        let mut estimate = ZERO;
+        let mut last_j = [usize::MAX; LANES];
+        let mut active = [true; LANES];
+        for _ in 0..5 {
+            if !active.iter().any(|&a| a) {
+                break;
+            }
+            self.solve_probe();
+            let mut y_norm = ZERO;
+            for (r, m) in self.x_re.iter().zip(&self.x_im) {
+                for l in 0..LANES {
+                    y_norm[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
+                }
+            }
+            for l in 0..LANES {
+                if active[l] {
+                    if y_norm[l] <= estimate[l] {
+                        active[l] = false;
+                    } else {
+                        estimate[l] = y_norm[l];
+                    }
+                }
+            }
+            for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
+                for l in 0..LANES {
+                    let a = (r[l] * r[l] + m[l] * m[l]).sqrt();
+                    if a > 0.0 {
+                        r[l] /= a;
+                        m[l] /= a;
+                    } else {
+                        r[l] = 1.0;
+                        m[l] = 0.0;
+                    }
+                }
+            }
+            self.solve_adjoint();
+            for l in 0..LANES {
+                let (mut j, mut zmax) = (0, -1.0);
+                for i in 0..n {
+                    let v = self.x_re[i][l] * self.x_re[i][l] + self.x_im[i][l] * self.x_im[i][l];
+                    if v > zmax {
+                        zmax = v;
+                        j = i;
+                    }
+                }
+                if active[l] && j == last_j[l] {
+                    active[l] = false;
+                }
+                last_j[l] = j;
+                for i in 0..n {
+                    self.x_re[i][l] = if i == j { 1.0 } else { 0.0 };
+                    self.x_im[i][l] = 0.0;
+                }
+            }
+        }
+        estimate
+    }
+}
+
+// Lane-wise kernels take and return arrays by value: LLVM vectorises these reliably, whereas
+// `+=` through two `&mut` lanes of split slices stayed scalar (it cannot prove they do not alias).
+
+/// z − a · x per lane, complex.
+#[inline(always)]
+fn cmul_sub(zr: Lanes, zi: Lanes, ar: Lanes, ai: Lanes, xr: Lanes, xi: Lanes) -> (Lanes, Lanes) {
+    let (mut rr, mut ri) = (ZERO, ZERO);
+    for l in 0..LANES {
+        rr[l] = zr[l] - (ar[l] * xr[l] - ai[l] * xi[l]);
+        ri[l] = zi[l] - (ar[l] * xi[l] + ai[l] * xr[l]);
+    }
+    (rr, ri)
+}
+
+/// z − conj(a) · x per lane.
+#[inline(always)]
+fn cconj_mul_sub(zr: Lanes, zi: Lanes, ar: Lanes, ai: Lanes, xr: Lanes, xi: Lanes) -> (Lanes, Lanes) {
+    let (mut rr, mut ri) = (ZERO, ZERO);
+    for l in 0..LANES {
+        rr[l] = zr[l] - (ar[l] * xr[l] + ai[l] * xi[l]);
+        ri[l] = zi[l] - (ar[l] * xi[l] - ai[l] * xr[l]);
+    }
+    (rr, ri)
+}
+
+/// a · b per lane, complex.
+#[inline(always)]
+fn cmul(ar: Lanes, ai: Lanes, br: Lanes, bi: Lanes) -> (Lanes, Lanes) {
+    let (mut rr, mut ri) = (ZERO, ZERO);
+    for l in 0..LANES {
+        rr[l] = ar[l] * br[l] - ai[l] * bi[l];
+        ri[l] = ar[l] * bi[l] + ai[l] * br[l];
+    }
+    (rr, ri)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::c64;
+    use faer::Mat;
+
+    /// A different well-conditioned matrix per lane, so lane mix-ups show.
+    fn test_matrix(n: usize, lane: usize) -> Mat<c64> {
+        Mat::<c64>::from_fn(n, n, |i, j| {
+            c64::new(
+                if i == j {
+                    4.0 + lane as f64
+                } else {
+                    1.0 / (1.0 + i as f64 + j as f64 + lane as f64)
+                },
+                0.3 * (i as f64 - j as f64) * (1.0 + 0.1 * lane as f64),
+            )
+        })
+    }
+
+    fn load(lu: &mut BatchLu, lane: usize, a: &Mat<c64>) {
+        for i in 0..a.nrows() {
+            for j in 0..a.ncols() {
+                lu.set(lane, i, j, a[(i, j)]);
+            }
+        }
+    }
+
+    fn norm1(m: &Mat<c64>) -> f64 {
+        (0..m.ncols())
+            .map(|j| (0..m.nrows()).map(|i| m[(i, j)].norm()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn solves_and_estimates_condition_per_lane() {
+        use faer::linalg::solvers::DenseSolveCore;
+        for n in [1, 2, 4, 9] {
+            let mats: Vec<Mat<c64>> = (0..LANES).map(|l| test_matrix(n, l)).collect();
+            let mut lu = BatchLu::new(n);
+            for (l, a) in mats.iter().enumerate() {
+                load(&mut lu, l, a);
+            }
+            let rcond = lu.factor();
+            let x_true = Mat::<c64>::from_fn(n, 2, |i, j| c64::new(i as f64 + 1.0, j as f64 - 0.5));
+            let (mut br, mut bi) = (vec![ZERO; n * 2], vec![ZERO; n * 2]);
+            for (l, a) in mats.iter().enumerate() {
+                let b = a * &x_true;
+                for i in 0..n {
+                    for c in 0..2 {
+                        br[i * 2 + c][l] = b[(i, c)].re;
+                        bi[i * 2 + c][l] = b[(i, c)].im;
+                    }
+                }
+            }
+            lu.solve_in_place(&mut br, &mut bi, 2);
+            for (l, a) in mats.iter().enumerate() {
+                for i in 0..n {
+                    for c in 0..2 {
+                        let x = c64::new(br[i * 2 + c][l], bi[i * 2 + c][l]);
+                        assert!((x - x_true[(i, c)]).norm() < 1e-13, "n={n} lane {l}");
+                    }
+                }
+                // True 1-norm condition from an explicit inverse (test only).
+                let exact = 1.0 / (norm1(a) * norm1(&a.partial_piv_lu().inverse()));
+                // The estimator never overestimates ‖A⁻¹‖ and is rarely off by more than a few ×.
+                assert!(
+                    rcond[l] >= exact * 0.999 && rcond[l] <= exact * 10.0,
+                    "n={n} lane {l}: {} vs {exact}",
+                    rcond[l]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pivots_per_lane() {
+        // Lane 0 needs a row swap ([0 1; 2 0]), lane 1 does not: x = [1; 1] in both.
+        let mut lu = BatchLu::new(2);
+        for l in 0..LANES {
+            lu.set_identity(l);
+        }
+        lu.set(0, 0, 0, c64::new(0.0, 0.0));
+        lu.set(0, 0, 1, c64::new(1.0, 0.0));
+        lu.set(0, 1, 0, c64::new(2.0, 0.0));
+        lu.set(0, 1, 1, c64::new(0.0, 0.0));
+        lu.set(1, 0, 0, c64::new(3.0, 0.0));
+        lu.set(1, 1, 1, c64::new(0.0, 1.0));
+        let rcond = lu.factor();
+        assert!(rcond[0] > 0.1 && rcond[1] > 0.1 && rcond[2] == 1.0);
+        let (mut br, mut bi) = (vec![ZERO; 2], vec![ZERO; 2]);
+        br[0][0] = 1.0;
+        br[1][0] = 2.0;
+        br[0][1] = 3.0;
+        bi[1][1] = 1.0;
+        lu.solve_in_place(&mut br, &mut bi, 1);
+        for l in 0..2 {
+            for i in 0..2 {
+                assert!((br[i][l] - 1.0).abs() < 1e-15 && bi[i][l].abs() < 1e-15, "lane {l}");
+            }
+        }
+    }
+
+    #[test]
+    fn singular_lane_gives_zero_and_leaves_the_others_alone() {
+        let mut lu = BatchLu::new(2);
+        for l in 0..LANES {
+            lu.set_identity(l);
+        }
+        for (i, j) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            lu.set(3, i, j, c64::new(1.0, 0.0));
+        }
+        lu.set(5, 1, 1, c64::new(f64::NAN, 0.0));
+        let rcond = lu.factor();
+        assert_eq!(rcond[3], 0.0);
+        assert_eq!(rcond[5], 0.0);
+        for l in [0, 1, 2, 4, 6, 7] {
+            assert_eq!(rcond[l], 1.0, "lane {l}");
+        }
+    }
+}
