@@ -3,7 +3,8 @@
 //!
 //! Dense cost is O(n³): measured 2.6 s for 1 323 free DOFs and 54 s for 3 630 (hex8 boxes, all
 //! modes, one core of the 2-core CI machine); [`DENSE_DOF_LIMIT`] guards against accidental use
-//! on large meshes, which need a sparse eigensolver for their lowest modes.
+//! on large meshes. With a mode selection, larger models go to the sparse solver
+//! ([`crate::sparse_eigen`]), which computes only the lowest modes.
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -18,22 +19,46 @@ use crate::model::{Damping, FeModel};
 /// Largest free-DOF count the dense solver accepts.
 pub const DENSE_DOF_LIMIT: usize = 6000;
 
+/// Free-DOF count from which [`EigenSolver::Auto`] uses the sparse solver when a mode
+/// selection is given (dense at 1 323 DOFs takes 2.6 s, sparse well under a second).
+pub const SPARSE_FROM: usize = 1000;
+
+/// Which eigensolver [`modal_analysis`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EigenSolver {
+    /// Sparse when a selection is given and the model has at least [`SPARSE_FROM`] free DOFs,
+    /// dense otherwise.
+    #[default]
+    Auto,
+    /// Dense: every mode, O(n³), up to [`DENSE_DOF_LIMIT`] free DOFs.
+    Dense,
+    /// Sparse block Lanczos ([`crate::sparse_eigen`]): only the selected lowest modes.
+    Sparse,
+}
+
 /// Options of [`modal_analysis`].
 #[derive(Debug, Clone)]
 pub struct ModalOptions {
     /// Keep only the lowest modes (all if `None`).
     pub max_modes: Option<usize>,
+    /// Keep only the modes up to this natural frequency (Hz); with `max_modes`, both apply.
+    pub up_to_hz: Option<f64>,
     /// A mode with ω_r < `rigid_tolerance` · ω_max is rigid (ω_r set to exactly 0). Eigenvalue
     /// noise is ~ε·λ_max, i.e. ω ~ 1e-7 ω_max, while flexible modes of any sensible mesh sit
-    /// well above 1e-5 ω_max.
+    /// well above 1e-5 ω_max. The sparse solver, which never sees ω_max, uses the lower bound
+    /// √(max K_ii/M_ii) instead.
     pub rigid_tolerance: f64,
+    /// Solver choice.
+    pub solver: EigenSolver,
 }
 
 impl Default for ModalOptions {
     fn default() -> Self {
         Self {
             max_modes: None,
+            up_to_hz: None,
             rigid_tolerance: 1e-5,
+            solver: EigenSolver::Auto,
         }
     }
 }
@@ -43,7 +68,23 @@ impl Default for ModalOptions {
 pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel> {
     let asm = fe.assemble()?;
     let n = asm.nfree();
-    if n > DENSE_DOF_LIMIT {
+    let selective = options.max_modes.is_some() || options.up_to_hz.is_some();
+    let sparse = match options.solver {
+        EigenSolver::Auto => selective && n >= SPARSE_FROM,
+        EigenSolver::Dense => false,
+        EigenSolver::Sparse => {
+            if !selective {
+                return Err(FeError::SolveFailed {
+                    model: fe.name().into(),
+                    reason: "the sparse eigensolver computes the lowest modes only: give a mode count or a \
+                             frequency limit"
+                        .into(),
+                });
+            }
+            true
+        }
+    };
+    if n > DENSE_DOF_LIMIT && !sparse {
         return Err(FeError::TooLarge {
             model: fe.name().into(),
             dofs: n,
@@ -64,17 +105,33 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
                 .into(),
         });
     }
-    let m = asm.m_dense();
-    let k = asm.k_dense();
-    if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {
-        return Err(FeError::MassNotPositiveDefinite {
-            model: fe.name().into(),
-            near: asm.free.get(i).to_string(),
-        });
+    let omega_cut = options.up_to_hz.map(|f| 2.0 * std::f64::consts::PI * f);
+    let (lambda, psi, omega_max) = if sparse {
+        let want = match (options.max_modes, omega_cut) {
+            (Some(c), _) => crate::sparse_eigen::LowestModes::Count(c),
+            (None, Some(w)) => crate::sparse_eigen::LowestModes::UpToOmega(w),
+            (None, None) => unreachable!("checked above"),
+        };
+        let (l, p, scale) =
+            crate::sparse_eigen::lowest_eigenpairs(fe.name(), &asm.k_sparse()?, &asm.m_sparse()?, want)?;
+        (l, p, scale.sqrt())
+    } else {
+        let m = asm.m_dense();
+        let k = asm.k_dense();
+        if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {
+            return Err(FeError::MassNotPositiveDefinite {
+                model: fe.name().into(),
+                near: asm.free.get(i).to_string(),
+            });
+        }
+        let (l, p) = generalized_eigen(fe.name(), &k, &m)?;
+        let w_max = l.iter().fold(0.0f64, |acc, &v| acc.max(v)).sqrt();
+        (l, p, w_max)
+    };
+    let mut nm = options.max_modes.unwrap_or(lambda.len()).min(lambda.len());
+    if let Some(w) = omega_cut {
+        nm = nm.min(lambda.iter().take_while(|&&l| l <= w * w).count());
     }
-    let (lambda, psi) = generalized_eigen(fe.name(), &k, &m)?;
-    let nm = options.max_modes.unwrap_or(n).min(n);
-    let omega_max = lambda.iter().fold(0.0f64, |acc, &v| acc.max(v)).sqrt();
     let omega: Vec<f64> = lambda[..nm]
         .iter()
         .map(|&v| {
@@ -110,6 +167,20 @@ pub fn generalized_eigen(name: &str, k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<
     let mut a = x.transpose().to_owned();
     solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
     let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let (lambda, mut psi) = symmetric_eigen(&a);
+    if lambda.iter().any(|l| !l.is_finite()) {
+        return Err(FeError::SolveFailed {
+            model: name.into(),
+            reason: "dense eigensolver did not converge (non-finite stiffness or mass entries?)".into(),
+        });
+    }
+    solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
+    Ok((lambda, psi))
+}
+
+/// Eigenvalues (ascending) and orthonormal eigenvectors of a dense symmetric matrix.
+pub(crate) fn symmetric_eigen(a: &Mat<f64>) -> (Vec<f64>, Mat<f64>) {
+    let n = a.nrows();
     // faer 0.24's divide-and-conquer tridiagonal solver (its default from n = 128 up) returned
     // eigenpairs with residuals up to 1e-4 relative on FE matrices; the implicit QR algorithm is
     // accurate to round-off, so recursion is switched off. The cost stays O(n³).
@@ -118,28 +189,27 @@ pub fn generalized_eigen(name: &str, k: &Mat<f64>, m: &Mat<f64>) -> Result<(Vec<
         ..<SelfAdjointEvdParams as Auto<f64>>::auto()
     };
     let mut s = Diag::<f64>::zeros(n);
-    let mut psi = Mat::<f64>::zeros(n, n);
+    let mut vecs = Mat::<f64>::zeros(n, n);
     let mut mem = MemBuffer::new(self_adjoint_evd_scratch::<f64>(
         n,
         ComputeEigenvectors::Yes,
         Par::Seq,
         params.into(),
     ));
-    self_adjoint_evd(
+    // The QR path cannot fail to converge on a finite symmetric matrix; NaN input shows up as
+    // NaN eigenvalues, which callers reject.
+    let ok = self_adjoint_evd(
         a.as_ref(),
         s.as_mut(),
-        Some(psi.as_mut()),
+        Some(vecs.as_mut()),
         Par::Seq,
         MemStack::new(&mut mem),
         params.into(),
-    )
-    .map_err(|e| FeError::SolveFailed {
-        model: name.into(),
-        reason: format!("eigensolver: {e:?}"),
-    })?;
-    let lambda: Vec<f64> = (0..n).map(|i| s.column_vector()[i]).collect();
-    solve_upper_triangular_in_place(l.transpose(), psi.as_mut(), Par::Seq);
-    Ok((lambda, psi))
+    );
+    if ok.is_err() {
+        return (vec![f64::NAN; n], vecs);
+    }
+    ((0..n).map(|i| s.column_vector()[i]).collect(), vecs)
 }
 
 /// Modal damping ratios implied by a damping model at natural frequencies `omega`.

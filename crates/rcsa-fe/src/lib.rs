@@ -1,7 +1,8 @@
 //! rcsa-fe: small finite-element models that serve as the independent verification reference.
 //!
 //! Springs, lumped masses, 3-D beams and hex8 solids ([`element`], [`model`]), structured
-//! generators ([`mesh`]), dense modal analysis into a [`rcsa_core::ModalModel`] ([`eigen`]),
+//! generators ([`mesh`]), modal analysis into a [`rcsa_core::ModalModel`] (dense, [`eigen`], or
+//! sparse block Lanczos for the lowest modes of large meshes, [`sparse_eigen`]),
 //! and the direct FRF of coupled full-order models with the same interface idealisation as FBS
 //! or with distributed springs ([`direct`]).
 
@@ -12,10 +13,14 @@ pub mod error;
 pub mod material;
 pub mod mesh;
 pub mod model;
+pub mod sparse_eigen;
 
 pub use direct::{Attachment, CoupledFeSystem, DistributedJoint, FeJoint};
-pub use eigen::{damping_ratios, modal_analysis, residual_flexibility, ModalOptions, DENSE_DOF_LIMIT};
+pub use eigen::{
+    damping_ratios, modal_analysis, residual_flexibility, EigenSolver, ModalOptions, DENSE_DOF_LIMIT, SPARSE_FROM,
+};
 pub use error::{FeError, Result};
 pub use material::{Material, Section};
 pub use mesh::{BeamLine, BoxMesh, Face};
 pub use model::{Assembled, Damping, Element, FeModel};
+pub use sparse_eigen::{lowest_eigenpairs, LowestModes};

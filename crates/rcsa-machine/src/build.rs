@@ -3,7 +3,10 @@
 use std::collections::HashMap;
 
 use rcsa_core::{Direction, ModalModel, PointKind, VirtualPoint};
-use rcsa_fe::{modal_analysis, BeamLine, BoxMesh, Damping, Element, FeModel, Material, ModalOptions, Section};
+use rcsa_fe::{
+    modal_analysis, BeamLine, BoxMesh, Damping, EigenSolver, Element, FeModel, Material, ModalOptions, Section,
+    SPARSE_FROM,
+};
 
 use crate::error::{MachineError, Problem, Result};
 use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
@@ -20,7 +23,9 @@ pub struct Substructure {
     pub solid_nodes: Vec<(u64, [f64; 3])>,
     /// All node ids and coordinates (solids and beams).
     pub nodes: Vec<(u64, [f64; 3])>,
-    /// The full modal basis of the FE model (for residuals and references).
+    /// The modal basis of the FE model (for residuals and references): every mode when solved
+    /// densely; for meshes of [`SPARSE_FROM`] free DOFs or more with a mode selection, the
+    /// selected lowest modes from the sparse solver (such meshes are too large for a dense one).
     pub full_modal: ModalModel,
     /// The retained modes.
     pub modal: ModalModel,
@@ -183,7 +188,27 @@ pub fn build_substructure(
     }
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
     fe.set_damping(Damping::Modal { zeta })?;
-    let full_modal = modal_analysis(&fe, &ModalOptions::default())?;
+    let selection = spec.modes.as_ref().map(|m| (m.count, m.up_to_hz));
+    let large = fe.assemble()?.nfree() >= SPARSE_FROM;
+    let full_modal = match selection {
+        // Large meshes with a selection: only the selected lowest modes, by the sparse solver.
+        Some((max_modes, up_to_hz)) if large && (max_modes.is_some() || up_to_hz.is_some()) => modal_analysis(
+            &fe,
+            &ModalOptions {
+                max_modes,
+                up_to_hz,
+                solver: EigenSolver::Sparse,
+                ..Default::default()
+            },
+        )?,
+        _ => modal_analysis(
+            &fe,
+            &ModalOptions {
+                solver: EigenSolver::Dense,
+                ..Default::default()
+            },
+        )?,
+    };
     // A connected free model has 6 rigid-body modes and a fixed one none; more means a part of
     // the model floats (a beam with no link, boxes that do not touch).
     let expected = if fe_spec.fixed.is_empty() { 6 } else { 0 };
