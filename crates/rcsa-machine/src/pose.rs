@@ -368,15 +368,48 @@ pub(crate) fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<Modal
     Ok(rotated)
 }
 
-/// A named point resolved to a node.
+/// A named point resolved to a node, or to a virtual point of a node patch.
 #[derive(Debug, Clone)]
 pub struct NamedPoint {
     /// Substructure index.
     pub substructure: usize,
-    /// Node id in that substructure.
+    /// Node id in that substructure (for a patch point: the patch node nearest its centre).
     pub node: u64,
     /// Its x, y, z labels in coupled results (unique across the machine).
     pub labels: [Dof; 3],
+    /// For a patch point: the patch, whose virtual point (id = the labels' point) is the output.
+    pub patch: Option<NamedPatch>,
+}
+
+/// The node patch of a named patch point, in the substructure's body frame.
+#[derive(Debug, Clone)]
+pub struct NamedPatch {
+    /// Patch nodes (id, body-frame coordinates).
+    pub nodes: Vec<(u64, [f64; 3])>,
+    /// Reference point (body frame).
+    pub centre: [f64; 3],
+    /// 3 or 6 virtual-point DOFs; outputs are always the translations.
+    pub kind: PointKind,
+}
+
+impl NamedPoint {
+    /// The patch point's virtual point with its nodes mapped by `to_frame` (identity for the
+    /// body frame); `None` for node points.
+    pub fn virtual_point(&self, name: &str, to_frame: impl Fn([f64; 3]) -> [f64; 3]) -> Option<Result<VirtualPoint>> {
+        let patch = self.patch.as_ref()?;
+        let nodes: Vec<(u64, [f64; 3])> = patch.nodes.iter().map(|&(id, x)| (id, to_frame(x))).collect();
+        Some(
+            VirtualPoint::new(
+                name,
+                self.labels[0].point,
+                to_frame(patch.centre),
+                patch.kind,
+                &nodes,
+                None,
+            )
+            .map_err(MachineError::from),
+        )
+    }
 }
 
 /// Resolves every named point to a node (by id, or the nearest node within the tolerance).
@@ -420,17 +453,58 @@ pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Ve
                 best.0
             }
             _ => {
-                return Err(problem(
-                    file,
-                    format!("points[{i}]"),
-                    format!("point `{}`: patch points are not supported as outputs yet", p.name),
-                ))
+                let spec = p.patch.as_ref().expect("validated: exactly one of node, near, patch");
+                let nodes: Vec<(u64, [f64; 3])> = subs[s]
+                    .nodes
+                    .iter()
+                    .copied()
+                    .filter(|n| in_region(&spec.region, n.1))
+                    .collect();
+                if nodes.is_empty() {
+                    return Err(problem(
+                        file,
+                        format!("points[{i}].patch.region"),
+                        format!(
+                            "point `{}`: no node of `{}` lies in the patch region",
+                            p.name, p.substructure
+                        ),
+                    ));
+                }
+                let n = nodes.len() as f64;
+                let centre = spec
+                    .centre
+                    .unwrap_or_else(|| [0, 1, 2].map(|a| nodes.iter().map(|x| x.1[a]).sum::<f64>() / n));
+                let kind = if spec.dofs == 6 {
+                    PointKind::Rigid
+                } else {
+                    PointKind::Translational
+                };
+                let dist = |x: [f64; 3]| (0..3).map(|a| (x[a] - centre[a]).powi(2)).sum::<f64>();
+                let nearest = nodes
+                    .iter()
+                    .min_by(|a, b| dist(a.1).total_cmp(&dist(b.1)))
+                    .expect("non-empty")
+                    .0;
+                let point = NamedPoint {
+                    substructure: s,
+                    node: nearest,
+                    labels: Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d)),
+                    patch: Some(NamedPatch { nodes, centre, kind }),
+                };
+                // A rank-deficient patch (too few or collinear nodes for its DOFs) is an input error.
+                point
+                    .virtual_point(&p.name, |x| x)
+                    .expect("a patch point")
+                    .map_err(|e| problem(file, format!("points[{i}].patch"), format!("point `{}`: {e}", p.name)))?;
+                out.push(point);
+                continue;
             }
         };
         out.push(NamedPoint {
             substructure: s,
             node,
             labels: Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d)),
+            patch: None,
         });
     }
     Ok(out)
@@ -480,15 +554,25 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
     let mut keep: Vec<Vec<(Dof, Dof)>> = vec![Vec::new(); subs.len()];
     let mut point_dofs = Vec::new();
     let mut point_nodes = Vec::new();
-    for np in &named {
-        for (k, d) in Direction::TRANSLATIONS.iter().enumerate() {
-            keep[np.substructure].push((Dof::new(np.node, *d), np.labels[k]));
+    // Patch points are virtual points (body frame, like the contact points here).
+    let mut named_vps: Vec<(usize, VirtualPoint)> = Vec::new();
+    for (i, np) in named.iter().enumerate() {
+        match np.virtual_point(&f.points[i].name, |x| x) {
+            Some(vp) => named_vps.push((np.substructure, vp?)),
+            None => {
+                for (k, d) in Direction::TRANSLATIONS.iter().enumerate() {
+                    keep[np.substructure].push((Dof::new(np.node, *d), np.labels[k]));
+                }
+            }
         }
         point_dofs.push(np.labels);
         point_nodes.push((np.substructure, np.node));
     }
     // Project every substructure onto its contact points and kept DOFs, in the machine frame.
     let mut vps: Vec<Vec<&VirtualPoint>> = vec![Vec::new(); subs.len()];
+    for (s, vp) in &named_vps {
+        vps[*s].push(vp);
+    }
     let points_ref = &points;
     for (k, c) in f.contacts.iter().enumerate() {
         vps[sub_index(&c.carriage.substructure)].push(&points_ref[k].carriage);
@@ -541,13 +625,12 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
             })
         })
         .collect::<Result<_>>()?;
-    let outputs: Vec<OutputRef> = keep
+    let outputs: Vec<OutputRef> = named
         .iter()
-        .enumerate()
-        .flat_map(|(s, k)| {
-            k.iter().map(move |(_, label)| OutputRef {
-                component: s,
-                dof: *label,
+        .flat_map(|np| {
+            np.labels.iter().map(move |&dof| OutputRef {
+                component: np.substructure,
+                dof,
             })
         })
         .collect();

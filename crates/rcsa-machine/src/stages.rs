@@ -222,10 +222,20 @@ impl Ctx<'_> {
                 }
             }
         }
-        for np in self.named.iter().filter(|np| np.substructure == s) {
-            push(np.node, &mut nodes);
-            for (i, d) in Direction::TRANSLATIONS.iter().enumerate() {
-                kept.push((Dof::new(np.node, *d), np.labels[i]));
+        for (i, np) in self.named.iter().enumerate().filter(|(_, np)| np.substructure == s) {
+            // Patch points become machine-frame virtual points, node points kept node DOFs.
+            match np.virtual_point(&f.points[i].name, |x| self.frames[s].apply(x)) {
+                Some(vp) => {
+                    let vp = vp?;
+                    vp.nodes().iter().for_each(|&n| push(n, &mut nodes));
+                    vps.push(vp);
+                }
+                None => {
+                    push(np.node, &mut nodes);
+                    for (i, d) in Direction::TRANSLATIONS.iter().enumerate() {
+                        kept.push((Dof::new(np.node, *d), np.labels[i]));
+                    }
+                }
             }
         }
         let dofs: Vec<Dof> = nodes

@@ -189,6 +189,16 @@ pub fn direct_at_pose(
     let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
     let sys = CoupledFeSystem::new(&m.file.name, &parts, &modal, &joints, &[])?;
     let np = &crate::pose::named_points(m, subs, file)?[point];
+    if np.patch.is_some() {
+        return Err(crate::pose::problem(
+            file,
+            format!("points[{point}].patch"),
+            format!(
+                "point `{}`: the direct full-order reference reports node points only, not patch points",
+                m.file.points[point].name
+            ),
+        ));
+    }
     let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
         .iter()
         .map(|&d| (np.substructure, Dof::new(np.node, d)))

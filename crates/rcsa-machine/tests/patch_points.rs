@@ -1,0 +1,115 @@
+//! Named points given as node patches (`points[].patch`): a one-node translational patch is
+//! exactly that node, and a multi-node patch output agrees between staged coupling (machine-frame
+//! virtual points), one-shot coupling (body-frame virtual points) and the modal-coordinate
+//! assembly.
+
+use std::path::Path;
+
+use rcsa_core::{FrequencyGrid, FrfArray};
+use rcsa_machine::build::build_all;
+use rcsa_machine::load_machine;
+use rcsa_machine::plan::plan;
+use rcsa_machine::pose::{couple_at_pose, pose_at, NamedPoint};
+use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::verify::modal_assembly_at_pose;
+
+const TOOL_NEAR: &str = "near: { at: [0.0, 0.275, -0.18], tolerance: 0.001 }";
+const WORKPIECE_NEAR: &str = "near: { at: [0.05, 0.05, 0.18], tolerance: 0.001 }";
+
+fn example() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.contains(TOOL_NEAR) && text.contains(WORKPIECE_NEAR),
+        "example points changed; update this test"
+    );
+    text
+}
+
+/// Largest |a − b| over the named points' DOF pairs, relative to b's largest entry per line.
+fn worst(a: &FrfArray, b: &FrfArray, named: &[NamedPoint]) -> f64 {
+    let mut worst = 0.0f64;
+    for f in 0..b.grid().len() {
+        let scale = b.at(f).norm_max();
+        for p in named.iter().flat_map(|n| n.labels) {
+            for q in named.iter().flat_map(|n| n.labels) {
+                let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
+                worst = worst.max(d.norm() / scale);
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn one_node_patch_equals_the_node() {
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    let node_text = example();
+    let patch_text = node_text.replace(
+        TOOL_NEAR,
+        "patch: { region: { min: [-0.001, 0.274, -0.181], max: [0.001, 0.276, -0.179] } }",
+    );
+    let mut results = Vec::new();
+    for text in [&node_text, &patch_text] {
+        let m = load_machine(text, "t").unwrap();
+        let subs = build_all(&m, "t").unwrap();
+        let p = plan(&m).unwrap();
+        let pose = pose_at(&m, 0.3);
+        results.push(couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), "t").unwrap());
+    }
+    let e = worst(&results[1].0, &results[0].0, &results[0].1);
+    // The one-node translational virtual point is the identity map, up to its SVD's round-off.
+    assert!(e <= 1e-12, "one-node patch vs node: {e:e}");
+}
+
+#[test]
+fn multi_node_patch_agrees_across_coupling_paths() {
+    // The workpiece as a 3-DOF virtual point of the nine table-top nodes in a 0.2 m square, the
+    // tool as one of the spindle nose's last two beam nodes. Those two are collinear, so a 6-DOF
+    // point of them is rank-deficient and must be rejected with the point's path and name.
+    let text = example().replace(
+        WORKPIECE_NEAR,
+        "patch: { region: { min: [-0.05, -0.05, 0.18], max: [0.15, 0.15, 0.18] } }",
+    );
+    let bad = text.replace(
+        TOOL_NEAR,
+        "patch: { region: { min: [-0.001, 0.274, -0.181], max: [0.001, 0.276, -0.1] }, dofs: 6 }",
+    );
+    let m = load_machine(&bad, "bad.yaml").unwrap();
+    let subs = build_all(&m, "bad.yaml").unwrap();
+    let e = couple_at_pose(
+        &m,
+        &subs,
+        &pose_at(&m, 0.5),
+        &FrequencyGrid::from_hz(vec![100.0]).unwrap(),
+        "bad.yaml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("bad.yaml") && e.contains("points[0].patch") && e.contains("`tool`"),
+        "{e}"
+    );
+
+    let text = text.replace(
+        TOOL_NEAR,
+        "patch: { region: { min: [-0.001, 0.274, -0.181], max: [0.001, 0.276, -0.1] } }",
+    );
+    let m = load_machine(&text, "t").unwrap();
+    let subs = build_all(&m, "t").unwrap();
+    let p = plan(&m).unwrap();
+    let cache = StageCache::default();
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    for t in [0.0, 1.0] {
+        let pose = pose_at(&m, t);
+        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
+        assert!(named.iter().all(|n| n.patch.is_some()));
+        let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap().coupled.receptance;
+        let modal = modal_assembly_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
+        let (e1, e2) = (worst(&staged, &one, &named), worst(&staged, &modal, &named));
+        assert!(
+            e1 <= 1e-9 && e2 <= 1e-9,
+            "{pose:?}: staged vs one-shot {e1:e}, vs modal assembly {e2:e}"
+        );
+    }
+}
