@@ -39,6 +39,7 @@ fn solid(
             links: vec![],
             fixed: fixed.into_iter().collect(),
         }),
+        modal_file: None,
         modes: Some(ModeSelection {
             count: None,
             up_to_hz: Some(5000.0),

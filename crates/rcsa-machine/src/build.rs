@@ -17,9 +17,10 @@ use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, Su
 pub struct Substructure {
     /// Name.
     pub name: String,
-    /// The FE model.
-    pub fe: FeModel,
-    /// Solid (box) node ids and body-frame coordinates: the candidates for patches and tracks.
+    /// The FE model; `None` for a substructure known by modal data from a file.
+    pub fe: Option<FeModel>,
+    /// Solid (box) node ids and body-frame coordinates: the candidates for patches and tracks
+    /// (every node of a modal-data file).
     pub solid_nodes: Vec<(u64, [f64; 3])>,
     /// All node ids and coordinates (solids and beams).
     pub nodes: Vec<(u64, [f64; 3])>,
@@ -77,10 +78,13 @@ pub fn build_substructure(
             message,
         }])
     };
+    if let Some(modal_file) = &spec.modal_file {
+        return from_modal_file(spec, modal_file, &path, default_zeta, file);
+    }
     let fe_spec: &FeSpec = spec
         .fe
         .as_ref()
-        .ok_or_else(|| fail(path.clone(), "no `fe` source".into()))?;
+        .ok_or_else(|| fail(path.clone(), "no `fe` or `modal_file` source".into()))?;
     let default_mat = material(&fe_spec.material, &spec.name).map_err(|m| fail(format!("{path}.fe.material"), m))?;
     let mut fe = FeModel::new(&spec.name);
     let mut next_id = 1u64;
@@ -232,10 +236,59 @@ pub fn build_substructure(
     let nodes = fe.nodes().collect();
     Ok(Substructure {
         name: spec.name.clone(),
-        fe,
+        fe: Some(fe),
         solid_nodes,
         nodes,
         full_modal,
+        modal,
+    })
+}
+
+/// A substructure from a modal-data file, resolved against the machine file's directory.
+fn from_modal_file(
+    spec: &SubstructureSpec,
+    modal_file: &str,
+    path: &str,
+    default_zeta: f64,
+    file: &str,
+) -> Result<Substructure> {
+    let fail = |message: String| {
+        MachineError::Invalid(vec![Problem {
+            file: file.into(),
+            path: format!("{path}.modal_file"),
+            line: None,
+            message,
+        }])
+    };
+    let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
+    let data_path = base.join(modal_file);
+    let zeta = spec.modal_damping.unwrap_or(default_zeta);
+    let data = rcsa_io::read_modal_json(&data_path, &spec.name, zeta).map_err(|e| fail(e.to_string()))?;
+    let full = data.model;
+    let modal = match &spec.modes {
+        Some(ModeSelection { count: Some(n), .. }) if *n > full.nmodes() => {
+            return Err(MachineError::Invalid(vec![Problem {
+                file: file.into(),
+                path: format!("{path}.modes.count"),
+                line: None,
+                message: format!(
+                    "`{}` asks for {n} modes; {} has {}",
+                    spec.name,
+                    data_path.display(),
+                    full.nmodes()
+                ),
+            }]));
+        }
+        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
+        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
+        _ => full.clone(),
+    };
+    Ok(Substructure {
+        name: spec.name.clone(),
+        fe: None,
+        solid_nodes: data.nodes.clone(),
+        nodes: data.nodes,
+        full_modal: full,
         modal,
     })
 }

@@ -78,6 +78,11 @@ pub struct SubstructureSpec {
     /// A built-in FE model from rcsa-fe's generators.
     #[serde(default)]
     pub fe: Option<FeSpec>,
+    /// Modal data from a file in the `rcsa-modal-1` JSON format (docs/modal-format.md): node
+    /// positions (m) and mode shapes in this substructure's frame. Path relative to the machine
+    /// file's directory. Give either `fe` or `modal_file`.
+    #[serde(default)]
+    pub modal_file: Option<String>,
     /// Which modes to keep (all if absent).
     #[serde(default)]
     pub modes: Option<ModeSelection>,

@@ -242,8 +242,19 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let sub_names: Vec<&str> = f.substructures.iter().map(|s| s.name.as_str()).collect();
     for (i, s) in f.substructures.iter().enumerate() {
         let p = sp.index(i);
-        if s.fe.is_none() {
-            r.add(&p, format!("substructure `{}` needs a source: `fe`", s.name));
+        match (&s.fe, &s.modal_file) {
+            (None, None) => r.add(
+                &p,
+                format!("substructure `{}` needs a source: `fe` or `modal_file`", s.name),
+            ),
+            (Some(_), Some(_)) => r.add(
+                &p.key("modal_file"),
+                format!(
+                    "substructure `{}` has two sources; give `fe` or `modal_file`, not both",
+                    s.name
+                ),
+            ),
+            _ => {}
         }
         if let Some(z) = s.modal_damping {
             check_ratio(&mut r, &p.key("modal_damping"), "modal damping ratio", z);

@@ -185,7 +185,22 @@ pub fn direct_at_pose(
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let parts: Vec<_> = subs.iter().map(|s| &s.fe).collect();
+    let parts: Vec<_> = subs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.fe.as_ref().ok_or_else(|| {
+                crate::pose::problem(
+                    file,
+                    format!("substructures[{i}].modal_file"),
+                    format!(
+                        "the direct full-order reference needs FE substructures; `{}` is known by modal data only",
+                        s.name
+                    ),
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
     let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
     let sys = CoupledFeSystem::new(&m.file.name, &parts, &modal, &joints, &[])?;
     let np = &crate::pose::named_points(m, subs, file)?[point];

@@ -46,7 +46,7 @@ fn three_axis_column_pose_matches_direct_assembly() {
                 joint: joint_in_machine_frame(c, &frames[idx(&c.carriage.substructure)]).unwrap(),
             })
             .collect();
-        let parts: Vec<_> = subs.iter().map(|s| &s.fe).collect();
+        let parts: Vec<_> = subs.iter().map(|s| s.fe.as_ref().unwrap()).collect();
         let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
         let sys = CoupledFeSystem::new("machine", &parts, &modal, &joints, &[]).unwrap();
         // Node ids repeat across substructures, so the reference is solved point by point

@@ -34,6 +34,7 @@ fn body(i: usize) -> SubstructureSpec {
             links: vec![],
             fixed: fixed.into_iter().collect(),
         }),
+        modal_file: None,
         modes: Some(ModeSelection {
             count: Some(12),
             up_to_hz: None,

@@ -26,11 +26,11 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
     let m = load_machine(&text, name).unwrap();
     let subs = build_all(&m, name).unwrap();
     let column = subs.iter().find(|s| s.name == "column").unwrap();
-    assert!(column.fe.assemble().unwrap().nfree() >= SPARSE_FROM);
+    assert!(column.fe.as_ref().unwrap().assemble().unwrap().nfree() >= SPARSE_FROM);
     // Sparse-solved: the "full" basis is the selection itself.
     assert_eq!(column.full_modal.nmodes(), column.modal.nmodes());
     let dense = modal_analysis(
-        &column.fe,
+        column.fe.as_ref().unwrap(),
         &ModalOptions {
             up_to_hz: Some(6000.0),
             solver: EigenSolver::Dense,

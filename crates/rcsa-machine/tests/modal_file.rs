@@ -1,0 +1,145 @@
+//! Substructures from modal-data files (`modal_file`, the `rcsa-modal-1` JSON format): the
+//! example's column exported from its FE model and read back gives the same machine response as
+//! the FE-sourced column, and bad references name the YAML path and the data file.
+
+use std::path::{Path, PathBuf};
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::build_all;
+use rcsa_machine::load_machine;
+use rcsa_machine::plan::plan;
+use rcsa_machine::pose::pose_at;
+use rcsa_machine::stages::{couple_staged, StageCache};
+
+const COLUMN_FE: &str = "    fe:
+      material: cast_iron
+      boxes:
+        - { origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [4, 2, 12] }
+    modes: { up_to_hz: 6000 }";
+
+fn example() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.contains(COLUMN_FE),
+        "the example's column changed; update this test"
+    );
+    text
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rcsa-modal-file-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn exported_column_reproduces_the_fe_column() {
+    let dir = scratch("roundtrip");
+    let fe_yaml = dir.join("fe.yaml");
+    std::fs::write(&fe_yaml, example()).unwrap();
+    let fe_name = fe_yaml.to_str().unwrap();
+    let m = load_machine(&std::fs::read_to_string(&fe_yaml).unwrap(), fe_name).unwrap();
+    let subs = build_all(&m, fe_name).unwrap();
+    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    // Export every mode of the FE column; the YAML's selection picks the same ones again.
+    rcsa_io::write_modal_json(&dir.join("column.modal.json"), &column.full_modal, &column.nodes).unwrap();
+
+    let file_yaml = dir.join("file.yaml");
+    let text = example().replace(
+        COLUMN_FE,
+        "    modal_file: column.modal.json\n    modes: { up_to_hz: 6000 }",
+    );
+    std::fs::write(&file_yaml, &text).unwrap();
+    let file_name = file_yaml.to_str().unwrap();
+    let m2 = load_machine(&text, file_name).unwrap();
+    let subs2 = build_all(&m2, file_name).unwrap();
+    let column2 = subs2.iter().find(|s| s.name == "column").unwrap();
+    assert!(column2.fe.is_none());
+    assert_eq!(column2.modal.nmodes(), column.modal.nmodes());
+
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    for t in [0.0, 1.0] {
+        let (p1, p2) = (pose_at(&m, t), pose_at(&m2, t));
+        let (a, named) = couple_staged(
+            &m,
+            &subs,
+            &plan(&m).unwrap(),
+            &p1,
+            &grid,
+            &StageCache::default(),
+            fe_name,
+        )
+        .unwrap();
+        let (b, _) = couple_staged(
+            &m2,
+            &subs2,
+            &plan(&m2).unwrap(),
+            &p2,
+            &grid,
+            &StageCache::default(),
+            file_name,
+        )
+        .unwrap();
+        for f in 0..grid.len() {
+            let scale = a.at(f).norm_max();
+            for p in named.iter().flat_map(|n| n.labels) {
+                for q in named.iter().flat_map(|n| n.labels) {
+                    let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
+                    // Shapes round-trip exactly; frequencies through Hz by a few ulps.
+                    assert!(d.norm() <= 1e-11 * scale, "{p1:?} {} Hz {p}/{q}: {d}", grid.hz()[f]);
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_modal_file_references_name_the_path() {
+    let dir = scratch("errors");
+    let yaml = dir.join("m.yaml");
+    let name = yaml.to_str().unwrap().to_string();
+    let build = |source: &str| {
+        let text = example().replace(COLUMN_FE, source);
+        match load_machine(&text, &name) {
+            Err(e) => e.to_string(),
+            Ok(m) => build_all(&m, &name).err().map(|e| e.to_string()).unwrap_or_default(),
+        }
+    };
+    let e = build("    modal_file: missing.json");
+    assert!(
+        e.contains("substructures[1].modal_file") && e.contains("missing.json"),
+        "{e}"
+    );
+    std::fs::write(dir.join("short.json"), r#"{"format": "rcsa-modal-1", "dofs_per_node": 3, "nodes": [{"id": 1, "position": [0, 0, 0]}], "modes": [{"frequency_hz": 10, "shape": [1, 0]}]}"#).unwrap();
+    let e = build("    modal_file: short.json");
+    assert!(
+        e.contains("substructures[1].modal_file") && e.contains("short.json") && e.contains("modes[0].shape"),
+        "{e}"
+    );
+    let e = build("    modal_file: short.json\n    modes: { count: 5 }");
+    assert!(e.contains("substructures[1].modal_file"), "{e}");
+    std::fs::write(
+        dir.join("one.json"),
+        r#"{"format": "rcsa-modal-1", "dofs_per_node": 3, "nodes": [{"id": 1, "position": [0, 0, 0]}], "modes": [{"frequency_hz": 10, "shape": [1, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let e = build("    modal_file: one.json\n    modes: { count: 5 }");
+    assert!(
+        e.contains("substructures[1].modes.count") && e.contains("asks for 5 modes") && e.contains("has 1"),
+        "{e}"
+    );
+    let both = format!("{COLUMN_FE}\n    modal_file: one.json");
+    let e = build(&both);
+    assert!(
+        e.contains("substructures[1].modal_file") && e.contains("not both"),
+        "{e}"
+    );
+    let e = build("    modes: { up_to_hz: 6000 }");
+    assert!(
+        e.contains("substructures[1]") && e.contains("needs a source: `fe` or `modal_file`"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
