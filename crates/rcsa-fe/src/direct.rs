@@ -69,13 +69,19 @@ pub struct CoupledFeSystem {
     c: Vec<(usize, usize, f64)>,
     dense_c: Option<Mat<f64>>,
     constraints: Vec<Vec<(usize, f64)>>,
+    /// Per part: rotation from its body frame to the frame joints are given in.
+    rotations: Vec<[[f64; 3]; 3]>,
 }
+
+/// The identity rotation: parts whose body frames are the joints' frame.
+const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 type Row = Vec<(usize, f64)>;
 
 impl CoupledFeSystem {
     /// Assembles the coupled system. `modal[i]` may supply the full modal basis of part i
-    /// (needed for modal damping; computed if absent).
+    /// (needed for modal damping; computed if absent). Every part's body frame is the frame
+    /// the joints are given in.
     pub fn new(
         name: &str,
         parts: &[&FeModel],
@@ -83,7 +89,29 @@ impl CoupledFeSystem {
         joints: &[FeJoint],
         distributed: &[DistributedJoint],
     ) -> Result<Self> {
+        Self::with_rotations(name, parts, modal, &vec![IDENTITY; parts.len()], joints, distributed)
+    }
+
+    /// [`CoupledFeSystem::new`] for parts whose body frames are rotated: `rotations[i]` maps
+    /// part i's body-frame vectors into the frame the joints (their axes) are given in, as a
+    /// machine pose places tilted or turned bodies. A joint row Qᵀ(u_b − u_a) in that frame is
+    /// (R_bᵀQ)ᵀ u_b − (R_aᵀQ)ᵀ u_a in body-frame DOFs. Patches and outputs stay in body frames.
+    pub fn with_rotations(
+        name: &str,
+        parts: &[&FeModel],
+        modal: &[Option<&ModalModel>],
+        rotations: &[[[f64; 3]; 3]],
+        joints: &[FeJoint],
+        distributed: &[DistributedJoint],
+    ) -> Result<Self> {
+        if rotations.len() != parts.len() {
+            return Err(FeError::SolveFailed {
+                model: name.into(),
+                reason: format!("{} rotations for {} parts", rotations.len(), parts.len()),
+            });
+        }
         let mut sys = Self {
+            rotations: rotations.to_vec(),
             name: name.into(),
             part_dofs: Vec::new(),
             all_dofs: Vec::new(),
@@ -269,9 +297,16 @@ impl CoupledFeSystem {
                 continue;
             }
             let axis = q[d % 3];
+            // The axis in each side's body frame: Rᵀ q (rotation vectors transform alike).
+            let in_body = |part: usize| -> [f64; 3] {
+                let r = self.rotations.get(part).unwrap_or(&IDENTITY);
+                let v = [0, 1, 2].map(|c| (0..3).map(|i| r[i][c] * axis[i]).sum::<f64>());
+                // Keep exact zeros exact, so axis-aligned joints stay sparse in body frames.
+                v.map(|x| if x.abs() < 1e-15 { 0.0 } else { x })
+            };
             let mut row = Vec::new();
-            self.side_terms(&j.name, j.b.0, &j.b.1, d, axis, 1.0, &mut row)?;
-            self.side_terms(&j.name, j.a.0, &j.a.1, d, axis, -1.0, &mut row)?;
+            self.side_terms(&j.name, j.b.0, &j.b.1, d, in_body(j.b.0), 1.0, &mut row)?;
+            self.side_terms(&j.name, j.a.0, &j.a.1, d, in_body(j.a.0), -1.0, &mut row)?;
             self.add_row(row, law);
         }
         Ok(())

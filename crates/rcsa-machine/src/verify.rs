@@ -138,8 +138,9 @@ pub fn modal_assembly_at_pose(
 /// The direct full-order reference (issue 3 check (b)): every substructure's full FE model
 /// coupled with the same idealisation as FBS (joints between the virtual-point motions of the
 /// pose's patches and windows), at the x, y, z of named point `point`. Dense solves (modal
-/// damping makes C full): meant for a few lines. Poses that rotate a body are refused, since the
-/// reference expresses each side's DOFs in its own body frame.
+/// damping makes C full): meant for a few lines. Rotated bodies (rotary axes) keep their DOFs in
+/// their body frames; the joints act in the machine frame through each body's rotation, and the
+/// point's block is rotated to the machine frame as FBS reports it.
 pub fn direct_at_pose(
     m: &Machine,
     subs: &[Substructure],
@@ -150,16 +151,6 @@ pub fn direct_at_pose(
 ) -> Result<FrfArray> {
     use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
     let frames = crate::pose::body_frames(m, pose, file)?;
-    if let Some(s) = frames.iter().position(|f| !f.is_translation()) {
-        return Err(crate::pose::problem(
-            file,
-            "positions".into(),
-            format!(
-                "the direct reference supports poses without rotation; `{}` is rotated",
-                m.file.substructures[s].name
-            ),
-        ));
-    }
     let points = crate::pose::contact_points(m, subs, &frames, pose, file)?;
     let idx = |n: &str| {
         m.file
@@ -202,7 +193,8 @@ pub fn direct_at_pose(
         })
         .collect::<Result<_>>()?;
     let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
-    let sys = CoupledFeSystem::new(&m.file.name, &parts, &modal, &joints, &[])?;
+    let rotations: Vec<[[f64; 3]; 3]> = frames.iter().map(|f| f.r).collect();
+    let sys = CoupledFeSystem::with_rotations(&m.file.name, &parts, &modal, &rotations, &joints, &[])?;
     let np = &crate::pose::named_points(m, subs, file)?[point];
     if np.patch.is_some() {
         return Err(crate::pose::problem(
@@ -219,12 +211,24 @@ pub fn direct_at_pose(
         .map(|&d| (np.substructure, Dof::new(np.node, d)))
         .collect();
     let raw = sys.frf(grid, &io, &io)?;
-    // Relabel to the point's FBS labels.
+    // Machine frame, G = R G_body Rᵀ, relabelled to the point's FBS labels.
+    let r = frames[np.substructure].r;
     let set = DofSet::new(np.labels.to_vec(), "direct reference")?;
-    Ok(FrfArray::from_data(
-        grid.clone(),
-        set.clone(),
-        set,
-        raw.data().to_vec(),
-    )?)
+    let mut out = FrfArray::zeros(grid.clone(), set.clone(), set);
+    for f in 0..grid.len() {
+        let g = raw.at(f);
+        let mut dst = out.at_mut(f);
+        for i in 0..3 {
+            for j in 0..3 {
+                let mut acc = rcsa_core::c64::new(0.0, 0.0);
+                for a in 0..3 {
+                    for b in 0..3 {
+                        acc += g[(a, b)] * (r[i][a] * r[j][b]);
+                    }
+                }
+                dst[(i, j)] = acc;
+            }
+        }
+    }
+    Ok(out)
 }

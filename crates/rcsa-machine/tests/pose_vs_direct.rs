@@ -78,3 +78,49 @@ fn three_axis_column_pose_matches_direct_assembly() {
         }
     }
 }
+
+/// The same check through `verify::direct_at_pose` on the five-axis trunnion at tilted and turned
+/// poses: rotated bodies keep body-frame DOFs in the reference while its joints act in the
+/// machine frame; FBS rotates mode-shape rows instead. Full modal bases, so they must agree.
+#[test]
+fn rotated_trunnion_pose_matches_direct_assembly() {
+    use rcsa_machine::verify::direct_at_pose;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
+    let name = "five_axis_trunnion.yaml";
+    let text = std::fs::read_to_string(&root).unwrap();
+    let m = load_machine(&text, name).unwrap();
+    let mut subs: Vec<_> = build_all(&m, name).unwrap();
+    for s in &mut subs {
+        s.modal = s.full_modal.clone();
+    }
+    let grid = FrequencyGrid::from_hz(vec![60.0, 420.0]).unwrap();
+    for (a, c) in [(25.0, 60.0), (-20.0, -135.0)] {
+        let pose: BTreeMap<String, f64> = [
+            ("x".to_string(), 0.1),
+            ("y".to_string(), -0.1),
+            ("z".to_string(), 0.3),
+            ("a".to_string(), a),
+            ("c".to_string(), c),
+        ]
+        .into();
+        let fbs = couple_at_pose(&m, &subs, &pose, &grid, name).unwrap();
+        for p in 0..m.file.points.len() {
+            let direct = direct_at_pose(&m, &subs, &pose, &grid, p, name).unwrap();
+            for f in 0..grid.len() {
+                let scale = direct.at(f).norm_max();
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let (li, lj) = (fbs.point_dofs[p][i], fbs.point_dofs[p][j]);
+                        let u = fbs.coupled.receptance.get_by_label(f, &li, &lj).unwrap();
+                        let v = direct.get(f, i, j);
+                        assert!(
+                            (u - v).norm() <= 1e-8 * scale,
+                            "A = {a}°, C = {c}°, point {p} ({i},{j}), {} Hz: FBS {u} vs direct {v}",
+                            grid.hz()[f]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

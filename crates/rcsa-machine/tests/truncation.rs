@@ -3,7 +3,6 @@
 //! error must fall when the retained modes are doubled (truncation is the only difference).
 //! Run with `--nocapture` to print the table recorded in docs/verification.md.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
@@ -37,16 +36,8 @@ fn truncation_error_falls_when_modes_are_doubled() {
             s.modal = s.full_modal.modes_up_to_hz(2.0 * limit);
         }
         for t in [0.0, 1.0] {
-            // Rotary axes stay at 0: the direct reference needs unrotated bodies.
-            let pose: BTreeMap<String, f64> = m
-                .file
-                .axes
-                .iter()
-                .map(|a| match &a.linear {
-                    Some(l) => (a.name.clone(), l.stroke[0] + t * (l.stroke[1] - l.stroke[0])),
-                    None => (a.name.clone(), 0.0),
-                })
-                .collect();
+            // Every axis at the same end of its range, rotary ones included.
+            let pose = rcsa_machine::pose::pose_at(&m, t);
             let direct = direct_at_pose(&m, &base, &pose, &grid, 0, name).unwrap();
             let err = |subs: &[_]| {
                 let c = couple_at_pose(&m, subs, &pose, &grid, name).unwrap();
