@@ -385,11 +385,22 @@ impl CouplingPlan {
                 reason: format!("component {c} has a different frequency grid from component 0"),
             });
         }
-        let selected: Vec<FrfArray> = components
+        // Each component's required rows and columns, gathered per batch of lines into small
+        // buffers instead of copying whole arrays (the copies and their page faults dominated
+        // short per-pose couplings in sweeps).
+        let index: Vec<(Vec<usize>, Vec<usize>)> = components
             .iter()
             .enumerate()
-            .map(|(c, frf)| frf.select(&self.required[c], &self.required[c]))
+            .map(|(c, frf)| {
+                Ok((
+                    frf.outputs().require_all(&self.required[c], "FRF outputs")?,
+                    frf.inputs().require_all(&self.required[c], "FRF inputs")?,
+                ))
+            })
             .collect::<Result<_>>()?;
+        let sizes: Vec<usize> = self.required.iter().map(|r| r.len()).collect();
+        let per_line: usize = sizes.iter().map(|n| n * n).sum();
+        let mut gathered = vec![c64::new(0.0, 0.0); LANES * per_line];
         let mut ws = self.workspace();
         let no = self.outputs.len();
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
@@ -398,16 +409,33 @@ impl CouplingPlan {
             .keep_a
             .then(|| Vec::with_capacity(grid.len() * self.rows.len() * no));
         let threshold = options.singular_rcond;
-        let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(LANES * selected.len());
         let mut line_rcond = [0.0; LANES];
         let nr = self.rows.len();
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
         let out_data = out.data_mut();
         for f0 in (0..grid.len()).step_by(LANES) {
             let nl = LANES.min(grid.len() - f0);
-            blocks.clear();
+            let mut at = 0;
             for f in f0..f0 + nl {
-                blocks.extend(selected.iter().map(|s| s.at(f)));
+                for (c, frf) in components.iter().enumerate() {
+                    let (rows, cols) = &index[c];
+                    let src = frf.at(f);
+                    for &r in rows {
+                        for &k in cols {
+                            gathered[at] = src[(r, k)];
+                            at += 1;
+                        }
+                    }
+                }
+            }
+            let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(LANES * nc);
+            let mut rest: &[c64] = &gathered[..at];
+            for _ in 0..nl {
+                for &n in &sizes {
+                    let (blk, tail) = rest.split_at(n * n);
+                    blocks.push(MatRef::from_row_major_slice(blk, n, n));
+                    rest = tail;
+                }
             }
             self.solve_lines(
                 &omegas[f0..f0 + nl],

@@ -219,6 +219,10 @@ pub struct Projection {
     rows: Vec<Vec<(usize, f64)>>,
 }
 
+/// Relative size below which a projection coefficient is round-off (a few ulps of the row's
+/// largest entry after the SVD).
+const DROP_BELOW: f64 = 1e-13;
+
 impl Projection {
     /// Builds the map from `old` to `points`' DOFs followed by `keep`.
     pub fn new(old: &DofSet, points: &[&VirtualPoint], keep: &[Dof]) -> Result<Self> {
@@ -228,10 +232,15 @@ impl Projection {
             let cols = old.require_all(&vp.nodal_dofs(), &format!("patch of virtual point `{}`", vp.name))?;
             for (i, d) in vp.dofs().into_iter().enumerate() {
                 labels.push(d);
+                // Coefficients at round-off of the row's largest are the SVD's noise on exact
+                // zeros (a translational point's x row has no y or z terms); dropping them keeps
+                // the map as sparse as the geometry, which is what the per-line kernels pay for.
+                let scale = (0..cols.len()).fold(0.0f64, |m, j| m.max(vp.transform[(i, j)].abs()));
                 rows.push(
                     cols.iter()
                         .enumerate()
                         .map(|(j, &c)| (c, vp.transform[(i, j)]))
+                        .filter(|&(_, t)| t.abs() > DROP_BELOW * scale)
                         .collect(),
                 );
             }
@@ -295,9 +304,23 @@ impl Projection {
             ws.touched = t;
             ws.ypt = vec![c64::new(0.0, 0.0); ws.touched.len() * n];
         }
-        for (ti, &a) in ws.touched.iter().enumerate() {
-            for (k, row) in self.rows.iter().enumerate() {
-                ws.ypt[ti * n + k] = row.iter().map(|&(b, tb)| y[(a, b)] * tb).sum();
+        // Row-major blocks (the FrfArray layout) take the contiguous path: MatRef indexing per
+        // entry was most of this function's time in machine sweeps.
+        match y.try_as_row_major() {
+            Some(y) => {
+                for (ti, &a) in ws.touched.iter().enumerate() {
+                    let ya = y.row(a).as_slice();
+                    for (k, row) in self.rows.iter().enumerate() {
+                        ws.ypt[ti * n + k] = row.iter().map(|&(b, tb)| ya[b] * tb).sum();
+                    }
+                }
+            }
+            None => {
+                for (ti, &a) in ws.touched.iter().enumerate() {
+                    for (k, row) in self.rows.iter().enumerate() {
+                        ws.ypt[ti * n + k] = row.iter().map(|&(b, tb)| y[(a, b)] * tb).sum();
+                    }
+                }
             }
         }
         for (i, row) in self.rows.iter().enumerate() {

@@ -120,18 +120,32 @@ pub fn outputs(file: &MachineFile, coupled: &FrfArray, named: &[NamedPoint]) -> 
             let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), &o.name)?;
             let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), &o.name)?;
             let mut frf = FrfArray::zeros(coupled.grid().clone(), rows, cols);
+            // Label lookups once per output, not per line.
+            let row_of = |p: usize, d: Direction| coupled.outputs().require(&label(p, d), &o.name);
+            let col_of = |p: usize, d: Direction| coupled.inputs().require(&label(p, d), &o.name);
+            let mut terms: Vec<Vec<(usize, usize, f64)>> = Vec::with_capacity(dirs.len() * dirs.len());
+            for &di in &dirs {
+                for &dj in &dirs {
+                    // Relative receptance: displacement tool − workpiece for the force pair
+                    // +F at the tool, −F at the workpiece.
+                    let pairs = match wp {
+                        None => vec![(resp, exc, 1.0)],
+                        Some(w) => vec![(resp, exc, 1.0), (resp, w, -1.0), (w, exc, -1.0), (w, w, 1.0)],
+                    };
+                    terms.push(
+                        pairs
+                            .into_iter()
+                            .map(|(a, b, s)| Ok((row_of(a, di)?, col_of(b, dj)?, s)))
+                            .collect::<Result<_>>()?,
+                    );
+                }
+            }
+            let n = dirs.len();
             for f in 0..coupled.grid().len() {
-                for (i, &di) in dirs.iter().enumerate() {
-                    for (j, &dj) in dirs.iter().enumerate() {
-                        let g = |a: usize, b: usize| coupled.get_by_label(f, &label(a, di), &label(b, dj));
-                        // Relative receptance: displacement tool − workpiece for the force pair
-                        // +F at the tool, −F at the workpiece.
-                        let v = match wp {
-                            None => g(resp, exc)?,
-                            Some(w) => g(resp, exc)? - g(resp, w)? - g(w, exc)? + g(w, w)?,
-                        };
-                        frf.at_mut(f)[(i, j)] = v;
-                    }
+                let g = coupled.at(f);
+                let mut dst = frf.at_mut(f);
+                for (t, term) in terms.iter().enumerate() {
+                    dst[(t / n, t % n)] = term.iter().map(|&(r, c, s)| g[(r, c)] * s).sum();
                 }
             }
             Ok((o.name.clone(), frf))
