@@ -195,6 +195,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             csv: None,
         },
         stages: None,
+        cutting_coefficient: None,
     };
     // Positions: W over its stroke at a fixed column and headstock position.
     let mut file = file;

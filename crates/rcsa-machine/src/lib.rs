@@ -3,7 +3,9 @@
 //!
 //! [`load::parse_machine`] is the one place YAML is parsed ([`schema`] types, unknown fields
 //! rejected); [`validate::validate`] checks the semantics and reports every problem with its YAML
-//! path and line. The planner and sweep executor come next (issue 3).
+//! path and line. [`build`] makes the substructures, [`plan`] the coupling stages, [`stages`]
+//! couples them at a pose with a cache, [`sweep`] runs many poses and [`verify`] holds the
+//! independent references.
 
 pub mod build;
 pub mod error;

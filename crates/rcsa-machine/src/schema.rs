@@ -37,6 +37,10 @@ pub struct MachineFile {
     /// Optional coupling stages overriding the planner; every contact exactly once.
     #[serde(default)]
     pub stages: Option<Vec<StageSpec>>,
+    /// Specific cutting force coefficient K_s (N/m²) for the limiting depth of cut
+    /// b_lim = −1/(2 K_s min Re G) in reports; the command line can override it.
+    #[serde(default)]
+    pub cutting_coefficient: Option<f64>,
 }
 
 fn default_modal_damping() -> f64 {

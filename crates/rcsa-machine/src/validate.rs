@@ -231,6 +231,14 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         "modal damping ratio",
         f.modal_damping,
     );
+    if let Some(ks) = f.cutting_coefficient {
+        if !(ks.is_finite() && ks > 0.0) {
+            r.add(
+                &Path::root("cutting_coefficient"),
+                format!("a cutting coefficient must be positive (N/m²), not {ks}"),
+            );
+        }
+    }
 
     let sp = Path::root("substructures");
     let subs = index_names(

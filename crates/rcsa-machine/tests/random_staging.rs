@@ -205,6 +205,7 @@ fn machine(c: &Case) -> MachineFile {
             csv: None,
         },
         stages: Some(stages),
+        cutting_coefficient: None,
     }
 }
 

@@ -1,0 +1,680 @@
+//! The subcommands. Each loads and checks its input through the library, then prints; errors
+//! carry the file and the culprit and are classified for the exit code in `main`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use rcsa_core::{c64, FrequencyGrid, FrfArray};
+use rcsa_machine::build::{build_all, Substructure};
+use rcsa_machine::pose::{check_windows, pose_at, Pose};
+use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
+use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::sweep::{poses, sweep};
+use rcsa_machine::verify::{direct_at_pose, modal_assembly_at_pose};
+use rcsa_machine::{load_machine, Machine};
+
+use crate::report::{Channel, Metrics, Report};
+use crate::write::{write_atomic, AtomicFile};
+use crate::{plots, BadInput, VerificationFailed};
+
+/// The machine file's text and its validated model.
+fn load(file: &Path) -> Result<(String, Machine)> {
+    let text = std::fs::read_to_string(file).map_err(|e| BadInput(format!("{}: {e}", file.display())))?;
+    let m = load_machine(&text, &file.display().to_string())?;
+    Ok((text, m))
+}
+
+fn name(file: &Path) -> String {
+    file.display().to_string()
+}
+
+/// The file's frequency grid.
+fn grid_of(m: &Machine) -> Result<FrequencyGrid> {
+    let fs = &m.file.frequency;
+    Ok(match fs.spacing {
+        Spacing::Linear => FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?,
+        Spacing::Logarithmic => FrequencyGrid::logarithmic(fs.start_hz, fs.stop_hz, fs.lines)?,
+    })
+}
+
+/// An axis's range (m or degrees).
+fn axis_range(a: &AxisSpec) -> [f64; 2] {
+    a.range()
+        .or(a.rotary.as_ref().map(|r| r.range_deg))
+        .unwrap_or([0.0, 0.0])
+}
+
+fn axis_unit(a: &AxisSpec) -> &'static str {
+    if a.linear.is_some() {
+        "m"
+    } else {
+        "°"
+    }
+}
+
+/// Positions from the command line: `axis=from:to:count` / `axis=value` items (a grid; axes
+/// not given sit at the middle of their range), or a CSV file with one column per axis.
+fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
+    let bad = |msg: String| BadInput(format!("--positions `{spec}`: {msg}"));
+    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    if spec.ends_with(".csv") || Path::new(spec).is_file() {
+        m.file.positions = PositionsSpec {
+            grid: None,
+            list: None,
+            csv: Some(spec.to_string()),
+        };
+        return Ok(poses(m, Path::new("."), file)?);
+    }
+    let mut grid = BTreeMap::new();
+    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (axis, values) = item
+            .split_once('=')
+            .ok_or_else(|| bad(format!("`{item}` is not `axis=from:to:count` or `axis=value`")))?;
+        let axis = axis.trim();
+        let a = m
+            .file
+            .axes
+            .iter()
+            .find(|a| a.name == axis)
+            .ok_or_else(|| bad(format!("no axis `{axis}` (axes: {})", axes.join(", "))))?;
+        let nums: Vec<&str> = values.split(':').collect();
+        let num = |s: &str| -> Result<f64> {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(format!("`{s}` is not a number")).into())
+        };
+        let range = match nums.as_slice() {
+            [v] => AxisRange {
+                from: num(v)?,
+                to: num(v)?,
+                count: 1,
+            },
+            [f, t, c] => AxisRange {
+                from: num(f)?,
+                to: num(t)?,
+                count: c
+                    .trim()
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&c| c >= 1)
+                    .ok_or_else(|| bad(format!("`{c}` is not a count ≥ 1")))?,
+            },
+            _ => return Err(bad(format!("`{item}` is not `axis=from:to:count` or `axis=value`")).into()),
+        };
+        let [lo, hi] = axis_range(a);
+        for v in [range.from, range.to] {
+            if v < lo - 1e-12 * (hi - lo).abs().max(1.0) || v > hi + 1e-12 * (hi - lo).abs().max(1.0) {
+                return Err(bad(format!(
+                    "{axis} = {v} is outside its range [{lo}, {hi}] {}",
+                    axis_unit(a)
+                ))
+                .into());
+            }
+        }
+        grid.insert(axis.to_string(), range);
+    }
+    if grid.is_empty() {
+        return Err(bad("no positions given".into()).into());
+    }
+    for a in &m.file.axes {
+        if !grid.contains_key(&a.name) {
+            let [lo, hi] = axis_range(a);
+            let mid = 0.5 * (lo + hi);
+            grid.insert(
+                a.name.clone(),
+                AxisRange {
+                    from: mid,
+                    to: mid,
+                    count: 1,
+                },
+            );
+        }
+    }
+    m.file.positions = PositionsSpec {
+        grid: Some(grid),
+        list: None,
+        csv: None,
+    };
+    Ok(poses(m, Path::new("."), file)?)
+}
+
+/// `rcsa validate`.
+pub fn validate(file: &Path) -> Result<()> {
+    let (_, m) = load(file)?;
+    let f = name(file);
+    let subs = build_all(&m, &f)?;
+    check_windows(&m, &subs, &f)?;
+    let plan = rcsa_machine::plan::plan(&m)?;
+    let base = file.parent().unwrap_or(Path::new("."));
+    let n_poses = poses(&m, base, &f)?.len();
+    let mf = &m.file;
+    let subs_text = subs
+        .iter()
+        .map(|s| {
+            format!(
+                "{} ({} DOFs, {} modes{})",
+                s.name,
+                s.full_modal.dofs().len(),
+                s.modal.nmodes(),
+                if s.fe.is_none() { ", from modal data" } else { "" }
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    let axes_text = mf
+        .axes
+        .iter()
+        .map(|a| {
+            let [lo, hi] = axis_range(a);
+            format!(
+                "{} {} {lo}…{hi} {}",
+                a.name,
+                if a.linear.is_some() { "linear" } else { "rotary" },
+                axis_unit(a)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    let dofs: usize = subs.iter().map(|s| s.full_modal.dofs().len()).sum();
+    println!(
+        "{f}: valid. `{}`: {} substructures ({subs_text}; {dofs} DOFs in all), {} axes ({}), {} contacts coupled in {} stages, {} named points, {} outputs, {} positions, {} frequency lines from {} to {} Hz.",
+        mf.name,
+        subs.len(),
+        mf.axes.len(),
+        if axes_text.is_empty() { "none".into() } else { axes_text },
+        mf.contacts.len(),
+        plan.stages.len(),
+        mf.points.len(),
+        mf.outputs.len(),
+        n_poses,
+        mf.frequency.lines,
+        mf.frequency.start_hz,
+        mf.frequency.stop_hz
+    );
+    Ok(())
+}
+
+/// `rcsa plan`.
+pub fn plan(file: &Path, json: bool) -> Result<()> {
+    let (_, m) = load(file)?;
+    let p = rcsa_machine::plan::plan(&m)?;
+    if json {
+        println!("{}", p.to_json());
+    } else {
+        print!("{}", p.to_text());
+    }
+    Ok(())
+}
+
+/// Arguments of `rcsa run`.
+pub struct RunArgs {
+    pub file: PathBuf,
+    pub out: Option<PathBuf>,
+    pub positions: Option<String>,
+    pub threads: Option<usize>,
+    pub ks: Option<f64>,
+    pub quiet: bool,
+    pub verbose: bool,
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint of the inputs for the run summary.
+fn fnv1a(parts: &[&[u8]]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h ^= 0xff;
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
+/// Up to `k` evenly spaced indices of `0..n`, both ends included.
+fn spread(n: usize, k: usize) -> Vec<usize> {
+    if n <= k {
+        return (0..n).collect();
+    }
+    let mut v: Vec<usize> = (0..k).map(|i| (i * (n - 1) + (k - 1) / 2) / (k - 1)).collect();
+    v.dedup();
+    v
+}
+
+/// Indices of the poses along `axis` through the first pose, sorted by the axis value.
+fn axis_line(axes: &[String], poses: &[Pose], axis: &str) -> Vec<usize> {
+    let mut r = Report {
+        axes: axes.to_vec(),
+        ..Default::default()
+    };
+    r.poses = poses.iter().map(|p| (p.clone(), Vec::new())).collect();
+    r.axis_line(axis)
+}
+
+fn label_of(axes: &[String], pose: &Pose) -> String {
+    axes.iter()
+        .filter_map(|a| pose.get(a).map(|v| format!("{a} = {v:.4}")))
+        .map(|s| s.trim_end_matches('0').trim_end_matches('.').to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `rcsa run`.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let t_start = Instant::now();
+    let (text, mut m) = load(&args.file)?;
+    let f = name(&args.file);
+    let ks = args.ks.or(m.file.cutting_coefficient);
+    if let Some(k) = args.ks {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(BadInput(format!("--ks {k}: a cutting coefficient must be positive (N/m²)")).into());
+        }
+    }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            return Err(BadInput("--threads 0: give at least one thread".into()).into());
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("starting the thread pool")?;
+    }
+    let list = match &args.positions {
+        Some(spec) => cli_positions(&mut m, spec, &f)?,
+        None => poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f)?,
+    };
+    if list.is_empty() {
+        return Err(BadInput(format!("{f}: no positions to evaluate")).into());
+    }
+    let subs = build_all(&m, &f)?;
+    check_windows(&m, &subs, &f)?;
+    let plan = rcsa_machine::plan::plan(&m)?;
+    let grid = grid_of(&m)?;
+    let t_built = t_start.elapsed().as_secs_f64();
+    let stem = args
+        .file
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("machine")
+        .to_string();
+    let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+
+    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    let outputs = &m.file.outputs;
+    // Channels: every direct entry (dd) of every output.
+    let mut channels = Vec::new();
+    let mut channel_index = Vec::new(); // (output index, direction index)
+    for (o, spec) in outputs.iter().enumerate() {
+        for (d, dir) in spec.directions.iter().enumerate() {
+            channels.push(Channel {
+                output: spec.name.clone(),
+                direction: dir.clone(),
+            });
+            channel_index.push((o, d));
+        }
+    }
+    let mut csvs: Vec<AtomicFile> = Vec::new();
+    for spec in outputs {
+        let mut w = AtomicFile::create(&out.join(format!("{}.csv", spec.name)))?;
+        let mut header: Vec<String> = axes.clone();
+        header.extend(
+            [
+                "frequency_hz",
+                "response",
+                "excitation",
+                "re",
+                "im",
+                "magnitude",
+                "phase_deg",
+            ]
+            .iter()
+            .map(|s| s.to_string()),
+        );
+        writeln!(w.writer(), "{}", header.join(","))?;
+        csvs.push(w);
+    }
+    let bode_poses = spread(list.len(), 6);
+    let lines: HashMap<String, Vec<usize>> = axes
+        .iter()
+        .map(|a| (a.clone(), axis_line(&axes, &list, a)))
+        .filter(|(_, l)| l.len() >= 2)
+        .collect();
+    let keep_curve = |i: usize| bode_poses.contains(&i) || lines.values().any(|l| l.contains(&i));
+    let mut curves: HashMap<usize, Vec<Vec<c64>>> = HashMap::new();
+    let mut report = Report {
+        axes: axes.clone(),
+        channels: channels.clone(),
+        poses: Vec::with_capacity(list.len()),
+        ks,
+    };
+    let progress = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let pb = indicatif::ProgressBar::new(list.len() as u64);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} poses ({eta} left)")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+        pb
+    });
+    let mut write_error: Option<anyhow::Error> = None;
+    let hz = grid.hz().to_vec();
+    let t_sweep = Instant::now();
+    let stats = sweep(
+        &m,
+        &subs,
+        &plan,
+        &list,
+        &grid,
+        &f,
+        64,
+        |r| {
+            let mut write = || -> Result<()> {
+                for (o, (_, frf)) in r.outputs.iter().enumerate() {
+                    let spec = &outputs[o];
+                    let w = csvs[o].writer();
+                    let pose_cols: Vec<String> = axes
+                        .iter()
+                        .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
+                        .collect();
+                    for (fi, fhz) in hz.iter().enumerate() {
+                        let g = frf.at(fi);
+                        for (i, di) in spec.directions.iter().enumerate() {
+                            for (j, dj) in spec.directions.iter().enumerate() {
+                                let z = g[(i, j)];
+                                writeln!(
+                                    w,
+                                    "{},{fhz},{di},{dj},{:e},{:e},{:e},{:.4}",
+                                    pose_cols.join(","),
+                                    z.re,
+                                    z.im,
+                                    z.norm(),
+                                    z.arg().to_degrees()
+                                )?;
+                            }
+                        }
+                    }
+                }
+                Ok(())
+            };
+            if let Err(e) = write() {
+                write_error = Some(e);
+                return Err(rcsa_machine::MachineError::Core(
+                    rcsa_core::CoreError::InvalidCoupling {
+                        reason: "stopped: an output file could not be written".into(),
+                    },
+                ));
+            }
+            let series: Vec<Vec<c64>> = channel_index
+                .iter()
+                .map(|&(o, d)| diagonal(&r.outputs[o].1, d))
+                .collect();
+            let metrics: Vec<Metrics> = series.iter().map(|g| Metrics::of(&hz, g)).collect();
+            if keep_curve(r.index) {
+                curves.insert(r.index, series);
+            }
+            report.poses.push((r.pose.clone(), metrics));
+            Ok(())
+        },
+        &|done, _| {
+            if let Some(pb) = &progress {
+                pb.set_position(done as u64);
+            }
+        },
+    );
+    if let Some(pb) = &progress {
+        pb.finish_and_clear();
+    }
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    let stats = stats?;
+    let t_swept = t_sweep.elapsed().as_secs_f64();
+    for w in csvs {
+        w.finish()?;
+    }
+
+    // Plots.
+    let t_plots = Instant::now();
+    let mut plot_files: Vec<PathBuf> = Vec::new();
+    for (c, ch) in channels.iter().enumerate() {
+        let tag = format!("{}_{}{}", ch.output, ch.direction, ch.direction);
+        let bode: Vec<(String, Vec<c64>)> = bode_poses
+            .iter()
+            .map(|&i| (label_of(&axes, &list[i]), curves[&i][c].clone()))
+            .collect();
+        plot_files.extend(plots::bode(
+            &out.join(format!("{tag}_bode")),
+            &format!(
+                "{} — G_{}{} at {} poses",
+                ch.output,
+                ch.direction,
+                ch.direction,
+                bode.len()
+            ),
+            &hz,
+            &bode,
+        )?);
+        for (a, line) in &lines {
+            let spec = m.file.axes.iter().find(|x| &x.name == a).expect("an axis");
+            let values: Vec<f64> = line.iter().map(|&i| list[i][a]).collect();
+            let mags: Vec<Vec<f64>> = line
+                .iter()
+                .map(|&i| curves[&i][c].iter().map(|z| z.norm()).collect())
+                .collect();
+            let axis_label = format!("{a} ({})", axis_unit(spec));
+            plot_files.extend(plots::colour_map(
+                &out.join(format!("{tag}_map_{a}")),
+                &format!("{} — |G_{}{}| over {a}", ch.output, ch.direction, ch.direction),
+                &axis_label,
+                &hz,
+                &values,
+                &mags,
+            )?);
+            let dominant: Vec<Option<f64>> = line.iter().map(|&i| report.poses[i].1[c].dominant_hz()).collect();
+            let stiffness: Vec<f64> = line
+                .iter()
+                .map(|&i| report.poses[i].1[c].dynamic_stiffness() * 1e-6)
+                .collect();
+            plot_files.extend(plots::trend(
+                &out.join(format!("{tag}_trend_{a}")),
+                &format!("{} — dominant mode and dynamic stiffness over {a}", ch.output),
+                &axis_label,
+                &values,
+                &dominant,
+                &stiffness,
+            )?);
+        }
+    }
+    let t_plotted = t_plots.elapsed().as_secs_f64();
+
+    let md = report.markdown(&m.file.name);
+    write_atomic(&out.join("report.md"), md.as_bytes())?;
+    let summary = serde_json::json!({
+        "rcsa_version": env!("CARGO_PKG_VERSION"),
+        "machine": m.file.name,
+        "file": f,
+        "inputs_hash": fnv1a(&[text.as_bytes(), args.positions.as_deref().unwrap_or("").as_bytes()]),
+        "positions": list.len(),
+        "axes": axes,
+        "frequency": { "start_hz": grid.hz()[0], "stop_hz": grid.hz()[grid.len() - 1], "lines": grid.len() },
+        "cutting_coefficient": ks,
+        "plan": serde_json::from_str::<serde_json::Value>(&plan.to_json()).context("plan JSON")?,
+        "timings_s": { "build": t_built, "sweep": t_swept, "plots": t_plotted, "total": t_start.elapsed().as_secs_f64() },
+        "cache": { "stage_evaluations": stats.stage_evaluations, "cache_hits": stats.cache_hits },
+        "outputs": outputs.iter().map(|o| serde_json::json!({ "name": o.name, "csv": format!("{}.csv", o.name) })).collect::<Vec<_>>(),
+        "plots": plot_files.iter().filter_map(|p| p.file_name().and_then(|n| n.to_str())).collect::<Vec<_>>(),
+        "report": "report.md",
+        "threads": rayon::current_num_threads(),
+    });
+    write_atomic(
+        &out.join("run.json"),
+        serde_json::to_string_pretty(&summary)
+            .context("run summary")?
+            .as_bytes(),
+    )?;
+
+    if !args.quiet {
+        println!(
+            "{f}: {} poses × {} lines in {t_swept:.2} s ({:.1} ms per pose; build {t_built:.2} s, plots {t_plotted:.2} s) → {}",
+            list.len(),
+            grid.len(),
+            1e3 * t_swept / list.len() as f64,
+            out.display()
+        );
+        if args.verbose {
+            println!(
+                "stage evaluations {}, cache hits {}, {} threads",
+                stats.stage_evaluations,
+                stats.cache_hits,
+                rayon::current_num_threads()
+            );
+        }
+        for line in report.axis_changes() {
+            println!("{line}");
+        }
+        if let Some(first) = channels.first() {
+            if list.len() <= 40 {
+                println!("\n{}\n{}", first.label(), report.table(0));
+            } else {
+                println!("\n(per-pose table of {} poses in report.md)", list.len());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The d-th direct entry of an output's receptance, on every line.
+fn diagonal(frf: &FrfArray, d: usize) -> Vec<c64> {
+    (0..frf.grid().len()).map(|f| frf.at(f)[(d, d)]).collect()
+}
+
+/// `rcsa verify`.
+pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> Result<()> {
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(BadInput(format!("--tol {tol}: give a positive tolerance")).into());
+    }
+    if lines < 3 {
+        return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
+    }
+    let (_, mut m) = load(file)?;
+    let f = name(file);
+    let list = match positions {
+        Some(spec) => cli_positions(&mut m, spec, &f)?,
+        None => vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)],
+    };
+    let subs: Vec<Substructure> = build_all(&m, &f)?;
+    check_windows(&m, &subs, &f)?;
+    let plan = rcsa_machine::plan::plan(&m)?;
+    let full = grid_of(&m)?;
+    let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
+    let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
+    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    let cache = StageCache::default();
+    let mut failed = false;
+    // (a): staged FBS against the modal-coordinate assembly of the same modes.
+    const ROUND_OFF: f64 = 1e-9;
+    println!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
+    let mut fbs_at = Vec::new();
+    for pose in &list {
+        let (fbs, named) = couple_staged(&m, &subs, &plan, pose, &grid, &cache, &f)?;
+        let reference = modal_assembly_at_pose(&m, &subs, pose, &grid, &f)?;
+        let mut worst = 0.0f64;
+        for fi in 0..grid.len() {
+            let scale = reference.at(fi).norm_max();
+            for a in named.iter().flat_map(|n| n.labels) {
+                for b in named.iter().flat_map(|n| n.labels) {
+                    let d = fbs.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
+                    worst = worst.max(d.norm() / scale);
+                }
+            }
+        }
+        let ok = worst <= ROUND_OFF;
+        failed |= !ok;
+        println!(
+            "  {:<40} worst relative difference {worst:.2e}  {}",
+            label_of(&axes, pose),
+            if ok { "ok" } else { "FAILED" }
+        );
+        fbs_at.push((fbs, named));
+    }
+    // (b): truncation error against the full-order FE models.
+    if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
+        println!(
+            "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
+            s.name
+        );
+    } else {
+        println!("(b) FBS vs direct assembly of the full-order models, per point, direction and band (limit {tol:e}):");
+        let nb = 3;
+        let bands: Vec<(usize, usize)> = (0..nb)
+            .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
+            .collect();
+        println!(
+            "  {:<40} {:<10} {:<4} {}",
+            "pose",
+            "point",
+            "dir",
+            bands
+                .iter()
+                .map(|&(a, b)| format!("{:>7.0}–{:<7.0} Hz", grid.hz()[a], grid.hz()[b - 1]))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
+            for (p, np) in named.iter().enumerate() {
+                let point_name = &m.file.points[p].name;
+                if np.patch.is_some() {
+                    println!("  {:<40} {point_name:<10} skipped (patch point)", label_of(&axes, pose));
+                    continue;
+                }
+                let direct = direct_at_pose(&m, &subs, pose, &grid, p, &f)?;
+                for (d, dir) in ["x", "y", "z"].iter().enumerate() {
+                    let errs: Vec<f64> = bands
+                        .iter()
+                        .map(|&(a, b)| {
+                            let scale = (a..b).map(|fi| direct.at(fi)[(d, d)].norm()).fold(0.0, f64::max);
+                            (a..b)
+                                .map(|fi| {
+                                    let u = fbs.get_by_label(fi, &np.labels[d], &np.labels[d]).unwrap_or_default();
+                                    (u - direct.at(fi)[(d, d)]).norm() / scale
+                                })
+                                .fold(0.0, f64::max)
+                        })
+                        .collect();
+                    let ok = errs.iter().all(|&e| e <= tol);
+                    failed |= !ok;
+                    println!(
+                        "  {:<40} {point_name:<10} {dir:<4} {} {}",
+                        label_of(&axes, pose),
+                        errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
+                        if ok { "ok" } else { "FAILED" }
+                    );
+                }
+            }
+        }
+    }
+    if failed {
+        println!("verification FAILED");
+        return Err(VerificationFailed.into());
+    }
+    println!("verification passed");
+    Ok(())
+}
+
+/// `rcsa init`.
+pub fn init(dir: Option<&Path>) -> Result<()> {
+    let dir = dir.unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join("machine.yaml");
+    if path.exists() {
+        return Err(BadInput(format!("{} exists; not overwriting it", path.display())).into());
+    }
+    write_atomic(&path, include_str!("starter.yaml").as_bytes())?;
+    println!("wrote {}; try `rcsa validate {0}` and `rcsa run {0}`", path.display());
+    Ok(())
+}

@@ -1,0 +1,173 @@
+//! The `rcsa` command-line tool: validate, plan, run and verify machine descriptions, print the
+//! JSON Schema, write a starter machine. The only crate that prints or draws; the numbers all
+//! come from the library crates.
+//!
+//! Exit codes: 0 success, 1 runtime failure (including a failed verification), 2 bad input
+//! (unreadable or invalid files, bad arguments).
+
+mod commands;
+mod plots;
+mod report;
+mod write;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Position-dependent machine-tool dynamics by receptance coupling (RCSA).
+#[derive(Debug, Parser)]
+#[command(name = "rcsa", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Check a machine description and summarise it (exit 2 with every problem if invalid).
+    Validate {
+        /// Machine description (YAML).
+        file: PathBuf,
+    },
+    /// Print the coupling stages and what each depends on.
+    Plan {
+        /// Machine description (YAML).
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the sweep: CSV per output, run.json, plots (SVG and PNG) and report.md.
+    Run {
+        /// Machine description (YAML).
+        file: PathBuf,
+        /// Output directory (default: out/<file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override the file's positions: `axis=from:to:count` or `axis=value`, comma
+        /// separated (a grid), or the path of a CSV file with one column per axis.
+        #[arg(long)]
+        positions: Option<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Cutting coefficient K_s (N/m²) for the limiting depth of cut (overrides the file).
+        #[arg(long)]
+        ks: Option<f64>,
+        /// No progress bar and no report table on stdout.
+        #[arg(long, conflicts_with = "verbose")]
+        quiet: bool,
+        /// Also print per-pose timings and cache figures.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
+    /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
+    Verify {
+        /// Machine description (YAML).
+        file: PathBuf,
+        /// Positions as for `run` (default: every axis at its minimum, middle and maximum).
+        #[arg(long)]
+        positions: Option<String>,
+        /// Largest accepted truncation error (b), relative to the largest |G| of each band.
+        #[arg(long, default_value_t = 0.5)]
+        tol: f64,
+        /// Frequency lines of the direct reference (dense solves; log-spaced over the file's band).
+        #[arg(long, default_value_t = 12)]
+        lines: usize,
+    },
+    /// Print the JSON Schema of machine descriptions.
+    Schema,
+    /// Write a commented starter machine (`machine.yaml`) that runs as-is.
+    Init {
+        /// Directory to write into (default: the current one).
+        dir: Option<PathBuf>,
+    },
+}
+
+/// An error of the user's input (exit code 2), as opposed to a runtime failure (exit code 1).
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// A verification that ran but failed its tolerance (exit code 1, message already printed).
+#[derive(Debug)]
+pub struct VerificationFailed;
+
+impl std::fmt::Display for VerificationFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("verification failed")
+    }
+}
+
+impl std::error::Error for VerificationFailed {}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Validate { file } => commands::validate(&file),
+        Command::Plan { file, json } => commands::plan(&file, json),
+        Command::Run {
+            file,
+            out,
+            positions,
+            threads,
+            ks,
+            quiet,
+            verbose,
+        } => commands::run(&commands::RunArgs {
+            file,
+            out,
+            positions,
+            threads,
+            ks,
+            quiet,
+            verbose,
+        }),
+        Command::Verify {
+            file,
+            positions,
+            tol,
+            lines,
+        } => commands::verify(&file, positions.as_deref(), tol, lines),
+        Command::Schema => {
+            print!("{}", rcsa_machine::json_schema());
+            Ok(())
+        }
+        Command::Init { dir } => commands::init(dir.as_deref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if e.downcast_ref::<VerificationFailed>().is_none() {
+                eprintln!("error: {e:#}");
+            }
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+/// 2 for bad input (the user's files or arguments), 1 for everything else.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    use rcsa_machine::MachineError;
+    for cause in e.chain() {
+        if cause.downcast_ref::<BadInput>().is_some() {
+            return 2;
+        }
+        if let Some(m) = cause.downcast_ref::<MachineError>() {
+            return match m {
+                MachineError::Parse { .. } | MachineError::Invalid(_) => 2,
+                MachineError::Core(_) | MachineError::Fe(_) => 1,
+            };
+        }
+    }
+    1
+}

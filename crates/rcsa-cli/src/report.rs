@@ -1,0 +1,262 @@
+//! The position-dependence report: per pose the dominant modes, dynamic stiffness 1/max|G|,
+//! min Re G and the limiting depth of cut b_lim = −1/(2 K_s min Re G); per axis the change of
+//! the dominant mode and of the dynamic stiffness over its stroke (the paper's headline figure).
+
+use rcsa_core::c64;
+use rcsa_machine::pose::Pose;
+
+/// Figures of one direct receptance G(ω) at one pose.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    /// Up to three largest local maxima of |G|: (frequency Hz, |G| m/N), largest first.
+    pub peaks: Vec<(f64, f64)>,
+    /// max |G| (m/N).
+    pub max_abs: f64,
+    /// min Re G (m/N) and where (Hz).
+    pub min_re: (f64, f64),
+}
+
+impl Metrics {
+    /// Computes the figures of `g` on lines `hz`.
+    pub fn of(hz: &[f64], g: &[c64]) -> Self {
+        let mag: Vec<f64> = g.iter().map(|z| z.norm()).collect();
+        let mut peaks: Vec<(f64, f64)> = (0..mag.len())
+            .filter(|&i| {
+                let left = i == 0 || mag[i] > mag[i - 1];
+                let right = i + 1 == mag.len() || mag[i] >= mag[i + 1];
+                // Interior maxima only: an end of the band is not a mode.
+                left && right && i > 0 && i + 1 < mag.len()
+            })
+            .map(|i| (hz[i], mag[i]))
+            .collect();
+        peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+        peaks.truncate(3);
+        let max_abs = mag.iter().fold(0.0f64, |a, &b| a.max(b));
+        let (i_min, re_min) = g
+            .iter()
+            .enumerate()
+            .map(|(i, z)| (i, z.re))
+            .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+        Self {
+            peaks,
+            max_abs,
+            min_re: (re_min, hz.get(i_min).copied().unwrap_or(f64::NAN)),
+        }
+    }
+
+    /// Dynamic stiffness 1/max|G| (N/m).
+    pub fn dynamic_stiffness(&self) -> f64 {
+        1.0 / self.max_abs
+    }
+
+    /// Limiting depth of cut (m) for cutting coefficient `ks` (N/m²); None when min Re G ≥ 0
+    /// (no chatter in the band).
+    pub fn b_lim(&self, ks: f64) -> Option<f64> {
+        (self.min_re.0 < 0.0).then(|| -1.0 / (2.0 * ks * self.min_re.0))
+    }
+
+    /// Frequency of the largest peak (Hz), if any.
+    pub fn dominant_hz(&self) -> Option<f64> {
+        self.peaks.first().map(|p| p.0)
+    }
+}
+
+/// One reported receptance: an output and one of its directions.
+#[derive(Debug, Clone)]
+pub struct Channel {
+    /// Output name.
+    pub output: String,
+    /// Direction (`x`, `y`, …).
+    pub direction: String,
+}
+
+impl Channel {
+    /// `output, xx`.
+    pub fn label(&self) -> String {
+        format!("{} {}{}", self.output, self.direction, self.direction)
+    }
+}
+
+/// The report of a whole sweep.
+#[derive(Debug, Default)]
+pub struct Report {
+    /// Axis names in description order.
+    pub axes: Vec<String>,
+    /// Reported channels.
+    pub channels: Vec<Channel>,
+    /// Per pose (sweep order): the pose and one `Metrics` per channel.
+    pub poses: Vec<(Pose, Vec<Metrics>)>,
+    /// Cutting coefficient (N/m²), if known.
+    pub ks: Option<f64>,
+}
+
+fn pose_text(axes: &[String], pose: &Pose) -> String {
+    axes.iter()
+        .map(|a| pose.get(a).map_or(format!("{a}=–"), |v| format!("{a}={}", trim(*v))))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn trim(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
+fn percent(from: f64, to: f64) -> String {
+    format!("{:+.1} %", 100.0 * (to - from) / from)
+}
+
+impl Report {
+    /// The per-pose table of one channel, Markdown.
+    pub fn table(&self, c: usize) -> String {
+        let mut s = format!(
+            "| pose | dominant modes (Hz, |G| in µm/N) | 1/max|G| (N/µm) | min Re G (µm/N) at (Hz) |{}\n| --- | --- | --- | --- |{}\n",
+            if self.ks.is_some() { " b_lim (mm) |" } else { "" },
+            if self.ks.is_some() { " --- |" } else { "" }
+        );
+        for (pose, metrics) in &self.poses {
+            let m = &metrics[c];
+            let peaks = m
+                .peaks
+                .iter()
+                .map(|(f, a)| format!("{f:.1} ({:.3})", a * 1e6))
+                .collect::<Vec<_>>()
+                .join(", ");
+            s.push_str(&format!(
+                "| {} | {} | {:.3} | {:.4} at {:.1} |",
+                pose_text(&self.axes, pose),
+                if peaks.is_empty() { "–".into() } else { peaks },
+                m.dynamic_stiffness() * 1e-6,
+                m.min_re.0 * 1e6,
+                m.min_re.1
+            ));
+            if let Some(ks) = self.ks {
+                s.push_str(&match m.b_lim(ks) {
+                    Some(b) => format!(" {:.3} |", b * 1e3),
+                    None => " – |".into(),
+                });
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Pose indices along `axis` through the first pose (every other axis at its value there),
+    /// sorted by the axis value; empty if the axis takes one value only.
+    pub fn axis_line(&self, axis: &str) -> Vec<usize> {
+        let Some((first, _)) = self.poses.first() else {
+            return Vec::new();
+        };
+        let mut line: Vec<usize> = (0..self.poses.len())
+            .filter(|&i| {
+                let p = &self.poses[i].0;
+                self.axes
+                    .iter()
+                    .filter(|a| *a != axis)
+                    .all(|a| p.get(a) == first.get(a))
+            })
+            .collect();
+        line.sort_by(|&a, &b| {
+            let v = |i: usize| self.poses[i].0.get(axis).copied().unwrap_or(0.0);
+            v(a).total_cmp(&v(b))
+        });
+        line.dedup_by(|a, b| self.poses[*a].0.get(axis) == self.poses[*b].0.get(axis));
+        if line.len() < 2 {
+            line.clear();
+        }
+        line
+    }
+
+    /// One sentence per axis and channel: dominant mode and dynamic stiffness at both ends of
+    /// the swept range and their change.
+    pub fn axis_changes(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for axis in &self.axes {
+            let line = self.axis_line(axis);
+            let (Some(&a), Some(&b)) = (line.first(), line.last()) else {
+                continue;
+            };
+            let (va, vb) = (self.poses[a].0[axis], self.poses[b].0[axis]);
+            for (c, ch) in self.channels.iter().enumerate() {
+                let (ma, mb) = (&self.poses[a].1[c], &self.poses[b].1[c]);
+                let mode = match (ma.dominant_hz(), mb.dominant_hz()) {
+                    (Some(fa), Some(fb)) => format!("dominant mode {fa:.1} → {fb:.1} Hz ({})", percent(fa, fb)),
+                    _ => "no resonance peak in the band".into(),
+                };
+                let (ka, kb) = (ma.dynamic_stiffness(), mb.dynamic_stiffness());
+                out.push(format!(
+                    "{}: over {axis} from {} to {}: {mode}; dynamic stiffness {:.3} → {:.3} N/µm ({})",
+                    ch.label(),
+                    trim(va),
+                    trim(vb),
+                    ka * 1e-6,
+                    kb * 1e-6,
+                    percent(ka, kb)
+                ));
+            }
+        }
+        out
+    }
+
+    /// The whole report as Markdown.
+    pub fn markdown(&self, machine: &str) -> String {
+        let mut s = format!("# Position-dependence report: {machine}\n\n");
+        match self.ks {
+            Some(ks) => s.push_str(&format!(
+                "Cutting coefficient K_s = {ks:.4e} N/m²; b_lim = −1/(2 K_s min Re G).\n\n"
+            )),
+            None => s.push_str(
+                "No cutting coefficient given (`cutting_coefficient` in the file or `--ks`): b_lim not reported.\n\n",
+            ),
+        }
+        s.push_str("## Change over each axis\n\n");
+        let changes = self.axis_changes();
+        if changes.is_empty() {
+            s.push_str("No axis takes more than one value in this sweep.\n");
+        }
+        for c in changes {
+            s.push_str(&format!("- {c}\n"));
+        }
+        for (c, ch) in self.channels.iter().enumerate() {
+            s.push_str(&format!("\n## {}\n\n{}", ch.label(), self.table(c)));
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_oscillator_figures_match_hand_values() {
+        // G = 1/(k − mω² + icω): peak near ω_n, min Re G = −1/(2 k ζ (1+ζ))·… ≈ −1/(4kζ).
+        let (k, m, zeta): (f64, f64, f64) = (1e7, 1.0, 0.02);
+        let wn = (k / m).sqrt();
+        let c = 2.0 * zeta * (k * m).sqrt();
+        let hz: Vec<f64> = (1..4000).map(|i| i as f64 * 0.25).collect();
+        let g: Vec<c64> = hz
+            .iter()
+            .map(|f| {
+                let w = 2.0 * std::f64::consts::PI * f;
+                c64::new(k - m * w * w, c * w).inv()
+            })
+            .collect();
+        let mt = Metrics::of(&hz, &g);
+        let fn_hz = wn / (2.0 * std::f64::consts::PI);
+        assert!((mt.dominant_hz().unwrap() - fn_hz).abs() < 0.5, "{:?}", mt.peaks);
+        // |G|max = 1/(2kζ√(1−ζ²)); min Re G = −1/(4kζ(1+ζ)) for light damping.
+        let gmax = 1.0 / (2.0 * k * zeta * (1.0 - zeta * zeta).sqrt());
+        assert!((mt.max_abs - gmax).abs() < 2e-3 * gmax);
+        let re_min = -1.0 / (4.0 * k * zeta * (1.0 + zeta));
+        assert!((mt.min_re.0 - re_min).abs() < 2e-3 * re_min.abs());
+        let ks = 2e9;
+        let b = mt.b_lim(ks).unwrap();
+        assert!((b - (-1.0 / (2.0 * ks * re_min))).abs() < 3e-3 * b);
+    }
+}
