@@ -149,6 +149,7 @@ pub fn validate(file: &Path) -> Result<()> {
     let f = name(file);
     let subs = build_all(&m, &f)?;
     check_windows(&m, &subs, &f)?;
+    rcsa_machine::pose::named_points(&m, &subs, &f)?;
     let plan = rcsa_machine::plan::plan(&m)?;
     let base = file.parent().unwrap_or(Path::new("."));
     let n_poses = poses(&m, base, &f)?.len();
@@ -675,6 +676,14 @@ pub fn init(dir: Option<&Path>) -> Result<()> {
         return Err(BadInput(format!("{} exists; not overwriting it", path.display())).into());
     }
     write_atomic(&path, include_str!("starter.yaml").as_bytes())?;
-    println!("wrote {}; try `rcsa validate {0}` and `rcsa run {0}`", path.display());
+    // The starter's first line points editors at this schema, next to it.
+    let schema = dir.join("machine.schema.json");
+    if !schema.exists() {
+        write_atomic(&schema, rcsa_machine::json_schema().as_bytes())?;
+    }
+    println!(
+        "wrote {} (and machine.schema.json for editors); try `rcsa validate {0}` and `rcsa run {0}`",
+        path.display()
+    );
     Ok(())
 }

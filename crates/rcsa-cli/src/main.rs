@@ -79,7 +79,7 @@ enum Command {
     },
     /// Print the JSON Schema of machine descriptions.
     Schema,
-    /// Write a commented starter machine (`machine.yaml`) that runs as-is.
+    /// Write a commented starter machine (`machine.yaml`, runs as-is) and its JSON Schema.
     Init {
         /// Directory to write into (default: the current one).
         dir: Option<PathBuf>,

@@ -1,4 +1,4 @@
-# yaml-language-server: $schema=https://raw.githubusercontent.com/rcsa/rcsa/main/schemas/machine.schema.json
+# yaml-language-server: $schema=machine.schema.json
 #
 # A starter machine written by `rcsa init`: a column standing on a fixed base, a carriage with a
 # tool arm sliding up the column on two guide blocks (axis z). Run it with

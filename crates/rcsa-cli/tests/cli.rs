@@ -1,0 +1,282 @@
+//! End-to-end tests of the `rcsa` binary: every command on the bundled machines and the starter,
+//! a set of broken inputs each with the message it must produce, exit codes, and the files a run
+//! writes (CSV, JSON, valid SVG and PNG, the report).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rcsa(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rcsa"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn example(name: &str) -> String {
+    root().join("examples/machines").join(name).display().to_string()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rcsa-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn schema_prints_the_committed_schema() {
+    let o = rcsa(&["schema"], &root());
+    assert_eq!(o.status.code(), Some(0));
+    let committed = std::fs::read_to_string(root().join("schemas/machine.schema.json")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&o.stdout), committed);
+}
+
+#[test]
+fn validate_and_plan_the_examples() {
+    for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
+        let o = rcsa(&["validate", &example(name)], &root());
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        let t = text(&o);
+        assert!(
+            t.contains("valid") && t.contains("substructures") && t.contains("positions"),
+            "{t}"
+        );
+        let o = rcsa(&["plan", &example(name)], &root());
+        assert_eq!(o.status.code(), Some(0));
+        assert!(text(&o).contains("stage 1:"), "{}", text(&o));
+        let o = rcsa(&["plan", "--json", &example(name)], &root());
+        assert_eq!(o.status.code(), Some(0));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("plan --json is JSON");
+        assert!(v.to_string().contains("contacts"), "{v}");
+    }
+}
+
+/// Broken variants of the three-axis example: (replace, with, message that must appear).
+#[test]
+fn broken_inputs_exit_2_with_their_message() {
+    let dir = scratch("broken");
+    let base = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "modal_damping: 0.02",
+            "modal_damping: 0.02\ncolour: red",
+            "unknown field `colour`",
+        ),
+        ("- name: saddle", "- name: bed", "duplicate"),
+        (
+            "{ substructure: table, parent: saddle, axis: x }",
+            "{ substructure: table, parent: sadle, axis: x }",
+            "did you mean `saddle`",
+        ),
+        (
+            "stiffness: 187.0e6, damping_ratio: 0.1 }, { stiffness: 187.0e6",
+            "stiffness: -187.0e6, damping_ratio: 0.1 }, { stiffness: 187.0e6",
+            "stiffness",
+        ),
+        (
+            "{ stiffness: 4.0e8, damping_ratio: 0.1 }",
+            "{ stiffness: 4.0e8, damping_ratio: 1.5 }",
+            "damping",
+        ),
+        (
+            "at: [0.0, 0.275, -0.18], tolerance: 0.001",
+            "at: [0.0, 0.275, -0.5], tolerance: 0.001",
+            "beyond the tolerance",
+        ),
+        ("stroke: [0.1, 0.6]", "stroke: [0.1, 1.4]", "z_block"),
+        ("frequency: { start_hz: 5,", "frequency: { start_hz: -5,", "frequency"),
+    ];
+    for (i, (from, to, message)) in cases.iter().enumerate() {
+        assert!(base.contains(from), "case {i}: `{from}` not in the example");
+        let path = dir.join(format!("broken_{i}.yaml"));
+        std::fs::write(&path, base.replacen(from, to, 1)).unwrap();
+        let o = rcsa(&["validate", path.to_str().unwrap()], &dir);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "case {i} ({message}): {t}");
+        assert!(
+            t.contains(message) && t.contains(&format!("broken_{i}.yaml")),
+            "case {i}: expected `{message}` in: {t}"
+        );
+        assert!(!t.contains("panicked"), "case {i}: {t}");
+    }
+    // Not YAML at all, and a missing file.
+    std::fs::write(dir.join("garbage.yaml"), "name: [unclosed\n  - : :").unwrap();
+    let o = rcsa(&["validate", "garbage.yaml"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("garbage.yaml:"), "{}", text(&o));
+    let o = rcsa(&["run", "missing.yaml"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("missing.yaml"), "{}", text(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let ex = example("three_axis_column.yaml");
+    for (args, message) in [
+        (vec!["run", &ex, "--positions", "q=1"], "no axis `q`"),
+        (vec!["run", &ex, "--positions", "z=0.9"], "outside its range"),
+        (vec!["run", &ex, "--positions", "z=a:b:c"], "not a number"),
+        (vec!["run", &ex, "--threads", "0"], "--threads 0"),
+        (vec!["run", &ex, "--ks=-1"], "--ks"),
+        (vec!["verify", &ex, "--tol", "0"], "--tol"),
+        (vec!["frobnicate"], "unrecognized subcommand"),
+    ] {
+        let o = rcsa(&args, &root());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains(message),
+            "{args:?}: expected `{message}` in {}",
+            text(&o)
+        );
+    }
+}
+
+fn is_svg(p: &Path) -> bool {
+    let s = std::fs::read_to_string(p).unwrap_or_default();
+    s.contains("<svg") && s.trim_end().ends_with("</svg>")
+}
+
+fn is_png(p: &Path) -> bool {
+    let b = std::fs::read(p).unwrap_or_default();
+    // Signature, then an IHDR chunk first and IEND last.
+    b.len() > 40
+        && b.starts_with(b"\x89PNG\r\n\x1a\n")
+        && &b[12..16] == b"IHDR"
+        && b.ends_with(&[0xae, 0x42, 0x60, 0x82])
+}
+
+#[test]
+fn init_then_run_writes_every_file() {
+    let dir = scratch("init");
+    let o = rcsa(&["init", "."], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let again = rcsa(&["init", "."], &dir);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(text(&again).contains("not overwriting"));
+    let o = rcsa(&["validate", "machine.yaml"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = rcsa(&["run", "machine.yaml", "--out", "result"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("over z from 0.1 to 0.7") && t.contains("dynamic stiffness"),
+        "{t}"
+    );
+    let out = dir.join("result");
+    // CSV: header plus poses × lines × directions² rows.
+    let csv = std::fs::read_to_string(out.join("tool_point.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(
+        rows.next().unwrap(),
+        "z,frequency_hz,response,excitation,re,im,magnitude,phase_deg"
+    );
+    assert_eq!(rows.count(), 5 * 300 * 4);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(summary["positions"], 5);
+    assert!(summary["inputs_hash"].as_str().unwrap().starts_with("fnv1a64:"));
+    assert!(summary["plan"].is_object() || summary["plan"].is_array());
+    assert!(summary["timings_s"]["sweep"].as_f64().unwrap() >= 0.0);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("b_lim (mm)") && report.contains("## tool_point xx"),
+        "{report}"
+    );
+    for d in ["xx", "yy"] {
+        for kind in ["bode", "map_z", "trend_z"] {
+            let stem = out.join(format!("tool_point_{d}_{kind}"));
+            assert!(is_svg(&stem.with_extension("svg")), "{} is not SVG", stem.display());
+            assert!(is_png(&stem.with_extension("png")), "{} is not PNG", stem.display());
+        }
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+
+    // verify: (a) holds to round-off; (b) passes a loose tolerance and fails a tight one.
+    let o = rcsa(
+        &[
+            "verify",
+            "machine.yaml",
+            "--positions",
+            "z=0.1:0.7:2",
+            "--lines",
+            "4",
+            "--tol",
+            "10",
+        ],
+        &dir,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(
+        t.contains("(a)") && t.contains("(b)") && t.contains("verification passed"),
+        "{t}"
+    );
+    let o = rcsa(
+        &[
+            "verify",
+            "machine.yaml",
+            "--positions",
+            "z=0.4",
+            "--lines",
+            "4",
+            "--tol",
+            "1e-9",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("FAILED"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn run_the_three_axis_example_with_positions_override() {
+    let dir = scratch("three");
+    let o = rcsa(
+        &[
+            "run",
+            &example("three_axis_column.yaml"),
+            "--out",
+            dir.to_str().unwrap(),
+            "--positions",
+            "z=0.1:0.6:2,x=0",
+            "--quiet",
+        ],
+        &root(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(o.stdout.is_empty(), "--quiet printed: {}", text(&o));
+    for f in [
+        "tool_point.csv",
+        "tool_workpiece.csv",
+        "run.json",
+        "report.md",
+        "tool_point_xx_bode.svg",
+        "tool_point_zz_map_z.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(summary["positions"], 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
