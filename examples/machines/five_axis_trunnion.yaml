@@ -27,7 +27,7 @@ substructures:
       boxes: [{ origin: [-0.15, 0.15, 0.0], size: [0.3, 0.25, 0.5], divisions: [3, 2, 5] }]
       beams:
         - { name: spindle, from: [0.0, 0.275, 0.5], to: [0.0, 0.275, 0.0], elements: 4, diameter: 0.1, material: steel }
-        - { name: nose, from: [0.0, 0.275, 0.0], to: [0.0, 0.275, -0.18], elements: 3, diameter: 0.04, material: steel }
+        - { name: nose, from: [0.0, 0.275, 0.0], to: [0.0, 0.275, -0.18], elements: 3, diameter: 0.07, material: steel }
       links:
         - { beam: spindle, end: start, region: { min: [-0.15, 0.15, 0.5], max: [0.15, 0.4, 0.5] }, stiffness: 5.0e9, rotational_stiffness: 5.0e8 }
         - { beam: spindle, end: end, region: { min: [-0.15, 0.15, 0.0], max: [0.15, 0.4, 0.0] }, stiffness: 5.0e9, rotational_stiffness: 5.0e8 }

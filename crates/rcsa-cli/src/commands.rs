@@ -18,7 +18,7 @@ use rcsa_machine::{load_machine, Machine};
 
 use crate::report::{Channel, Metrics, Report};
 use crate::write::{write_atomic, AtomicFile};
-use crate::{plots, BadInput, VerificationFailed};
+use crate::{plots, say, BadInput, VerificationFailed};
 
 /// The machine file's text and its validated model.
 fn load(file: &Path) -> Result<(String, Machine)> {
@@ -182,7 +182,7 @@ pub fn validate(file: &Path) -> Result<()> {
         .collect::<Vec<_>>()
         .join(", ");
     let dofs: usize = subs.iter().map(|s| s.full_modal.dofs().len()).sum();
-    println!(
+    say!(
         "{f}: valid. `{}`: {} substructures ({subs_text}; {dofs} DOFs in all), {} axes ({}), {} contacts coupled in {} stages, {} named points, {} outputs, {} positions, {} frequency lines from {} to {} Hz.",
         mf.name,
         subs.len(),
@@ -205,9 +205,9 @@ pub fn plan(file: &Path, json: bool) -> Result<()> {
     let (_, m) = load(file)?;
     let p = rcsa_machine::plan::plan(&m)?;
     if json {
-        println!("{}", p.to_json());
+        say!("{}", p.to_json());
     } else {
-        print!("{}", p.to_text());
+        crate::emit(&p.to_text());
     }
     Ok(())
 }
@@ -520,7 +520,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     )?;
 
     if !args.quiet {
-        println!(
+        say!(
             "{f}: {} poses × {} lines in {t_swept:.2} s ({:.1} ms per pose; build {t_built:.2} s, plots {t_plotted:.2} s) → {}",
             list.len(),
             grid.len(),
@@ -528,7 +528,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             out.display()
         );
         if args.verbose {
-            println!(
+            say!(
                 "stage evaluations {}, cache hits {}, {} threads",
                 stats.stage_evaluations,
                 stats.cache_hits,
@@ -536,13 +536,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
             );
         }
         for line in report.axis_changes() {
-            println!("{line}");
+            say!("{line}");
         }
         if let Some(first) = channels.first() {
             if list.len() <= 40 {
-                println!("\n{}\n{}", first.label(), report.table(0));
+                say!("\n{}\n{}", first.label(), report.table(0));
             } else {
-                println!("\n(per-pose table of {} poses in report.md)", list.len());
+                say!("\n(per-pose table of {} poses in report.md)", list.len());
             }
         }
     }
@@ -579,7 +579,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     let mut failed = false;
     // (a): staged FBS against the modal-coordinate assembly of the same modes.
     const ROUND_OFF: f64 = 1e-9;
-    println!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
+    say!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
     let mut fbs_at = Vec::new();
     for pose in &list {
         let (fbs, named) = couple_staged(&m, &subs, &plan, pose, &grid, &cache, &f)?;
@@ -596,7 +596,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         }
         let ok = worst <= ROUND_OFF;
         failed |= !ok;
-        println!(
+        say!(
             "  {:<40} worst relative difference {worst:.2e}  {}",
             label_of(&axes, pose),
             if ok { "ok" } else { "FAILED" }
@@ -605,17 +605,17 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     }
     // (b): truncation error against the full-order FE models.
     if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
-        println!(
+        say!(
             "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
             s.name
         );
     } else {
-        println!("(b) FBS vs direct assembly of the full-order models, per point, direction and band (limit {tol:e}):");
+        say!("(b) FBS vs direct assembly of the full-order models, per point, direction and band (limit {tol:e}):");
         let nb = 3;
         let bands: Vec<(usize, usize)> = (0..nb)
             .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
             .collect();
-        println!(
+        say!(
             "  {:<40} {:<10} {:<4} {}",
             "pose",
             "point",
@@ -630,7 +630,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
             for (p, np) in named.iter().enumerate() {
                 let point_name = &m.file.points[p].name;
                 if np.patch.is_some() {
-                    println!("  {:<40} {point_name:<10} skipped (patch point)", label_of(&axes, pose));
+                    say!("  {:<40} {point_name:<10} skipped (patch point)", label_of(&axes, pose));
                     continue;
                 }
                 let direct = direct_at_pose(&m, &subs, pose, &grid, p, &f)?;
@@ -649,7 +649,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
                         .collect();
                     let ok = errs.iter().all(|&e| e <= tol);
                     failed |= !ok;
-                    println!(
+                    say!(
                         "  {:<40} {point_name:<10} {dir:<4} {} {}",
                         label_of(&axes, pose),
                         errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
@@ -660,10 +660,10 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         }
     }
     if failed {
-        println!("verification FAILED");
+        say!("verification FAILED");
         return Err(VerificationFailed.into());
     }
-    println!("verification passed");
+    say!("verification passed");
     Ok(())
 }
 
@@ -681,7 +681,7 @@ pub fn init(dir: Option<&Path>) -> Result<()> {
     if !schema.exists() {
         write_atomic(&schema, rcsa_machine::json_schema().as_bytes())?;
     }
-    println!(
+    say!(
         "wrote {} (and machine.schema.json for editors); try `rcsa validate {0}` and `rcsa run {0}`",
         path.display()
     );

@@ -86,6 +86,28 @@ enum Command {
     },
 }
 
+/// Writes to stdout. A closed pipe (`rcsa run … | head`) ends the program quietly with success
+/// instead of panicking as `println!` does; other write errors are reported once.
+pub fn emit(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// `println!` through [`emit`].
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => {
+        $crate::emit(&format!("{}\n", format_args!($($t)*)))
+    };
+}
+
 /// An error of the user's input (exit code 2), as opposed to a runtime failure (exit code 1).
 #[derive(Debug)]
 pub struct BadInput(pub String);
@@ -139,7 +161,7 @@ fn main() -> ExitCode {
             lines,
         } => commands::verify(&file, positions.as_deref(), tol, lines),
         Command::Schema => {
-            print!("{}", rcsa_machine::json_schema());
+            emit(&rcsa_machine::json_schema());
             Ok(())
         }
         Command::Init { dir } => commands::init(dir.as_deref()),
