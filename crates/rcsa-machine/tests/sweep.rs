@@ -1,6 +1,7 @@
 //! The sweep executor on the example machine: results in pose order, equal to one-shot
-//! coupling, stage work shared through the cache exactly as the plan's dependencies say, and a
-//! response that changes with the axis that moves the spindle head.
+//! coupling, stage work shared through the cache exactly as the plan's dependencies say, a
+//! response that changes with the axis that moves the spindle head, and one that must not change
+//! between mirror-image table positions.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -88,4 +89,38 @@ fn sweep_is_ordered_exact_and_cached() {
         .map(|f| (tool(0).get(f, 1, 1) - tool(1).get(f, 1, 1)).norm() / tool(1).get(f, 1, 1).norm())
         .fold(0.0, f64::max);
     assert!(change > 0.05, "z moved the tool-point response by only {change:e}");
+}
+
+/// Where the response must not change: the three-axis machine is mirror-symmetric about the
+/// plane x = 0 (every mesh, rail, window and the tool point), so moving the table to +x or −x
+/// gives the same direct receptances at the tool, to round-off. Moving x does change them a
+/// little (through the saddle, bed and column), so this is a real check of the kinematics and
+/// window selection rather than of an uncoupled output.
+#[test]
+fn mirrored_table_positions_give_the_same_tool_point_response() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
+    let text = std::fs::read_to_string(dir.join("three_axis_column.yaml")).unwrap();
+    let m = load_machine(&text, "three_axis_column.yaml").unwrap();
+    let subs: Vec<_> = build_all(&m, "t").unwrap();
+    let grid = FrequencyGrid::linear(20.0, 1500.0, 60).unwrap();
+    let at = |x: f64| {
+        let pose = BTreeMap::from([("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), 0.35)]);
+        couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap()
+    };
+    let (plus, minus, centre) = (at(0.2), at(-0.2), at(0.0));
+    let tool = plus.point_dofs[0];
+    let (mut mirror, mut moved) = (0.0f64, 0.0f64);
+    for f in 0..grid.len() {
+        for d in tool {
+            let g = |r: &rcsa_machine::pose::PoseResult| r.coupled.receptance.get_by_label(f, &d, &d).unwrap();
+            let scale = g(&centre).norm();
+            mirror = mirror.max((g(&plus) - g(&minus)).norm() / scale);
+            moved = moved.max((g(&plus) - g(&centre)).norm() / scale);
+        }
+    }
+    assert!(mirror <= 1e-9, "±x differ by {mirror:e}");
+    assert!(
+        moved > 1e3 * mirror.max(1e-15),
+        "x = 0.2 vs 0: {moved:e}, mirror error {mirror:e}"
+    );
 }
