@@ -212,3 +212,39 @@ fn zero_hz_with_free_substructures_names_the_model() {
         "{e}"
     );
 }
+
+/// Every machine under `examples/` validates against
+/// the committed JSON Schema, checked by an independent validator (the `jsonschema` crate) on
+/// the parsed description serialised back to JSON; and the validator does reject a wrong type.
+#[test]
+fn examples_validate_against_the_json_schema() {
+    let schema: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("schemas/machine.schema.json")).unwrap()).unwrap();
+    let validator = jsonschema::validator_for(&schema).expect("the committed schema is a valid JSON Schema");
+    let dir = root().join("examples/machines");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("yaml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let file = rcsa_machine::parse_machine(&text, &path.display().to_string()).unwrap();
+        let json = serde_json::to_value(&file).unwrap();
+        let errors: Vec<String> = validator
+            .iter_errors(&json)
+            .map(|e| format!("{} at {}", e, e.instance_path()))
+            .collect();
+        assert!(errors.is_empty(), "{}: {errors:?}", path.display());
+        checked += 1;
+        // A wrong type somewhere must be caught.
+        let mut broken = json.clone();
+        broken["frequency"]["lines"] = serde_json::json!("many");
+        assert!(
+            !validator.is_valid(&broken),
+            "{}: schema accepted lines = \"many\"",
+            path.display()
+        );
+    }
+    assert!(checked >= 3, "found only {checked} example machines");
+}
