@@ -1,11 +1,12 @@
-//! rcsa-io: file formats. For now the JSON modal-data format that lets a substructure come from
-//! any FE code ([`modal_json`]); the UFF reader and writer follow (issue 5).
+//! rcsa-io: file formats. The JSON modal-data format that lets a substructure come from any FE
+//! code ([`modal_json`]) and the UFF reader ([`uff`]: nodes, modes, FRFs, ASCII and binary).
 //!
 //! Readers name the file and the culprit (JSON line and column, mode index, node id) in every
 //! error; writers never leave a half-written file (they write a temporary file and rename it).
 
 pub mod error;
 pub mod modal_json;
+pub mod uff;
 
 pub use error::{IoError, Result};
 pub use modal_json::{parse_modal_json, read_modal_json, write_modal_json, ModalData, FORMAT};
