@@ -61,6 +61,9 @@ enum Command {
         /// Also print per-pose timings and cache figures.
         #[arg(long)]
         verbose: bool,
+        /// Also write each output as UFF dataset 58 (`<output>.uff`).
+        #[arg(long)]
+        uff: bool,
     },
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
     /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
@@ -76,6 +79,15 @@ enum Command {
         /// Frequency lines of the direct reference (dense solves; log-spaced over the file's band).
         #[arg(long, default_value_t = 12)]
         lines: usize,
+    },
+    /// Print what a data file holds: each UFF dataset with its type and key values, or a
+    /// modal-data JSON file's nodes and modes.
+    Inspect {
+        /// A UFF/UNV file, or an `rcsa-modal-1` JSON file.
+        file: PathBuf,
+        /// Print JSON (for UFF, one object per dataset, as `../shared/data/uff/expected.json`).
+        #[arg(long)]
+        json: bool,
     },
     /// Print the JSON Schema of machine descriptions.
     Schema,
@@ -145,6 +157,7 @@ fn main() -> ExitCode {
             ks,
             quiet,
             verbose,
+            uff,
         } => commands::run(&commands::RunArgs {
             file,
             out,
@@ -153,7 +166,9 @@ fn main() -> ExitCode {
             ks,
             quiet,
             verbose,
+            uff,
         }),
+        Command::Inspect { file, json } => commands::inspect(&file, json),
         Command::Verify {
             file,
             positions,

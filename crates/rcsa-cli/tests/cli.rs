@@ -280,3 +280,84 @@ fn run_the_three_axis_example_with_positions_override() {
     assert_eq!(summary["positions"], 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `rcsa inspect --json` on every real UFF sample gives what the independent reader found
+/// (`../shared/data/uff/expected.json`), and a file that is not UFF exits 2 naming it.
+#[test]
+fn inspect_matches_the_independent_reader_on_the_samples() {
+    let dir = root().join("../shared/data/uff");
+    if !dir.is_dir() {
+        if std::env::var_os("RCSA_REQUIRE_SHARED").is_some() {
+            panic!("{} is missing and RCSA_REQUIRE_SHARED is set", dir.display());
+        }
+        eprintln!("skipping: {} not found", dir.display());
+        return;
+    }
+    let expected: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap()).unwrap();
+    // Equal as JSON, numbers to the ~6 digits the independent reader printed.
+    fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+        use serde_json::Value::*;
+        match (a, b) {
+            (Number(x), Number(y)) => {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                (x - y).abs() <= 1e-5 * y.abs().max(1e-12) || (x - y).abs() <= 1e-12
+            }
+            (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same(p, q)),
+            (Object(x), Object(y)) => y.iter().all(|(k, v)| x.get(k).is_some_and(|u| same(u, v))),
+            _ => a == b,
+        }
+    }
+    for (name, want) in expected.as_object().unwrap() {
+        let o = rcsa(&["inspect", "--json", dir.join(name).to_str().unwrap()], &root());
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", text(&o));
+        let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(same(&got, want), "{name}:\n got {got}\nwant {want}");
+        let o = rcsa(&["inspect", dir.join(name).to_str().unwrap()], &root());
+        assert_eq!(o.status.code(), Some(0));
+        assert!(text(&o).contains("datasets"), "{}", text(&o));
+    }
+    let scratch = scratch("inspect");
+    std::fs::write(scratch.join("notes.uff"), "just some text\n").unwrap();
+    let o = rcsa(&["inspect", "notes.uff"], &scratch);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("notes.uff") && text(&o).contains("no UFF dataset"),
+        "{}",
+        text(&o)
+    );
+    std::fs::remove_dir_all(&scratch).unwrap();
+}
+
+#[test]
+fn run_writes_uff58_that_reads_back() {
+    let dir = scratch("uffout");
+    assert_eq!(rcsa(&["init", "."], &dir).status.code(), Some(0));
+    let o = rcsa(
+        &[
+            "run",
+            "machine.yaml",
+            "--out",
+            "r",
+            "--positions",
+            "z=0.1:0.7:2",
+            "--uff",
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let first = dir.join("r/uff/tool_point_pose00000.uff");
+    let o = rcsa(&["inspect", "--json", first.to_str().unwrap()], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let sets: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // x, y response × x, y reference; 300 lines each, FRF type.
+    assert_eq!(sets.as_array().unwrap().len(), 4);
+    for s in sets.as_array().unwrap() {
+        assert_eq!(s["type"], 58);
+        assert_eq!(s["func_type"], 4);
+        assert_eq!(s["points"], 300);
+    }
+    assert!(dir.join("r/uff/tool_point_pose00001.uff").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

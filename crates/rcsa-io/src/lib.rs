@@ -1,5 +1,6 @@
 //! rcsa-io: file formats. The JSON modal-data format that lets a substructure come from any FE
-//! code ([`modal_json`]) and the UFF reader ([`uff`]: nodes, modes, FRFs, ASCII and binary).
+//! code ([`modal_json`]), the UFF reader ([`uff`]: nodes, modes, FRFs, ASCII and binary) and
+//! writer ([`uff_write`]: nodes with normal modes, FRFs).
 //!
 //! Readers name the file and the culprit (JSON line and column, mode index, node id) in every
 //! error; writers never leave a half-written file (they write a temporary file and rename it).
@@ -7,6 +8,9 @@
 pub mod error;
 pub mod modal_json;
 pub mod uff;
+pub mod uff_write;
 
 pub use error::{IoError, Result};
 pub use modal_json::{parse_modal_json, read_modal_json, write_modal_json, ModalData, FORMAT};
+pub use uff::{parse_uff, read_uff};
+pub use uff_write::{write_uff55, write_uff58};

@@ -1,0 +1,121 @@
+//! UFF write–read round trips: a modal model through datasets 2411 + 55, FRF arrays on linear
+//! and logarithmic grids through dataset 58; values agree to the precision of each format.
+
+use faer::Mat;
+use rcsa_core::{Direction, Dof, DofSet, FrequencyGrid, FrfArray, ModalModel};
+use rcsa_io::uff::{read_uff, DatasetData};
+use rcsa_io::{write_uff55, write_uff58};
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("rcsa-uff-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn modal_model_round_trips_through_55() {
+    let nodes = vec![
+        (7u64, [0.1, -0.25, 1.5]),
+        (3, [1.0 / 3.0, 0.0, 2.0]),
+        (11, [0.0, 0.3, -0.7]),
+    ];
+    let ids: Vec<u64> = nodes.iter().map(|n| n.0).collect();
+    for dirs in [&Direction::TRANSLATIONS[..], &Direction::ALL[..]] {
+        let dofs = DofSet::of_points(&ids, dirs, "m").unwrap();
+        let n = dofs.len();
+        let shapes = Mat::from_fn(n, 3, |i, r| ((i * 5 + r * 7) as f64 * 0.37).sin() * 0.2);
+        let m = ModalModel::from_hz(
+            "m",
+            dofs,
+            shapes,
+            &[0.0, 123.456, 789.25],
+            vec![0.0, 0.02, 0.05],
+            vec![1.0, 2.0, 0.5],
+        )
+        .unwrap();
+        let dir = scratch("55");
+        let path = dir.join("modes.uff");
+        write_uff55(&path, &m, &nodes).unwrap();
+        let sets = read_uff(&path).unwrap();
+        assert_eq!(sets.iter().map(|d| d.kind).collect::<Vec<_>>(), [2411, 55, 55, 55]);
+        let DatasetData::Nodes(read_nodes) = &sets[0].data else {
+            panic!("2411 first")
+        };
+        for (a, b) in read_nodes.iter().zip(&nodes) {
+            assert_eq!(a.label as u64, b.0);
+            for k in 0..3 {
+                // D25.16 keeps 17 digits.
+                assert!((a.xyz[k] - b.1[k]).abs() <= 1e-15 * b.1[k].abs().max(1.0));
+            }
+        }
+        for r in 0..3 {
+            let DatasetData::DataAtNodes(d) = &sets[1 + r].data else {
+                panic!("55")
+            };
+            assert_eq!(d.analysis_type, 2);
+            assert_eq!(d.data_characteristic, if dirs.len() == 6 { 3 } else { 2 });
+            let hz = m.omega()[r] / (2.0 * std::f64::consts::PI);
+            // E13.5: six significant digits.
+            assert!((d.frequency_hz.unwrap() - hz).abs() <= 5e-6 * hz.max(1e-30));
+            assert!((d.modal_mass.unwrap() - m.modal_mass()[r]).abs() <= 5e-6 * m.modal_mass()[r]);
+            assert!((d.viscous_damping.unwrap() - m.zeta()[r]).abs() <= 5e-6 * m.zeta()[r].max(1e-30));
+            for (k, nv) in d.nodes.iter().enumerate() {
+                assert_eq!(nv.label as u64, nodes[k].0);
+                for (j, &dir_) in dirs.iter().enumerate() {
+                    let want = m.shapes()[(m.dofs().position(&Dof::new(nodes[k].0, dir_)).unwrap(), r)];
+                    assert!(
+                        (nv.values[j].re - want).abs() <= 5e-6 * want.abs().max(1e-6),
+                        "mode {r} node {k} {dir_}"
+                    );
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn frf_round_trips_through_58_on_linear_and_log_grids() {
+    for (label, grid) in [
+        ("linear", FrequencyGrid::linear(2.0, 500.0, 37).unwrap()),
+        ("log", FrequencyGrid::logarithmic(2.0, 500.0, 37).unwrap()),
+    ] {
+        let outs = DofSet::new(
+            vec![Dof::new(1, Direction::Ux), Dof::new(2_000_000, Direction::Rz)],
+            "o",
+        )
+        .unwrap();
+        let ins = DofSet::new(vec![Dof::new(5, Direction::Uy)], "i").unwrap();
+        let data: Vec<rcsa_core::c64> = (0..grid.len() * 2)
+            .map(|k| rcsa_core::c64::new((k as f64 * 0.71).sin() * 1e-7, (k as f64 * 0.37).cos() * -3e-8))
+            .collect();
+        let frf = FrfArray::from_data(grid.clone(), outs.clone(), ins.clone(), data).unwrap();
+        let dir = scratch(label);
+        let path = dir.join("frf.uff");
+        write_uff58(&path, &frf, ("Receptance", "m/N")).unwrap();
+        let sets = read_uff(&path).unwrap();
+        assert_eq!(sets.len(), 2, "{label}");
+        for (o, set) in sets.iter().enumerate() {
+            let DatasetData::Function(f) = &set.data else {
+                panic!("58")
+            };
+            assert_eq!(f.function_type, 4);
+            assert_eq!(f.ordinate_type, 6);
+            let out = outs.get(o);
+            assert_eq!(f.response, (out.point as i64, out.dir.index() as i64 + 1), "{label}");
+            assert_eq!(f.reference, (5, 2));
+            assert_eq!(f.ordinate.len(), grid.len());
+            for k in 0..grid.len() {
+                let want = frf.get(k, o, 0);
+                // E20.12: 13 significant digits.
+                assert!((f.ordinate[k] - want).norm() <= 1e-12 * want.norm(), "{label} line {k}");
+                // Linear: min + k·step at 6 digits each; log: explicit E13.5 frequencies.
+                assert!(
+                    (f.abscissa[k] - grid.hz()[k]).abs() <= 1e-5 * grid.hz()[k],
+                    "{label} f[{k}]"
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
