@@ -796,6 +796,16 @@ fn describe(d: &rcsa_io::uff::Dataset) -> serde_json::Value {
                 "data_first": f.ordinate.iter().take(3).map(|&z| complex_json(z, complex)).collect::<Vec<_>>(),
             })
         }
+        DatasetData::Units {
+            length,
+            force,
+            temperature,
+        } => json!({
+            "type": 164,
+            "length_factor": length,
+            "force_factor": force,
+            "temperature_factor": temperature,
+        }),
         DatasetData::Skipped => json!({ "type": d.kind }),
     }
 }
@@ -851,6 +861,9 @@ fn describe_text(d: &rcsa_io::uff::Dataset) -> String {
             f.response.1,
             f.reference.0,
             f.reference.1
+        ),
+        DatasetData::Units { length, force, temperature } => format!(
+            "dataset 164 (units): SI = value / factor; length {length}, force {force}, temperature {temperature}"
         ),
         DatasetData::Skipped => format!("dataset {} (skipped)", d.kind),
     }

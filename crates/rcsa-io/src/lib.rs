@@ -8,9 +8,11 @@
 pub mod error;
 pub mod modal_json;
 pub mod uff;
+pub mod uff_modal;
 pub mod uff_write;
 
 pub use error::{IoError, Result};
 pub use modal_json::{parse_modal_json, read_modal_json, write_modal_json, ModalData, FORMAT};
 pub use uff::{parse_uff, read_uff};
+pub use uff_modal::read_uff_modal;
 pub use uff_write::{write_uff55, write_uff58};

@@ -107,6 +107,15 @@ pub enum DatasetData {
     AnalysisData(AnalysisData),
     /// 58 or 58b.
     Function(Function),
+    /// 164: unit factors (divide a file value by its factor to get SI).
+    Units {
+        /// Length factor (1000 for mm).
+        length: f64,
+        /// Force factor.
+        force: f64,
+        /// Temperature factor.
+        temperature: f64,
+    },
     /// Any other type, skipped.
     Skipped,
 }
@@ -292,6 +301,7 @@ pub fn parse_uff(bytes: &[u8], path: &str) -> Result<Vec<Dataset>> {
             55 => DatasetData::DataAtNodes(parse_55(&lines, path, header.number)?),
             2414 => DatasetData::AnalysisData(parse_2414(&lines, path, header.number)?),
             58 => DatasetData::Function(parse_58(&lines, None, path, header.number)?),
+            164 => parse_164(&lines, path, header.number)?,
             _ => DatasetData::Skipped,
         };
         out.push(Dataset {
@@ -525,6 +535,36 @@ fn parse_2414(lines: &[Line], path: &str, at: usize) -> Result<AnalysisData> {
         data_type,
         record12,
         nodes: node_values(&lines[13..], path, d, ndv, complex)?,
+    })
+}
+
+fn parse_164(lines: &[Line], path: &str, at: usize) -> Result<DatasetData> {
+    // Record 1: units code, description, temperature mode; record 2: length, force and
+    // temperature factors (SI = file value / factor).
+    let r2 = reals(need(lines, 1, path, "164", at, "record 2")?, path, "164")?;
+    let [length, force, temperature] = match r2[..] {
+        [a, b, c, ..] => [a, b, c],
+        _ => {
+            return Err(IoError::Invalid {
+                path: path.into(),
+                location: format!("line {}, dataset 164", lines[1].number),
+                message: "record 2 needs the length, force and temperature factors".into(),
+            })
+        }
+    };
+    for (what, v) in [("length", length), ("force", force), ("temperature", temperature)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(IoError::Invalid {
+                path: path.into(),
+                location: format!("line {}, dataset 164", lines[1].number),
+                message: format!("{what} factor {v} is not positive"),
+            });
+        }
+    }
+    Ok(DatasetData::Units {
+        length,
+        force,
+        temperature,
     })
 }
 

@@ -119,3 +119,70 @@ fn frf_round_trips_through_58_on_linear_and_log_grids() {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// A modal model written as UFF and read back as a substructure model (SI), and the same
+/// file in millimetres (dataset 164, factor 1000 for length and force): coordinates and shapes
+/// come back in SI.
+#[test]
+fn uff_modal_model_reads_back_in_si_units() {
+    use rcsa_io::read_uff_modal;
+    let nodes = vec![(1u64, [0.1, 0.0, 0.2]), (2, [0.3, 0.1, 0.0]), (4, [0.0, 0.5, 0.5])];
+    let dofs = DofSet::of_points(&[1, 2, 4], &Direction::TRANSLATIONS, "m").unwrap();
+    let shapes = Mat::from_fn(9, 2, |i, r| ((i + 3 * r) as f64 * 0.9).cos() * 0.1);
+    let m = ModalModel::from_hz("m", dofs, shapes, &[55.5, 321.0], vec![0.01, 0.03], vec![1.0, 1.0]).unwrap();
+    let dir = scratch("modal");
+    let si = dir.join("si.uff");
+    write_uff55(&si, &m, &nodes).unwrap();
+    let back = read_uff_modal(&si, "m", 0.02).unwrap();
+    assert_eq!(back.model.dofs(), m.dofs());
+    for (a, b) in back.nodes.iter().zip(&nodes) {
+        assert_eq!(a.0, b.0);
+        assert!((0..3).all(|k| (a.1[k] - b.1[k]).abs() < 1e-14));
+    }
+    for r in 0..2 {
+        assert!((back.model.omega()[r] - m.omega()[r]).abs() <= 5e-6 * m.omega()[r]);
+        assert!((back.model.zeta()[r] - m.zeta()[r]).abs() <= 5e-6 * m.zeta()[r]);
+        for i in 0..9 {
+            let (a, b) = (back.model.shapes()[(i, r)], m.shapes()[(i, r)]);
+            assert!((a - b).abs() <= 5e-6 * b.abs().max(1e-6), "mode {r} row {i}");
+        }
+    }
+    // Millimetres with millinewtons (mass unit kg) and with newtons (mass unit tonne): the
+    // file holds coordinates × f_L, shapes × f_L·√(f_L/f_F), modal masses / (f_L/f_F).
+    for (fl, ff) in [(1000.0f64, 1000.0f64), (1000.0, 1.0)] {
+        let mass_scale = fl / ff;
+        let file_nodes: Vec<(u64, [f64; 3])> = nodes.iter().map(|&(id, x)| (id, x.map(|v| v * fl))).collect();
+        let file_model = ModalModel::new(
+            "m",
+            m.dofs().clone(),
+            Mat::from_fn(9, 2, |i, r| m.shapes()[(i, r)] * fl * mass_scale.sqrt()),
+            m.omega().to_vec(),
+            m.zeta().to_vec(),
+            vec![2.0 / mass_scale, 0.5 / mass_scale],
+        )
+        .unwrap();
+        let path = dir.join(format!("units_{ff}.uff"));
+        write_uff55(&path, &file_model, &file_nodes).unwrap();
+        let units = format!(
+            "    -1\n   164\n         5mm                           2\n{:>25.16E}{:>25.16E}{:>25.16E}\n    2.7315E+02\n    -1\n",
+            fl, ff, 1.0
+        );
+        let body = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, format!("{units}{body}")).unwrap();
+        let back = read_uff_modal(&path, "m", 0.02).unwrap();
+        for (a, b) in back.nodes.iter().zip(&nodes) {
+            assert!((0..3).all(|k| (a.1[k] - b.1[k]).abs() < 1e-12), "{a:?} vs {b:?}");
+        }
+        assert!((back.model.modal_mass()[0] - 2.0).abs() <= 1e-5 && (back.model.modal_mass()[1] - 0.5).abs() <= 1e-5);
+        for r in 0..2 {
+            for i in 0..9 {
+                let (a, b) = (back.model.shapes()[(i, r)], m.shapes()[(i, r)]);
+                assert!(
+                    (a - b).abs() <= 5e-6 * b.abs().max(1e-6),
+                    "f_L {fl}, f_F {ff}: mode {r} row {i}: {a} vs {b}"
+                );
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

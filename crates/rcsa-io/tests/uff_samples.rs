@@ -134,8 +134,43 @@ fn every_sample_file_matches_the_independent_reader() {
                         assert!(same(y, z.re, z.im), "{at}: y[{i}] = {z} vs {y}");
                     }
                 }
+                DatasetData::Units { length, force, .. } => {
+                    // Both samples with a 164 are in millimetres (factor 1000) or SI.
+                    assert!([1.0, 1000.0].contains(length) && *force > 0.0, "{at}: {length} {force}");
+                }
                 DatasetData::Skipped => {}
             }
         }
     }
+}
+
+/// Real NX output (nodes in 2411, ten normal modes in 2414) as a substructure model; a file
+/// with modes but no node coordinates is refused naming the node.
+#[test]
+fn real_nx_file_reads_as_a_modal_model() {
+    let Some(dir) = shared() else { return };
+    let d = rcsa_io::read_uff_modal(&dir.join("2411_and_2414.uff"), "plate", 0.02).unwrap();
+    assert_eq!(d.nodes.len(), 441);
+    assert_eq!(d.model.nmodes(), 10);
+    assert_eq!(d.model.dofs().len(), 441 * 6);
+    let hz: Vec<f64> = d
+        .model
+        .omega()
+        .iter()
+        .map(|w| w / (2.0 * std::f64::consts::PI))
+        .collect();
+    // record12_field2 of the ten 2414 datasets in expected.json, ascending.
+    for (a, b) in hz.iter().zip([
+        0.956363, 2.34163, 5.88075, 7.50675, 8.54122, 14.9563, 17.0424, 17.818, 19.7208, 25.7643,
+    ]) {
+        assert!(close(*a, b), "{a} vs {b}");
+    }
+    assert!(d.model.zeta().iter().all(|&z| z == 0.02));
+    let e = rcsa_io::read_uff_modal(&dir.join("uff55_translation.uff"), "x", 0.02)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("uff55_translation.uff") && e.contains("node 1") && e.contains("no coordinates"),
+        "{e}"
+    );
 }

@@ -263,7 +263,16 @@ fn from_modal_file(
     let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
     let data_path = base.join(modal_file);
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
-    let data = rcsa_io::read_modal_json(&data_path, &spec.name, zeta).map_err(|e| fail(e.to_string()))?;
+    let is_uff = data_path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("uff") || e.eq_ignore_ascii_case("unv"));
+    let data = if is_uff {
+        rcsa_io::read_uff_modal(&data_path, &spec.name, zeta)
+    } else {
+        rcsa_io::read_modal_json(&data_path, &spec.name, zeta)
+    }
+    .map_err(|e| fail(e.to_string()))?;
     let full = data.model;
     let modal = match &spec.modes {
         Some(ModeSelection { count: Some(n), .. }) if *n > full.nmodes() => {

@@ -82,9 +82,10 @@ pub struct SubstructureSpec {
     /// A built-in FE model from rcsa-fe's generators.
     #[serde(default)]
     pub fe: Option<FeSpec>,
-    /// Modal data from a file in the `rcsa-modal-1` JSON format (docs/modal-format.md): node
-    /// positions (m) and mode shapes in this substructure's frame. Path relative to the machine
-    /// file's directory. Give either `fe` or `modal_file`.
+    /// Modal data from a file: `.uff`/`.unv` (nodes from datasets 15/2411, normal modes from
+    /// 55 or 2414, units from 164, converted to SI) or the `rcsa-modal-1` JSON format
+    /// (docs/modal-format.md). Node positions and shapes in this substructure's frame; path
+    /// relative to the machine file's directory. Give either `fe` or `modal_file`.
     #[serde(default)]
     pub modal_file: Option<String>,
     /// Which modes to keep (all if absent).

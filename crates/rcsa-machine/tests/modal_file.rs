@@ -143,3 +143,59 @@ fn bad_modal_file_references_name_the_path() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The same column through UFF (datasets 2411 + 55, written by `rcsa_io::write_uff55`): the
+/// machine response matches the FE-sourced one to the six digits UFF 55 keeps.
+#[test]
+fn column_from_uff_reproduces_the_fe_column() {
+    let dir = scratch("uff");
+    let fe_yaml = dir.join("fe.yaml");
+    std::fs::write(&fe_yaml, example()).unwrap();
+    let fe_name = fe_yaml.to_str().unwrap();
+    let m = load_machine(&example(), fe_name).unwrap();
+    let subs = build_all(&m, fe_name).unwrap();
+    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    rcsa_io::write_uff55(&dir.join("column.uff"), &column.full_modal, &column.nodes).unwrap();
+    let uff_yaml = dir.join("uff.yaml");
+    let text = example().replace(COLUMN_FE, "    modal_file: column.uff\n    modes: { up_to_hz: 6000 }");
+    std::fs::write(&uff_yaml, &text).unwrap();
+    let uff_name = uff_yaml.to_str().unwrap();
+    let m2 = load_machine(&text, uff_name).unwrap();
+    let subs2 = build_all(&m2, uff_name).unwrap();
+    assert_eq!(subs2[1].modal.nmodes(), column.modal.nmodes());
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    let pose = pose_at(&m, 0.5);
+    let (a, named) = couple_staged(
+        &m,
+        &subs,
+        &plan(&m).unwrap(),
+        &pose,
+        &grid,
+        &StageCache::default(),
+        fe_name,
+    )
+    .unwrap();
+    let (b, _) = couple_staged(
+        &m2,
+        &subs2,
+        &plan(&m2).unwrap(),
+        &pose,
+        &grid,
+        &StageCache::default(),
+        uff_name,
+    )
+    .unwrap();
+    let mut worst = 0.0f64;
+    for f in 0..grid.len() {
+        let scale = a.at(f).norm_max();
+        for p in named.iter().flat_map(|n| n.labels) {
+            for q in named.iter().flat_map(|n| n.labels) {
+                let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
+                worst = worst.max(d.norm() / scale);
+            }
+        }
+    }
+    // E13.5 keeps 6 significant digits of shapes and frequencies.
+    assert!(worst <= 1e-4, "UFF column vs FE column: {worst:e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
