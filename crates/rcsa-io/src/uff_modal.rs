@@ -18,6 +18,10 @@ use crate::error::{IoError, Result};
 use crate::modal_json::ModalData;
 use crate::uff::{read_uff, DatasetData, NodeValues};
 
+/// One normal mode as found: (frequency Hz, modal mass, viscous damping ratio, DOFs per node,
+/// values at nodes, line of its dataset).
+type ModeRecord<'a> = (f64, f64, f64, usize, &'a [NodeValues], usize);
+
 /// Reads the normal modes and nodes of a UFF file into a modal model in SI units.
 pub fn read_uff_modal(path: &Path, name: &str, default_zeta: f64) -> Result<ModalData> {
     let p = path.display().to_string();
@@ -30,8 +34,7 @@ pub fn read_uff_modal(path: &Path, name: &str, default_zeta: f64) -> Result<Moda
     let (mut fl, mut ff) = (1.0, 1.0);
     let mut coords: HashMap<i64, [f64; 3]> = HashMap::new();
     let mut node_order: Vec<i64> = Vec::new();
-    // (frequency Hz, modal mass, damping, dofs per node, node values, dataset line)
-    let mut modes: Vec<(f64, f64, f64, usize, &[NodeValues], usize)> = Vec::new();
+    let mut modes: Vec<ModeRecord<'_>> = Vec::new();
     for d in &sets {
         match &d.data {
             DatasetData::Units { length, force, .. } => {
