@@ -222,6 +222,7 @@ pub struct RunArgs {
     pub quiet: bool,
     pub verbose: bool,
     pub uff: bool,
+    pub npy: bool,
 }
 
 /// FNV-1a, 64 bit: a stable fingerprint of the inputs for the run summary.
@@ -364,6 +365,26 @@ pub fn run(args: &RunArgs) -> Result<()> {
         pb
     });
     let mut write_error: Option<anyhow::Error> = None;
+    // NumPy arrays, streamed in pose order: the shape is known before the sweep.
+    let mut npy_files: Vec<AtomicFile> = Vec::new();
+    if args.npy {
+        for spec in outputs {
+            npy_files.push(AtomicFile::create(&out.join(format!("{}.npy", spec.name)))?);
+        }
+    }
+    let mut npy_writers = Vec::new();
+    for (o, f) in npy_files.iter_mut().enumerate() {
+        use npyz::WriterBuilder;
+        let n = outputs[o].directions.len() as u64;
+        npy_writers.push(
+            npyz::WriteOptions::<c64>::new()
+                .default_dtype()
+                .shape(&[list.len() as u64, grid.len() as u64, n, n])
+                .writer(f.writer())
+                .begin_nd()
+                .with_context(|| format!("starting {}.npy", outputs[o].name))?,
+        );
+    }
     // UFF 58: one file per output and pose (a dataset per direction pair), in `uff/`.
     let uff_dir = out.join("uff");
     if args.uff {
@@ -418,7 +439,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 }
                 Ok(())
             };
-            if let Err(e) = write().and_then(|_| write_uff()) {
+            let mut write_npy = || -> Result<()> {
+                for (w, (_, frf)) in npy_writers.iter_mut().zip(&r.outputs) {
+                    for z in frf.data() {
+                        w.push(z)?;
+                    }
+                }
+                Ok(())
+            };
+            if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
                 write_error = Some(e);
                 return Err(rcsa_machine::MachineError::Core(
                     rcsa_core::CoreError::InvalidCoupling {
@@ -453,6 +482,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let t_swept = t_sweep.elapsed().as_secs_f64();
     for w in csvs {
         w.finish()?;
+    }
+    for w in npy_writers {
+        w.finish().context("finishing a .npy file")?;
+    }
+    for f in npy_files {
+        f.finish()?;
     }
 
     // Plots.

@@ -61,9 +61,13 @@ enum Command {
         /// Also print per-pose timings and cache figures.
         #[arg(long)]
         verbose: bool,
-        /// Also write each output as UFF dataset 58 (`<output>.uff`).
+        /// Also write each output as UFF dataset 58 (`uff/<output>_poseNNNNN.uff`).
         #[arg(long)]
         uff: bool,
+        /// Also write each output as a NumPy array `<output>.npy`, complex128 of shape
+        /// (poses, frequency lines, outputs, inputs).
+        #[arg(long)]
+        npy: bool,
     },
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
     /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
@@ -158,6 +162,7 @@ fn main() -> ExitCode {
             quiet,
             verbose,
             uff,
+            npy,
         } => commands::run(&commands::RunArgs {
             file,
             out,
@@ -167,6 +172,7 @@ fn main() -> ExitCode {
             quiet,
             verbose,
             uff,
+            npy,
         }),
         Command::Inspect { file, json } => commands::inspect(&file, json),
         Command::Verify {

@@ -361,3 +361,49 @@ fn run_writes_uff58_that_reads_back() {
     assert!(dir.join("r/uff/tool_point_pose00001.uff").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `rcsa run --npy`: a NumPy file per output, complex128 `(poses, lines, n, n)` in C order,
+/// whose values equal the CSV's.
+#[test]
+fn run_writes_npy_matching_the_csv() {
+    let dir = scratch("npy");
+    assert_eq!(rcsa(&["init", "."], &dir).status.code(), Some(0));
+    let o = rcsa(
+        &[
+            "run",
+            "machine.yaml",
+            "--out",
+            "r",
+            "--positions",
+            "z=0.1:0.7:3",
+            "--npy",
+            "--quiet",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let b = std::fs::read(dir.join("r/tool_point.npy")).unwrap();
+    assert!(b.starts_with(b"\x93NUMPY"), "not an npy file");
+    let header_len = u16::from_le_bytes([b[8], b[9]]) as usize;
+    let header = String::from_utf8_lossy(&b[10..10 + header_len]);
+    assert!(
+        header.contains("'descr': '<c16'") && header.contains("'fortran_order': False"),
+        "{header}"
+    );
+    assert!(header.contains("(3, 300, 2, 2"), "{header}");
+    let data = &b[10 + header_len..];
+    assert_eq!(data.len(), 3 * 300 * 2 * 2 * 16);
+    let value = |k: usize| {
+        let f = |o: usize| f64::from_le_bytes(data[16 * k + o..16 * k + o + 8].try_into().unwrap());
+        (f(0), f(8))
+    };
+    // CSV rows are in the same order: pose, line, response, excitation.
+    let csv = std::fs::read_to_string(dir.join("r/tool_point.csv")).unwrap();
+    for (k, row) in csv.lines().skip(1).enumerate().step_by(97) {
+        let cols: Vec<&str> = row.split(',').collect();
+        let (re, im): (f64, f64) = (cols[4].parse().unwrap(), cols[5].parse().unwrap());
+        let (a, bb) = value(k);
+        assert!(a == re && bb == im, "row {k}: npy ({a}, {bb}) vs csv ({re}, {im})");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
