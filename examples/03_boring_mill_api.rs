@@ -40,6 +40,7 @@ fn solid(
             fixed: fixed.into_iter().collect(),
         }),
         modal_file: None,
+        matrices: None,
         modes: Some(ModeSelection {
             count: None,
             up_to_hz: Some(5000.0),

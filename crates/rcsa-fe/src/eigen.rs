@@ -67,6 +67,51 @@ impl Default for ModalOptions {
 /// normalised shapes and damping ratios following its [`Damping`].
 pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel> {
     let asm = fe.assemble()?;
+    if !asm.c.is_empty() {
+        return Err(FeError::InvalidDamping {
+            model: fe.name().into(),
+            reason: "discrete dashpots make the damping non-proportional, which no real modal model \
+                     represents; model them as joints, or use the model in the direct reference only"
+                .into(),
+        });
+    }
+    modal_of(fe.name(), &asm, fe.damping(), options)
+}
+
+/// Modal model of stiffness and mass matrices given as triplets over `dofs` (duplicates summed),
+/// e.g. imported from another FE code: the same solvers and selection as [`modal_analysis`].
+pub fn modal_analysis_of_matrices(
+    name: &str,
+    dofs: &rcsa_core::DofSet,
+    k: Vec<(usize, usize, f64)>,
+    m: Vec<(usize, usize, f64)>,
+    damping: Damping,
+    options: &ModalOptions,
+) -> Result<ModalModel> {
+    let n = dofs.len();
+    if let Some(&(i, j, _)) = k.iter().chain(&m).find(|t| t.0 >= n || t.1 >= n) {
+        return Err(FeError::SolveFailed {
+            model: name.into(),
+            reason: format!("matrix entry ({}, {}) outside the {n} DOFs", i + 1, j + 1),
+        });
+    }
+    if let Some(&(i, j, v)) = k.iter().chain(&m).find(|t| !t.2.is_finite()) {
+        return Err(FeError::SolveFailed {
+            model: name.into(),
+            reason: format!("matrix entry ({}, {}) is {v}", i + 1, j + 1),
+        });
+    }
+    let asm = crate::model::Assembled {
+        free: dofs.clone(),
+        all: dofs.clone(),
+        k,
+        m,
+        c: Vec::new(),
+    };
+    modal_of(name, &asm, damping, options)
+}
+
+fn modal_of(name: &str, asm: &crate::model::Assembled, damping: Damping, options: &ModalOptions) -> Result<ModalModel> {
     let n = asm.nfree();
     let selective = options.max_modes.is_some() || options.up_to_hz.is_some();
     let sparse = match options.solver {
@@ -75,7 +120,7 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
         EigenSolver::Sparse => {
             if !selective {
                 return Err(FeError::SolveFailed {
-                    model: fe.name().into(),
+                    model: name.into(),
                     reason: "the sparse eigensolver computes the lowest modes only: give a mode count or a \
                              frequency limit"
                         .into(),
@@ -86,23 +131,15 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
     };
     if n > DENSE_DOF_LIMIT && !sparse {
         return Err(FeError::TooLarge {
-            model: fe.name().into(),
+            model: name.into(),
             dofs: n,
             limit: DENSE_DOF_LIMIT,
         });
     }
     if n == 0 {
         return Err(FeError::SolveFailed {
-            model: fe.name().into(),
+            model: name.into(),
             reason: "model has no free DOFs".into(),
-        });
-    }
-    if !asm.c.is_empty() {
-        return Err(FeError::InvalidDamping {
-            model: fe.name().into(),
-            reason: "discrete dashpots make the damping non-proportional, which no real modal model \
-                     represents; model them as joints, or use the model in the direct reference only"
-                .into(),
         });
     }
     let omega_cut = options.up_to_hz.map(|f| 2.0 * std::f64::consts::PI * f);
@@ -112,19 +149,18 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
             (None, Some(w)) => crate::sparse_eigen::LowestModes::UpToOmega(w),
             (None, None) => unreachable!("checked above"),
         };
-        let (l, p, scale) =
-            crate::sparse_eigen::lowest_eigenpairs(fe.name(), &asm.k_sparse()?, &asm.m_sparse()?, want)?;
+        let (l, p, scale) = crate::sparse_eigen::lowest_eigenpairs(name, &asm.k_sparse()?, &asm.m_sparse()?, want)?;
         (l, p, scale.sqrt())
     } else {
         let m = asm.m_dense();
         let k = asm.k_dense();
         if let Some(i) = (0..n).find(|&i| !(m[(i, i)] > 0.0)) {
             return Err(FeError::MassNotPositiveDefinite {
-                model: fe.name().into(),
+                model: name.into(),
                 near: asm.free.get(i).to_string(),
             });
         }
-        let (l, p) = generalized_eigen(fe.name(), &k, &m)?;
+        let (l, p) = generalized_eigen(name, &k, &m)?;
         let w_max = l.iter().fold(0.0f64, |acc, &v| acc.max(v)).sqrt();
         (l, p, w_max)
     };
@@ -143,13 +179,13 @@ pub fn modal_analysis(fe: &FeModel, options: &ModalOptions) -> Result<ModalModel
             }
         })
         .collect();
-    let zeta = damping_ratios(fe.name(), fe.damping(), &omega)?;
+    let zeta = damping_ratios(name, damping, &omega)?;
     let all = asm.all.clone();
     let shapes = Mat::<f64>::from_fn(all.len(), nm, |i, r| match asm.free.position(&all.get(i)) {
         Some(fi) => psi[(fi, r)],
         None => 0.0,
     });
-    Ok(ModalModel::new(fe.name(), all, shapes, omega, zeta, vec![1.0; nm])?)
+    Ok(ModalModel::new(name, all, shapes, omega, zeta, vec![1.0; nm])?)
 }
 
 /// Dense generalised symmetric eigenproblem K φ = λ M φ with M positive definite: eigenvalues

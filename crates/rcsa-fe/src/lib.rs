@@ -17,7 +17,8 @@ pub mod sparse_eigen;
 
 pub use direct::{Attachment, CoupledFeSystem, DistributedJoint, FeJoint};
 pub use eigen::{
-    damping_ratios, modal_analysis, residual_flexibility, EigenSolver, ModalOptions, DENSE_DOF_LIMIT, SPARSE_FROM,
+    damping_ratios, modal_analysis, modal_analysis_of_matrices, residual_flexibility, EigenSolver, ModalOptions,
+    DENSE_DOF_LIMIT, SPARSE_FROM,
 };
 pub use error::{FeError, Result};
 pub use material::{Material, Section};

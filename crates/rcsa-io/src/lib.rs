@@ -6,12 +6,14 @@
 //! error; writers never leave a half-written file (they write a temporary file and rename it).
 
 pub mod error;
+pub mod matrix_market;
 pub mod modal_json;
 pub mod uff;
 pub mod uff_modal;
 pub mod uff_write;
 
 pub use error::{IoError, Result};
+pub use matrix_market::{read_dof_map, read_matrix_market, read_nodes_csv, Triplets};
 pub use modal_json::{parse_modal_json, read_modal_json, write_modal_json, ModalData, FORMAT};
 pub use uff::{parse_uff, read_uff};
 pub use uff_modal::read_uff_modal;

@@ -81,6 +81,9 @@ pub fn build_substructure(
     if let Some(modal_file) = &spec.modal_file {
         return from_modal_file(spec, modal_file, &path, default_zeta, file);
     }
+    if let Some(mx) = &spec.matrices {
+        return from_matrices(spec, mx, &path, default_zeta, file);
+    }
     let fe_spec: &FeSpec = spec
         .fe
         .as_ref()
@@ -297,6 +300,83 @@ fn from_modal_file(
         fe: None,
         solid_nodes: data.nodes.clone(),
         nodes: data.nodes,
+        full_modal: full,
+        modal,
+    })
+}
+
+/// A substructure from FE matrices in Matrix Market files, analysed like a built-in model.
+fn from_matrices(
+    spec: &SubstructureSpec,
+    mx: &crate::schema::MatricesSpec,
+    path: &str,
+    default_zeta: f64,
+    file: &str,
+) -> Result<Substructure> {
+    let fail = |key: &str, message: String| {
+        MachineError::Invalid(vec![Problem {
+            file: file.into(),
+            path: format!("{path}.matrices.{key}"),
+            line: None,
+            message,
+        }])
+    };
+    let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
+    let k = rcsa_io::read_matrix_market(&base.join(&mx.stiffness)).map_err(|e| fail("stiffness", e.to_string()))?;
+    let m = rcsa_io::read_matrix_market(&base.join(&mx.mass)).map_err(|e| fail("mass", e.to_string()))?;
+    if k.n != m.n {
+        return Err(fail(
+            "mass",
+            format!("{} × {0} mass for a {} × {1} stiffness", m.n, k.n),
+        ));
+    }
+    let dofs = rcsa_io::read_dof_map(&base.join(&mx.dofs), k.n).map_err(|e| fail("dofs", e.to_string()))?;
+    let all_nodes = rcsa_io::read_nodes_csv(&base.join(&mx.nodes)).map_err(|e| fail("nodes", e.to_string()))?;
+    let mut ids: Vec<u64> = dofs.iter().map(|d| d.point).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let nodes: Vec<(u64, [f64; 3])> = ids
+        .iter()
+        .map(|id| {
+            all_nodes
+                .iter()
+                .find(|n| n.0 == *id)
+                .copied()
+                .ok_or_else(|| fail("nodes", format!("node {id} of the DOF map has no coordinates")))
+        })
+        .collect::<Result<_>>()?;
+    let zeta = spec.modal_damping.unwrap_or(default_zeta);
+    let selection = spec.modes.as_ref().map(|s| (s.count, s.up_to_hz));
+    // As for built-in meshes: large models with a selection go to the sparse solver.
+    let sparse = k.n >= SPARSE_FROM && selection.is_some();
+    let options = ModalOptions {
+        max_modes: if sparse { selection.and_then(|s| s.0) } else { None },
+        up_to_hz: if sparse { selection.and_then(|s| s.1) } else { None },
+        solver: if sparse {
+            EigenSolver::Sparse
+        } else {
+            EigenSolver::Dense
+        },
+        ..Default::default()
+    };
+    let full = rcsa_fe::modal_analysis_of_matrices(
+        &spec.name,
+        &dofs,
+        k.entries,
+        m.entries,
+        Damping::Modal { zeta },
+        &options,
+    )?;
+    let modal = match &spec.modes {
+        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
+        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
+        _ => full.clone(),
+    };
+    Ok(Substructure {
+        name: spec.name.clone(),
+        fe: None,
+        solid_nodes: nodes.clone(),
+        nodes,
         full_modal: full,
         modal,
     })

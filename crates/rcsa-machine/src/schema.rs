@@ -88,12 +88,30 @@ pub struct SubstructureSpec {
     /// relative to the machine file's directory. Give either `fe` or `modal_file`.
     #[serde(default)]
     pub modal_file: Option<String>,
+    /// Stiffness and mass matrices from another FE code (Matrix Market), analysed by rcsa's
+    /// modal analysis. Give exactly one of `fe`, `modal_file` or `matrices`.
+    #[serde(default)]
+    pub matrices: Option<MatricesSpec>,
     /// Which modes to keep (all if absent).
     #[serde(default)]
     pub modes: Option<ModeSelection>,
     /// Modal damping ratio of this substructure (–, in [0, 1)); overrides the machine default.
     #[serde(default)]
     pub modal_damping: Option<f64>,
+}
+
+/// FE matrices in files, paths relative to the machine file's directory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MatricesSpec {
+    /// Stiffness matrix, Matrix Market coordinate format (N/m, N·m/rad; symmetric or general).
+    pub stiffness: String,
+    /// Mass matrix, Matrix Market coordinate format (kg, kg·m²).
+    pub mass: String,
+    /// CSV `row,node,direction` mapping every matrix row (1-based) to a node DOF (`ux`…`rz`).
+    pub dofs: String,
+    /// CSV `node,x,y,z` of node coordinates in this substructure's frame (m).
+    pub nodes: String,
 }
 
 /// Mode selection: a count, or every mode up to a frequency.

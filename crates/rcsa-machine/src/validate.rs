@@ -250,19 +250,30 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let sub_names: Vec<&str> = f.substructures.iter().map(|s| s.name.as_str()).collect();
     for (i, s) in f.substructures.iter().enumerate() {
         let p = sp.index(i);
-        match (&s.fe, &s.modal_file) {
-            (None, None) => r.add(
+        let sources = [s.fe.is_some(), s.modal_file.is_some(), s.matrices.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count();
+        match sources {
+            0 => r.add(
                 &p,
-                format!("substructure `{}` needs a source: `fe` or `modal_file`", s.name),
-            ),
-            (Some(_), Some(_)) => r.add(
-                &p.key("modal_file"),
                 format!(
-                    "substructure `{}` has two sources; give `fe` or `modal_file`, not both",
+                    "substructure `{}` needs a source: `fe`, `modal_file` or `matrices`",
                     s.name
                 ),
             ),
-            _ => {}
+            1 => {}
+            _ => r.add(
+                &p.key(if s.modal_file.is_some() {
+                    "modal_file"
+                } else {
+                    "matrices"
+                }),
+                format!(
+                    "substructure `{}` has {sources} sources; give one of `fe`, `modal_file` or `matrices`, not both",
+                    s.name
+                ),
+            ),
         }
         if let Some(z) = s.modal_damping {
             check_ratio(&mut r, &p.key("modal_damping"), "modal damping ratio", z);

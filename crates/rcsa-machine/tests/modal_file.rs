@@ -199,3 +199,119 @@ fn column_from_uff_reproduces_the_fe_column() {
     assert!(worst <= 1e-4, "UFF column vs FE column: {worst:e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The column's own stiffness and mass exported as Matrix Market files with a DOF map and node
+/// coordinates (as ANSYS or Abaqus would hand them over), referenced with `matrices:`: the same
+/// modal analysis runs on them, so the machine response equals the FE-sourced one to round-off;
+/// broken matrix inputs name the YAML path and the file.
+#[test]
+fn column_from_matrix_market_reproduces_the_fe_column() {
+    use std::fmt::Write as _;
+    let dir = scratch("mtx");
+    let fe_yaml = dir.join("fe.yaml");
+    std::fs::write(&fe_yaml, example()).unwrap();
+    let fe_name = fe_yaml.to_str().unwrap();
+    let m = load_machine(&example(), fe_name).unwrap();
+    let subs = build_all(&m, fe_name).unwrap();
+    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    let asm = column.fe.as_ref().unwrap().assemble().unwrap();
+    let n = asm.nfree();
+    let mtx = |t: &[(usize, usize, f64)]| {
+        // Sum duplicates, keep the lower triangle (symmetric storage).
+        let mut map = std::collections::BTreeMap::new();
+        for &(i, j, v) in t {
+            if i >= j {
+                *map.entry((j, i)).or_insert(0.0) += v;
+            }
+        }
+        let mut s = format!(
+            "%%MatrixMarket matrix coordinate real symmetric\n% exported for a test\n{n} {n} {}\n",
+            map.len()
+        );
+        for ((j, i), v) in map {
+            let _ = writeln!(s, "{} {} {v:e}", i + 1, j + 1);
+        }
+        s
+    };
+    std::fs::write(dir.join("K.mtx"), mtx(&asm.k)).unwrap();
+    std::fs::write(dir.join("M.mtx"), mtx(&asm.m)).unwrap();
+    let mut dofs = String::from("row,node,direction\n");
+    for (r, d) in asm.free.iter().enumerate() {
+        let _ = writeln!(dofs, "{},{},{}", r + 1, d.point, d.dir);
+    }
+    std::fs::write(dir.join("dofs.csv"), dofs).unwrap();
+    let mut nodes = String::from("node,x,y,z\n");
+    for (id, x) in &column.nodes {
+        let _ = writeln!(nodes, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
+    }
+    std::fs::write(dir.join("nodes.csv"), nodes).unwrap();
+    let source = "    matrices: { stiffness: K.mtx, mass: M.mtx, dofs: dofs.csv, nodes: nodes.csv }\n    modes: { up_to_hz: 6000 }";
+    let text = example().replace(COLUMN_FE, source);
+    let yaml = dir.join("mtx.yaml");
+    std::fs::write(&yaml, &text).unwrap();
+    let name = yaml.to_str().unwrap();
+    let m2 = load_machine(&text, name).unwrap();
+    let subs2 = build_all(&m2, name).unwrap();
+    assert_eq!(subs2[1].modal.nmodes(), column.modal.nmodes());
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    let pose = pose_at(&m, 0.5);
+    let (a, named) = couple_staged(
+        &m,
+        &subs,
+        &plan(&m).unwrap(),
+        &pose,
+        &grid,
+        &StageCache::default(),
+        fe_name,
+    )
+    .unwrap();
+    let (b, _) = couple_staged(
+        &m2,
+        &subs2,
+        &plan(&m2).unwrap(),
+        &pose,
+        &grid,
+        &StageCache::default(),
+        name,
+    )
+    .unwrap();
+    let mut worst = 0.0f64;
+    for f in 0..grid.len() {
+        let scale = a.at(f).norm_max();
+        for p in named.iter().flat_map(|n| n.labels) {
+            for q in named.iter().flat_map(|n| n.labels) {
+                worst =
+                    worst.max((a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap()).norm() / scale);
+            }
+        }
+    }
+    // Same matrices and solver; only eigenvector signs and the order of equal sums differ.
+    assert!(worst <= 1e-9, "matrix-market column vs FE column: {worst:e}");
+
+    // Broken inputs.
+    let broken = |file: &str, content: &str, expect: &str| {
+        std::fs::write(dir.join(file), content).unwrap();
+        let e = build_all(&load_machine(&text, name).unwrap(), name)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains(expect) && e.contains(file),
+            "{file}: expected `{expect}` in: {e}"
+        );
+    };
+    let k_text = std::fs::read_to_string(dir.join("K.mtx")).unwrap();
+    broken(
+        "K.mtx",
+        "%%MatrixMarket matrix array real general\n2 2\n1\n2\n3\n4\n",
+        "only `coordinate`",
+    );
+    broken(
+        "K.mtx",
+        &k_text.replacen(&format!("{n} {n} "), &format!("{n} {n} 1"), 1),
+        "announces",
+    );
+    std::fs::write(dir.join("K.mtx"), &k_text).unwrap();
+    broken("dofs.csv", "row,node,direction\n1,1,ux\n", "has no DOF");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

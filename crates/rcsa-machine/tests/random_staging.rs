@@ -35,6 +35,7 @@ fn body(i: usize) -> SubstructureSpec {
             fixed: fixed.into_iter().collect(),
         }),
         modal_file: None,
+        matrices: None,
         modes: Some(ModeSelection {
             count: Some(12),
             up_to_hz: None,
