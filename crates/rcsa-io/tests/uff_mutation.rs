@@ -4,25 +4,12 @@
 //! promptly (the reader never sizes an allocation from a count in the file, so a count of 10¹²
 //! cannot make it reserve memory). Deterministic: the same mutants every run.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use rcsa_io::uff::parse_uff;
-
-fn shared() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/uff");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("RCSA_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and RCSA_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!(
-        "skipping: {} not found (the shared sample data sits beside the clone)",
-        dir.display()
-    );
-    None
-}
 
 fn lcg(seed: &mut u64) -> u64 {
     *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -75,7 +62,7 @@ fn mutants(bytes: &[u8], seed: &mut u64) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn mutated_sample_files_never_panic_or_hang() {
-    let Some(dir) = shared() else { return };
+    let Some(dir) = common::shared_uff() else { return };
     let mut seed = 0x5eed_2026u64;
     let mut total = 0;
     let mut errors = 0;

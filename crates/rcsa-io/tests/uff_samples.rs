@@ -3,25 +3,10 @@
 //! an independent reader (pyuff 2.5.8) produced. Where `../shared` is absent (a user's clone)
 //! the test says so and passes; CI sets `RCSA_REQUIRE_SHARED=1` and then absence fails.
 
-use std::path::{Path, PathBuf};
+mod common;
 
 use rcsa_io::uff::{read_uff, DatasetData};
 use serde_json::Value;
-
-fn shared() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/uff");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("RCSA_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and RCSA_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!(
-        "skipping: {} not found (the shared sample data sits beside the clone)",
-        dir.display()
-    );
-    None
-}
 
 /// Relative agreement for values the independent reader printed with ~6 significant digits.
 fn close(a: f64, b: f64) -> bool {
@@ -42,7 +27,7 @@ fn same(expected: &Value, re: f64, im: f64) -> bool {
 
 #[test]
 fn every_sample_file_matches_the_independent_reader() {
-    let Some(dir) = shared() else { return };
+    let Some(dir) = common::shared_uff() else { return };
     let expected: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap()).unwrap();
     let files = expected.as_object().unwrap();
     assert!(files.len() >= 13);
@@ -148,7 +133,7 @@ fn every_sample_file_matches_the_independent_reader() {
 /// with modes but no node coordinates is refused naming the node.
 #[test]
 fn real_nx_file_reads_as_a_modal_model() {
-    let Some(dir) = shared() else { return };
+    let Some(dir) = common::shared_uff() else { return };
     let d = rcsa_io::read_uff_modal(&dir.join("2411_and_2414.uff"), "plate", 0.02).unwrap();
     assert_eq!(d.nodes.len(), 441);
     assert_eq!(d.model.nmodes(), 10);

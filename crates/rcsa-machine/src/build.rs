@@ -230,12 +230,7 @@ pub fn build_substructure(
             ),
         ));
     }
-    let modal = match &spec.modes {
-        None => full_modal.clone(),
-        Some(ModeSelection { count: Some(n), .. }) => full_modal.truncated(*n),
-        Some(ModeSelection { up_to_hz: Some(f), .. }) => full_modal.modes_up_to_hz(*f),
-        Some(_) => full_modal.clone(),
-    };
+    let modal = selected_modes(spec, &full_modal);
     let nodes = fe.nodes().collect();
     Ok(Substructure {
         name: spec.name.clone(),
@@ -277,7 +272,7 @@ fn from_modal_file(
     }
     .map_err(|e| fail(e.to_string()))?;
     let full = data.model;
-    let modal = match &spec.modes {
+    match &spec.modes {
         Some(ModeSelection { count: Some(n), .. }) if *n > full.nmodes() => {
             return Err(MachineError::Invalid(vec![Problem {
                 file: file.into(),
@@ -291,10 +286,9 @@ fn from_modal_file(
                 ),
             }]));
         }
-        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
-        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
-        _ => full.clone(),
-    };
+        _ => {}
+    }
+    let modal = selected_modes(spec, &full);
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -367,11 +361,7 @@ fn from_matrices(
         Damping::Modal { zeta },
         &options,
     )?;
-    let modal = match &spec.modes {
-        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
-        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
-        _ => full.clone(),
-    };
+    let modal = selected_modes(spec, &full);
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -380,6 +370,15 @@ fn from_matrices(
         full_modal: full,
         modal,
     })
+}
+
+/// The modes `spec.modes` keeps of `full` (all of them without a selection).
+fn selected_modes(spec: &SubstructureSpec, full: &ModalModel) -> ModalModel {
+    match &spec.modes {
+        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
+        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
+        _ => full.clone(),
+    }
 }
 
 /// Builds every substructure of a validated machine, in description order.

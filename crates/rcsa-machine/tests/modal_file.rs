@@ -1,15 +1,63 @@
-//! Substructures from modal-data files (`modal_file`, the `rcsa-modal-1` JSON format): the
-//! example's column exported from its FE model and read back gives the same machine response as
-//! the FE-sourced column, and bad references name the YAML path and the data file.
+//! Substructures from files: the example's column exported from its FE model as the JSON
+//! modal format, as UFF (2411 + 55) and as Matrix Market stiffness and mass, then referenced
+//! from the YAML, gives the same machine response as the FE-sourced column; bad references name
+//! the YAML path and the data file.
 
 use std::path::{Path, PathBuf};
 
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::build_all;
-use rcsa_machine::load_machine;
+use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
 use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::{load_machine, Machine};
+
+/// A machine written to `dir/file` and built from there (so relative data paths resolve).
+struct Built {
+    m: Machine,
+    subs: Vec<Substructure>,
+    name: String,
+}
+
+fn build_at(dir: &Path, file: &str, text: &str) -> Built {
+    let path = dir.join(file);
+    std::fs::write(&path, text).unwrap();
+    let name = path.to_str().unwrap().to_string();
+    let m = load_machine(text, &name).unwrap();
+    let subs = build_all(&m, &name).unwrap();
+    Built { m, subs, name }
+}
+
+/// Worst difference between two machines' named-point receptances at pose fraction `t`,
+/// relative to the first's largest entry per line.
+fn worst_difference(a: &Built, b: &Built, t: f64) -> f64 {
+    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    let run = |x: &Built| {
+        let pose = pose_at(&x.m, t);
+        couple_staged(
+            &x.m,
+            &x.subs,
+            &plan(&x.m).unwrap(),
+            &pose,
+            &grid,
+            &StageCache::default(),
+            &x.name,
+        )
+        .unwrap()
+    };
+    let ((ga, named), (gb, _)) = (run(a), run(b));
+    let mut worst = 0.0f64;
+    for f in 0..grid.len() {
+        let scale = ga.at(f).norm_max();
+        for p in named.iter().flat_map(|n| n.labels) {
+            for q in named.iter().flat_map(|n| n.labels) {
+                let d = ga.get_by_label(f, &p, &q).unwrap() - gb.get_by_label(f, &p, &q).unwrap();
+                worst = worst.max(d.norm() / scale);
+            }
+        }
+    }
+    worst
+}
 
 const COLUMN_FE: &str = "    fe:
       material: cast_iron
@@ -36,61 +84,22 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn exported_column_reproduces_the_fe_column() {
     let dir = scratch("roundtrip");
-    let fe_yaml = dir.join("fe.yaml");
-    std::fs::write(&fe_yaml, example()).unwrap();
-    let fe_name = fe_yaml.to_str().unwrap();
-    let m = load_machine(&std::fs::read_to_string(&fe_yaml).unwrap(), fe_name).unwrap();
-    let subs = build_all(&m, fe_name).unwrap();
-    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    let fe = build_at(&dir, "fe.yaml", &example());
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     // Export every mode of the FE column; the YAML's selection picks the same ones again.
     rcsa_io::write_modal_json(&dir.join("column.modal.json"), &column.full_modal, &column.nodes).unwrap();
-
-    let file_yaml = dir.join("file.yaml");
     let text = example().replace(
         COLUMN_FE,
         "    modal_file: column.modal.json\n    modes: { up_to_hz: 6000 }",
     );
-    std::fs::write(&file_yaml, &text).unwrap();
-    let file_name = file_yaml.to_str().unwrap();
-    let m2 = load_machine(&text, file_name).unwrap();
-    let subs2 = build_all(&m2, file_name).unwrap();
-    let column2 = subs2.iter().find(|s| s.name == "column").unwrap();
+    let file = build_at(&dir, "file.yaml", &text);
+    let column2 = file.subs.iter().find(|s| s.name == "column").unwrap();
     assert!(column2.fe.is_none());
     assert_eq!(column2.modal.nmodes(), column.modal.nmodes());
-
-    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
     for t in [0.0, 1.0] {
-        let (p1, p2) = (pose_at(&m, t), pose_at(&m2, t));
-        let (a, named) = couple_staged(
-            &m,
-            &subs,
-            &plan(&m).unwrap(),
-            &p1,
-            &grid,
-            &StageCache::default(),
-            fe_name,
-        )
-        .unwrap();
-        let (b, _) = couple_staged(
-            &m2,
-            &subs2,
-            &plan(&m2).unwrap(),
-            &p2,
-            &grid,
-            &StageCache::default(),
-            file_name,
-        )
-        .unwrap();
-        for f in 0..grid.len() {
-            let scale = a.at(f).norm_max();
-            for p in named.iter().flat_map(|n| n.labels) {
-                for q in named.iter().flat_map(|n| n.labels) {
-                    let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
-                    // Shapes round-trip exactly; frequencies through Hz by a few ulps.
-                    assert!(d.norm() <= 1e-11 * scale, "{p1:?} {} Hz {p}/{q}: {d}", grid.hz()[f]);
-                }
-            }
-        }
+        // Shapes round-trip exactly; frequencies through Hz by a few ulps.
+        let worst = worst_difference(&fe, &file, t);
+        assert!(worst <= 1e-11, "t = {t}: {worst:e}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -138,7 +147,7 @@ fn bad_modal_file_references_name_the_path() {
     );
     let e = build("    modes: { up_to_hz: 6000 }");
     assert!(
-        e.contains("substructures[1]") && e.contains("needs a source: `fe` or `modal_file`"),
+        e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal_file` or `matrices`"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -149,53 +158,14 @@ fn bad_modal_file_references_name_the_path() {
 #[test]
 fn column_from_uff_reproduces_the_fe_column() {
     let dir = scratch("uff");
-    let fe_yaml = dir.join("fe.yaml");
-    std::fs::write(&fe_yaml, example()).unwrap();
-    let fe_name = fe_yaml.to_str().unwrap();
-    let m = load_machine(&example(), fe_name).unwrap();
-    let subs = build_all(&m, fe_name).unwrap();
-    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    let fe = build_at(&dir, "fe.yaml", &example());
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     rcsa_io::write_uff55(&dir.join("column.uff"), &column.full_modal, &column.nodes).unwrap();
-    let uff_yaml = dir.join("uff.yaml");
     let text = example().replace(COLUMN_FE, "    modal_file: column.uff\n    modes: { up_to_hz: 6000 }");
-    std::fs::write(&uff_yaml, &text).unwrap();
-    let uff_name = uff_yaml.to_str().unwrap();
-    let m2 = load_machine(&text, uff_name).unwrap();
-    let subs2 = build_all(&m2, uff_name).unwrap();
-    assert_eq!(subs2[1].modal.nmodes(), column.modal.nmodes());
-    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
-    let pose = pose_at(&m, 0.5);
-    let (a, named) = couple_staged(
-        &m,
-        &subs,
-        &plan(&m).unwrap(),
-        &pose,
-        &grid,
-        &StageCache::default(),
-        fe_name,
-    )
-    .unwrap();
-    let (b, _) = couple_staged(
-        &m2,
-        &subs2,
-        &plan(&m2).unwrap(),
-        &pose,
-        &grid,
-        &StageCache::default(),
-        uff_name,
-    )
-    .unwrap();
-    let mut worst = 0.0f64;
-    for f in 0..grid.len() {
-        let scale = a.at(f).norm_max();
-        for p in named.iter().flat_map(|n| n.labels) {
-            for q in named.iter().flat_map(|n| n.labels) {
-                let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
-                worst = worst.max(d.norm() / scale);
-            }
-        }
-    }
+    let uff = build_at(&dir, "uff.yaml", &text);
+    assert_eq!(uff.subs[1].modal.nmodes(), column.modal.nmodes());
     // E13.5 keeps 6 significant digits of shapes and frequencies.
+    let worst = worst_difference(&fe, &uff, 0.5);
     assert!(worst <= 1e-4, "UFF column vs FE column: {worst:e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -208,12 +178,8 @@ fn column_from_uff_reproduces_the_fe_column() {
 fn column_from_matrix_market_reproduces_the_fe_column() {
     use std::fmt::Write as _;
     let dir = scratch("mtx");
-    let fe_yaml = dir.join("fe.yaml");
-    std::fs::write(&fe_yaml, example()).unwrap();
-    let fe_name = fe_yaml.to_str().unwrap();
-    let m = load_machine(&example(), fe_name).unwrap();
-    let subs = build_all(&m, fe_name).unwrap();
-    let column = subs.iter().find(|s| s.name == "column").unwrap();
+    let fe = build_at(&dir, "fe.yaml", &example());
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     let asm = column.fe.as_ref().unwrap().assemble().unwrap();
     let n = asm.nfree();
     let mtx = |t: &[(usize, usize, f64)]| {
@@ -247,46 +213,12 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     std::fs::write(dir.join("nodes.csv"), nodes).unwrap();
     let source = "    matrices: { stiffness: K.mtx, mass: M.mtx, dofs: dofs.csv, nodes: nodes.csv }\n    modes: { up_to_hz: 6000 }";
     let text = example().replace(COLUMN_FE, source);
-    let yaml = dir.join("mtx.yaml");
-    std::fs::write(&yaml, &text).unwrap();
-    let name = yaml.to_str().unwrap();
-    let m2 = load_machine(&text, name).unwrap();
-    let subs2 = build_all(&m2, name).unwrap();
-    assert_eq!(subs2[1].modal.nmodes(), column.modal.nmodes());
-    let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
-    let pose = pose_at(&m, 0.5);
-    let (a, named) = couple_staged(
-        &m,
-        &subs,
-        &plan(&m).unwrap(),
-        &pose,
-        &grid,
-        &StageCache::default(),
-        fe_name,
-    )
-    .unwrap();
-    let (b, _) = couple_staged(
-        &m2,
-        &subs2,
-        &plan(&m2).unwrap(),
-        &pose,
-        &grid,
-        &StageCache::default(),
-        name,
-    )
-    .unwrap();
-    let mut worst = 0.0f64;
-    for f in 0..grid.len() {
-        let scale = a.at(f).norm_max();
-        for p in named.iter().flat_map(|n| n.labels) {
-            for q in named.iter().flat_map(|n| n.labels) {
-                worst =
-                    worst.max((a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap()).norm() / scale);
-            }
-        }
-    }
+    let mtx = build_at(&dir, "mtx.yaml", &text);
+    assert_eq!(mtx.subs[1].modal.nmodes(), column.modal.nmodes());
     // Same matrices and solver; only eigenvector signs and the order of equal sums differ.
+    let worst = worst_difference(&fe, &mtx, 0.5);
     assert!(worst <= 1e-9, "matrix-market column vs FE column: {worst:e}");
+    let name = mtx.name.as_str();
 
     // Broken inputs.
     let broken = |file: &str, content: &str, expect: &str| {
