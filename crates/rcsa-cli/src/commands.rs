@@ -13,7 +13,7 @@ use rcsa_machine::pose::{check_windows, pose_at, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
 use rcsa_machine::stages::{couple_staged, StageCache};
 use rcsa_machine::sweep::{poses, sweep};
-use rcsa_machine::verify::{direct_at_pose, modal_assembly_at_pose};
+use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose};
 use rcsa_machine::{load_machine, Machine};
 
 use crate::report::{Channel, Metrics, Report};
@@ -661,15 +661,15 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
             s.name
         );
     } else {
-        say!("(b) FBS vs direct assembly of the full-order models, per point, direction and band (limit {tol:e}):");
+        say!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
         let nb = 3;
         let bands: Vec<(usize, usize)> = (0..nb)
             .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
             .collect();
         say!(
-            "  {:<40} {:<10} {:<4} {}",
+            "  {:<40} {:<16} {:<4} {}",
             "pose",
-            "point",
+            "output",
             "dir",
             bands
                 .iter()
@@ -677,31 +677,47 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
                 .collect::<Vec<_>>()
                 .join(" ")
         );
+        // Outputs on node points only: the direct reference has no virtual points.
+        let point_index = |n: &str| m.file.points.iter().position(|p| p.name == n).expect("validated");
+        let node_points: Vec<usize> = (0..m.file.points.len())
+            .filter(|&p| m.file.points[p].patch.is_none())
+            .collect();
+        let mut checked = m.file.clone();
+        checked.outputs.retain(|o| {
+            [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
+                .into_iter()
+                .flatten()
+                .all(|p| node_points.contains(&point_index(p)))
+        });
+        for o in m
+            .file
+            .outputs
+            .iter()
+            .filter(|o| !checked.outputs.iter().any(|c| c.name == o.name))
+        {
+            say!("  output {} skipped: it uses a patch point", o.name);
+        }
         for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
-            for (p, np) in named.iter().enumerate() {
-                let point_name = &m.file.points[p].name;
-                if np.patch.is_some() {
-                    say!("  {:<40} {point_name:<10} skipped (patch point)", label_of(&axes, pose));
-                    continue;
-                }
-                let direct = direct_at_pose(&m, &subs, pose, &grid, p, &f)?;
-                for (d, dir) in ["x", "y", "z"].iter().enumerate() {
+            // The same output formulas on both (relative outputs need the cross terms).
+            let direct = direct_at_points(&m, &subs, pose, &grid, &node_points, &f)?;
+            let fbs_out = rcsa_machine::sweep::outputs(&checked, fbs, named)?;
+            let direct_out = rcsa_machine::sweep::outputs(&checked, &direct, named)?;
+            for ((name, a), (_, b)) in fbs_out.iter().zip(&direct_out) {
+                let spec = checked.outputs.iter().find(|o| &o.name == name).expect("an output");
+                for (d, dir) in spec.directions.iter().enumerate() {
                     let errs: Vec<f64> = bands
                         .iter()
-                        .map(|&(a, b)| {
-                            let scale = (a..b).map(|fi| direct.at(fi)[(d, d)].norm()).fold(0.0, f64::max);
-                            (a..b)
-                                .map(|fi| {
-                                    let u = fbs.get_by_label(fi, &np.labels[d], &np.labels[d]).unwrap_or_default();
-                                    (u - direct.at(fi)[(d, d)]).norm() / scale
-                                })
+                        .map(|&(lo, hi)| {
+                            let scale = (lo..hi).map(|fi| b.at(fi)[(d, d)].norm()).fold(0.0, f64::max);
+                            (lo..hi)
+                                .map(|fi| (a.at(fi)[(d, d)] - b.at(fi)[(d, d)]).norm() / scale)
                                 .fold(0.0, f64::max)
                         })
                         .collect();
                     let ok = errs.iter().all(|&e| e <= tol);
                     failed |= !ok;
                     say!(
-                        "  {:<40} {point_name:<10} {dir:<4} {} {}",
+                        "  {:<40} {name:<16} {dir:<4} {} {}",
                         label_of(&axes, pose),
                         errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
                         if ok { "ok" } else { "FAILED" }

@@ -149,6 +149,20 @@ pub fn direct_at_pose(
     point: usize,
     file: &str,
 ) -> Result<FrfArray> {
+    direct_at_points(m, subs, pose, grid, &[point], file)
+}
+
+/// [`direct_at_pose`] at several named points at once, with the cross receptances between
+/// them (what relative outputs need): rows and columns are the points' x, y, z labels in
+/// order.
+pub fn direct_at_points(
+    m: &Machine,
+    subs: &[Substructure],
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    named: &[usize],
+    file: &str,
+) -> Result<FrfArray> {
     use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
     let frames = crate::pose::body_frames(m, pose, file)?;
     let points = crate::pose::contact_points(m, subs, &frames, pose, file)?;
@@ -195,38 +209,51 @@ pub fn direct_at_pose(
     let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
     let rotations: Vec<[[f64; 3]; 3]> = frames.iter().map(|f| f.r).collect();
     let sys = CoupledFeSystem::with_rotations(&m.file.name, &parts, &modal, &rotations, &joints, &[])?;
-    let np = &crate::pose::named_points(m, subs, file)?[point];
-    if np.patch.is_some() {
-        return Err(crate::pose::problem(
-            file,
-            format!("points[{point}].patch"),
-            format!(
-                "point `{}`: the direct full-order reference reports node points only, not patch points",
-                m.file.points[point].name
-            ),
-        ));
+    let all = crate::pose::named_points(m, subs, file)?;
+    let mut io: Vec<(usize, Dof)> = Vec::new();
+    let mut labels = Vec::new();
+    for &point in named {
+        let np = &all[point];
+        if np.patch.is_some() {
+            return Err(crate::pose::problem(
+                file,
+                format!("points[{point}].patch"),
+                format!(
+                    "point `{}`: the direct full-order reference reports node points only, not patch points",
+                    m.file.points[point].name
+                ),
+            ));
+        }
+        io.extend(
+            Direction::TRANSLATIONS
+                .iter()
+                .map(|&d| (np.substructure, Dof::new(np.node, d))),
+        );
+        labels.extend(np.labels);
     }
-    let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
-        .iter()
-        .map(|&d| (np.substructure, Dof::new(np.node, d)))
-        .collect();
     let raw = sys.frf(grid, &io, &io)?;
-    // Machine frame, G = R G_body Rᵀ, relabelled to the point's FBS labels.
-    let r = frames[np.substructure].r;
-    let set = DofSet::new(np.labels.to_vec(), "direct reference")?;
+    // Machine frame: block (a, b) is R_a G_body R_bᵀ; labels are the points' FBS labels.
+    let rot: Vec<[[f64; 3]; 3]> = named.iter().map(|&p| frames[all[p].substructure].r).collect();
+    let set = DofSet::new(labels, "direct reference")?;
     let mut out = FrfArray::zeros(grid.clone(), set.clone(), set);
+    let np3 = named.len();
     for f in 0..grid.len() {
         let g = raw.at(f);
         let mut dst = out.at_mut(f);
-        for i in 0..3 {
-            for j in 0..3 {
-                let mut acc = rcsa_core::c64::new(0.0, 0.0);
-                for a in 0..3 {
-                    for b in 0..3 {
-                        acc += g[(a, b)] * (r[i][a] * r[j][b]);
+        for pa in 0..np3 {
+            for pb in 0..np3 {
+                let (ra, rb) = (rot[pa], rot[pb]);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut acc = rcsa_core::c64::new(0.0, 0.0);
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                acc += g[(3 * pa + a, 3 * pb + b)] * (ra[i][a] * rb[j][b]);
+                            }
+                        }
+                        dst[(3 * pa + i, 3 * pb + j)] = acc;
                     }
                 }
-                dst[(i, j)] = acc;
             }
         }
     }

@@ -84,7 +84,7 @@ fn three_axis_column_pose_matches_direct_assembly() {
 /// machine frame; FBS rotates mode-shape rows instead. Full modal bases, so they must agree.
 #[test]
 fn rotated_trunnion_pose_matches_direct_assembly() {
-    use rcsa_machine::verify::direct_at_pose;
+    use rcsa_machine::verify::direct_at_points;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
     let name = "five_axis_trunnion.yaml";
     let text = std::fs::read_to_string(&root).unwrap();
@@ -104,21 +104,22 @@ fn rotated_trunnion_pose_matches_direct_assembly() {
         ]
         .into();
         let fbs = couple_at_pose(&m, &subs, &pose, &grid, name).unwrap();
-        for p in 0..m.file.points.len() {
-            let direct = direct_at_pose(&m, &subs, &pose, &grid, p, name).unwrap();
-            for f in 0..grid.len() {
-                let scale = direct.at(f).norm_max();
-                for i in 0..3 {
-                    for j in 0..3 {
-                        let (li, lj) = (fbs.point_dofs[p][i], fbs.point_dofs[p][j]);
-                        let u = fbs.coupled.receptance.get_by_label(f, &li, &lj).unwrap();
-                        let v = direct.get(f, i, j);
-                        assert!(
-                            (u - v).norm() <= 1e-8 * scale,
-                            "A = {a}°, C = {c}°, point {p} ({i},{j}), {} Hz: FBS {u} vs direct {v}",
-                            grid.hz()[f]
-                        );
-                    }
+        // Both points at once: their blocks and the cross terms between them (tool on the
+        // head, workpiece on the turned and tilted table).
+        let points: Vec<usize> = (0..m.file.points.len()).collect();
+        let direct = direct_at_points(&m, &subs, &pose, &grid, &points, name).unwrap();
+        let labels: Vec<_> = points.iter().flat_map(|&p| fbs.point_dofs[p]).collect();
+        for f in 0..grid.len() {
+            let scale = direct.at(f).norm_max();
+            for (i, li) in labels.iter().enumerate() {
+                for (j, lj) in labels.iter().enumerate() {
+                    let u = fbs.coupled.receptance.get_by_label(f, li, lj).unwrap();
+                    let v = direct.get(f, i, j);
+                    assert!(
+                        (u - v).norm() <= 1e-8 * scale,
+                        "A = {a}°, C = {c}°, {li}/{lj}, {} Hz: FBS {u} vs direct {v}",
+                        grid.hz()[f]
+                    );
                 }
             }
         }
