@@ -41,6 +41,7 @@ fn solid(
         }),
         modal_file: None,
         matrices: None,
+        file_frame: None,
         modes: Some(ModeSelection {
             count: None,
             up_to_hz: Some(5000.0),

@@ -79,10 +79,10 @@ pub fn build_substructure(
         }])
     };
     if let Some(modal_file) = &spec.modal_file {
-        return from_modal_file(spec, modal_file, &path, default_zeta, file);
+        return place(spec, from_modal_file(spec, modal_file, &path, default_zeta, file)?);
     }
     if let Some(mx) = &spec.matrices {
-        return from_matrices(spec, mx, &path, default_zeta, file);
+        return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?);
     }
     let fe_spec: &FeSpec = spec
         .fe
@@ -370,6 +370,46 @@ fn from_matrices(
         full_modal: full,
         modal,
     })
+}
+
+/// Applies `file_frame` to a substructure read from files: node ids offset, coordinates
+/// R x + t, mode-shape rows rotated by R.
+fn place(spec: &SubstructureSpec, mut sub: Substructure) -> Result<Substructure> {
+    let Some(ff) = &spec.file_frame else {
+        return Ok(sub);
+    };
+    let r = ff
+        .rotation
+        .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let t = ff.translation.unwrap_or([0.0; 3]);
+    let offset = ff.node_offset.unwrap_or(0);
+    let map = |nodes: &mut Vec<(u64, [f64; 3])>| {
+        for n in nodes.iter_mut() {
+            n.0 += offset;
+            n.1 = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * n.1[k]).sum::<f64>() + t[i]);
+        }
+    };
+    map(&mut sub.nodes);
+    map(&mut sub.solid_nodes);
+    let moved = |m: &ModalModel| -> Result<ModalModel> {
+        let labels: Vec<rcsa_core::Dof> = m
+            .dofs()
+            .iter()
+            .map(|d| rcsa_core::Dof::new(d.point + offset, d.dir))
+            .collect();
+        let relabelled = ModalModel::new(
+            m.name(),
+            rcsa_core::DofSet::new(labels, &spec.name)?,
+            m.shapes().to_owned(),
+            m.omega().to_vec(),
+            m.zeta().to_vec(),
+            m.modal_mass().to_vec(),
+        )?;
+        crate::pose::rotate_rows(&relabelled, &r)
+    };
+    sub.full_modal = moved(&sub.full_modal)?;
+    sub.modal = moved(&sub.modal)?;
+    Ok(sub)
 }
 
 /// The modes `spec.modes` keeps of `full` (all of them without a selection).

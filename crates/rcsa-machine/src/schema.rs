@@ -92,12 +92,32 @@ pub struct SubstructureSpec {
     /// modal analysis. Give exactly one of `fe`, `modal_file` or `matrices`.
     #[serde(default)]
     pub matrices: Option<MatricesSpec>,
+    /// Placement of file-based data (`modal_file`, `matrices`) in this substructure's frame,
+    /// for files written in another frame or numbering.
+    #[serde(default)]
+    pub file_frame: Option<FileFrameSpec>,
     /// Which modes to keep (all if absent).
     #[serde(default)]
     pub modes: Option<ModeSelection>,
     /// Modal damping ratio of this substructure (–, in [0, 1)); overrides the machine default.
     #[serde(default)]
     pub modal_damping: Option<f64>,
+}
+
+/// Where a data file's frame and node numbering sit: x_substructure = R x_file + t, node id =
+/// file id + offset. Mode shapes rotate with R (translations and rotations alike).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FileFrameSpec {
+    /// Rotation matrix R, rows (–; orthonormal, determinant +1); identity if absent.
+    #[serde(default)]
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// Translation t (m) applied after the rotation; zero if absent.
+    #[serde(default)]
+    pub translation: Option<[f64; 3]>,
+    /// Added to every node id of the file; 0 if absent.
+    #[serde(default)]
+    pub node_offset: Option<u64>,
 }
 
 /// FE matrices in files, paths relative to the machine file's directory.

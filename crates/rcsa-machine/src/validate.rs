@@ -275,6 +275,36 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                 ),
             ),
         }
+        if let Some(ff) = &s.file_frame {
+            let fp = p.key("file_frame");
+            if s.fe.is_some() {
+                r.add(
+                    &fp,
+                    "`file_frame` places file data; a built-in `fe` model is placed by its coordinates",
+                );
+            }
+            if let Some(q) = ff.rotation {
+                let mut worst = 0.0f64;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let dot: f64 = (0..3).map(|k| q[i][k] * q[j][k]).sum();
+                        worst = worst.max((dot - if i == j { 1.0 } else { 0.0 }).abs());
+                    }
+                }
+                let det = q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1])
+                    - q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0])
+                    + q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
+                if !(worst <= 1e-9) || !(det > 0.0) {
+                    r.add(
+                        &fp.key("rotation"),
+                        format!("not a rotation (rows orthonormal to 1e-9 and determinant +1): RRᵀ − I up to {worst:.2e}, det {det:.6}"),
+                    );
+                }
+            }
+            if ff.translation.is_some_and(|t| t.iter().any(|v| !v.is_finite())) {
+                r.add(&fp.key("translation"), "translation must be finite");
+            }
+        }
         if let Some(z) = s.modal_damping {
             check_ratio(&mut r, &p.key("modal_damping"), "modal damping ratio", z);
         }

@@ -247,3 +247,64 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     broken("dofs.csv", "row,node,direction\n1,1,ux\n", "has no DOF");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Data written in another frame and numbering (rotated 90° about z, shifted, node ids as the
+/// file has them) placed back with `file_frame` (rotation, translation, node-id offset): the
+/// machine response equals the FE-sourced one; a matrix that is not a rotation is refused.
+#[test]
+fn file_frame_places_data_from_another_frame() {
+    use faer::Mat;
+    use rcsa_core::ModalModel;
+    let dir = scratch("frame");
+    let fe = build_at(&dir, "fe.yaml", &example());
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
+    // Substructure frame = R · file frame + t, so the file holds Rᵀ (x − t) and Rᵀ u.
+    let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let t = [0.5, -0.25, 0.1];
+    let to_file = |v: [f64; 3]| [0, 1, 2].map(|i| (0..3).map(|k| r[k][i] * v[k]).sum::<f64>());
+    let nodes: Vec<(u64, [f64; 3])> = column
+        .nodes
+        .iter()
+        .map(|&(id, x)| (id, to_file([x[0] - t[0], x[1] - t[1], x[2] - t[2]])))
+        .collect();
+    let full = &column.full_modal;
+    let dofs = full.dofs();
+    let shapes = Mat::from_fn(dofs.len(), full.nmodes(), |i, mode| {
+        let d = dofs.get(i);
+        let base = if d.dir.is_rotation() { 3 } else { 0 };
+        let v = [0, 1, 2].map(|b| {
+            let label = rcsa_core::Dof::new(d.point, rcsa_core::Direction::from_index(base + b).unwrap());
+            dofs.position(&label).map_or(0.0, |row| full.shapes()[(row, mode)])
+        });
+        to_file(v)[d.dir.index() - base]
+    });
+    let in_file = ModalModel::new(
+        "column",
+        dofs.clone(),
+        shapes,
+        full.omega().to_vec(),
+        full.zeta().to_vec(),
+        full.modal_mass().to_vec(),
+    )
+    .unwrap();
+    rcsa_io::write_modal_json(&dir.join("turned.json"), &in_file, &nodes).unwrap();
+    let source = "    modal_file: turned.json\n    file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]], translation: [0.5, -0.25, 0.1], node_offset: 5000 }\n    modes: { up_to_hz: 6000 }";
+    let placed = build_at(&dir, "placed.yaml", &example().replace(COLUMN_FE, source));
+    assert!(placed.subs[1].nodes.iter().all(|n| n.0 > 5000));
+    let worst = worst_difference(&fe, &placed, 0.5);
+    assert!(worst <= 1e-10, "placed column vs FE column: {worst:e}");
+
+    let bad = example().replace(
+        COLUMN_FE,
+        &source.replace(
+            "[[0, -1, 0], [1, 0, 0], [0, 0, 1]]",
+            "[[1, 1, 0], [0, 1, 0], [0, 0, 1]]",
+        ),
+    );
+    let e = load_machine(&bad, "bad.yaml").unwrap_err().to_string();
+    assert!(
+        e.contains("substructures[1].file_frame.rotation") && e.contains("not a rotation"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -36,6 +36,7 @@ fn body(i: usize) -> SubstructureSpec {
         }),
         modal_file: None,
         matrices: None,
+        file_frame: None,
         modes: Some(ModeSelection {
             count: Some(12),
             up_to_hz: None,
