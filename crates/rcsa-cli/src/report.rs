@@ -189,14 +189,23 @@ impl Report {
                     _ => "no resonance peak in the band".into(),
                 };
                 let (ka, kb) = (ma.dynamic_stiffness(), mb.dynamic_stiffness());
+                // End-to-end changes hide what happens in between (a symmetric stroke has equal
+                // ends), so the spread over every pose of the line is given too.
+                let k_all: Vec<f64> = line.iter().map(|&i| self.poses[i].1[c].dynamic_stiffness()).collect();
+                let (kmin, kmax) = k_all
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(lo, hi), &k| (lo.min(k), hi.max(k)));
                 out.push(format!(
-                    "{}: over {axis} from {} to {}: {mode}; dynamic stiffness {:.3} → {:.3} N/µm ({})",
+                    "{}: over {axis} from {} to {}: {mode}; dynamic stiffness {:.3} → {:.3} N/µm ({}), {:.3}–{:.3} N/µm over the {} poses",
                     ch.label(),
                     trim(va),
                     trim(vb),
                     ka * 1e-6,
                     kb * 1e-6,
-                    percent(ka, kb)
+                    percent(ka, kb),
+                    kmin * 1e-6,
+                    kmax * 1e-6,
+                    line.len()
                 ));
             }
         }
@@ -258,5 +267,38 @@ mod tests {
         let ks = 2e9;
         let b = mt.b_lim(ks).unwrap();
         assert!((b - (-1.0 / (2.0 * ks * re_min))).abs() < 3e-3 * b);
+    }
+
+    #[test]
+    fn axis_change_reports_the_spread_between_equal_ends() {
+        // A symmetric stroke: both ends alike, the middle twice as stiff.
+        let metrics = |k: f64| Metrics {
+            peaks: vec![(100.0, 1.0 / k)],
+            max_abs: 1.0 / k,
+            min_re: (-0.5 / k, 100.0),
+        };
+        let pose = |z: f64| Pose::from([("z".to_string(), z)]);
+        let r = Report {
+            axes: vec!["z".into()],
+            channels: vec![Channel {
+                output: "tool".into(),
+                direction: "x".into(),
+            }],
+            poses: vec![
+                (pose(-1.0), vec![metrics(1e6)]),
+                (pose(0.0), vec![metrics(2e6)]),
+                (pose(1.0), vec![metrics(1e6)]),
+            ],
+            ks: Some(1e9),
+        };
+        let lines = r.axis_changes();
+        assert_eq!(lines.len(), 1);
+        assert!(
+            lines[0].contains("(+0.0 %)") && lines[0].contains("1.000–2.000 N/µm over the 3 poses"),
+            "{}",
+            lines[0]
+        );
+        // b_lim = −1/(2 K_s min Re G) = 1/(2 · 1e9 · 0.5e-6) = 1 mm at the ends.
+        assert!(r.table(0).contains("| 1.000 |"), "{}", r.table(0));
     }
 }
