@@ -405,10 +405,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 for (o, (_, frf)) in r.outputs.iter().enumerate() {
                     let spec = &outputs[o];
                     let w = csvs[o].writer();
-                    let pose_cols: Vec<String> = axes
+                    // The pose's columns, formatted once per pose rather than per line.
+                    let pose_cols: String = axes
                         .iter()
                         .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
-                        .collect();
+                        .collect::<Vec<_>>()
+                        .join(",");
                     for (fi, fhz) in hz.iter().enumerate() {
                         let g = frf.at(fi);
                         for (i, di) in spec.directions.iter().enumerate() {
@@ -417,7 +419,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
                                 writeln!(
                                     w,
                                     "{},{fhz},{di},{dj},{:e},{:e},{:e},{:.4}",
-                                    pose_cols.join(","),
+                                    pose_cols,
                                     z.re,
                                     z.im,
                                     z.norm(),

@@ -5,6 +5,7 @@
 //! Readers name the file and the culprit (JSON line and column, mode index, node id) in every
 //! error; writers never leave a half-written file (they write a temporary file and rename it).
 
+mod atomic;
 pub mod error;
 pub mod matrix_market;
 pub mod modal_json;

@@ -22,7 +22,6 @@
 //! which the round-trip test caught.
 
 use std::collections::HashSet;
-use std::io::Write;
 use std::path::Path;
 
 use faer::Mat;
@@ -237,20 +236,9 @@ pub fn write_modal_json(path: &Path, model: &ModalModel, nodes: &[(u64, [f64; 3]
             })
             .collect(),
     };
-    let tmp = path.with_extension("json.tmp");
-    let file_err = |source| IoError::File {
+    let bytes = serde_json::to_vec(&doc).map_err(|e| IoError::File {
         path: p.clone(),
-        source,
-    };
-    let write = || -> std::io::Result<()> {
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        serde_json::to_writer(&mut w, &doc).map_err(std::io::Error::other)?;
-        w.flush()?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        file_err(e)
-    })
+        source: std::io::Error::other(e),
+    })?;
+    crate::atomic::write_atomic(path, &bytes)
 }

@@ -7,7 +7,6 @@
 //! digits, 55 mode shapes and modal data only 6 (E13.5, as the format prescribes).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 
 use rcsa_core::{Direction, Dof, FrfArray, ModalModel};
@@ -51,21 +50,6 @@ fn text_record(s: &mut String, t: &str) {
         .take(80)
         .collect();
     let _ = writeln!(s, "{t:<80}");
-}
-
-fn write_file(path: &Path, text: &str) -> Result<()> {
-    let p = path.display().to_string();
-    let tmp = path.with_extension("uff.tmp");
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        IoError::File { path: p, source }
-    })
 }
 
 /// Writes `model`'s normal modes at `nodes` as datasets 2411 and 55. Every node must carry the
@@ -142,7 +126,7 @@ pub fn write_uff55(path: &Path, model: &ModalModel, nodes: &[(u64, [f64; 3])]) -
         }
         delimiter(&mut s);
     }
-    write_file(path, &s)
+    crate::atomic::write_atomic(path, s.as_bytes())
 }
 
 /// Writes every output × input pair of `frf` as a dataset 58 (frequency response function,
@@ -221,7 +205,7 @@ pub fn write_uff58(path: &Path, frf: &FrfArray, ordinate: (&str, &str)) -> Resul
             delimiter(&mut s);
         }
     }
-    write_file(path, &s)
+    crate::atomic::write_atomic(path, s.as_bytes())
 }
 
 #[cfg(test)]

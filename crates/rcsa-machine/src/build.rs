@@ -9,6 +9,7 @@ use rcsa_fe::{
 };
 
 use crate::error::{MachineError, Problem, Result};
+use crate::pose::problem;
 use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
 
 /// A substructure ready for coupling: its FE model (for references), node coordinates in its
@@ -250,14 +251,7 @@ fn from_modal_file(
     default_zeta: f64,
     file: &str,
 ) -> Result<Substructure> {
-    let fail = |message: String| {
-        MachineError::Invalid(vec![Problem {
-            file: file.into(),
-            path: format!("{path}.modal_file"),
-            line: None,
-            message,
-        }])
-    };
+    let fail = |message: String| problem(file, format!("{path}.modal_file"), message);
     let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
     let data_path = base.join(modal_file);
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
@@ -274,17 +268,16 @@ fn from_modal_file(
     let full = data.model;
     match &spec.modes {
         Some(ModeSelection { count: Some(n), .. }) if *n > full.nmodes() => {
-            return Err(MachineError::Invalid(vec![Problem {
-                file: file.into(),
-                path: format!("{path}.modes.count"),
-                line: None,
-                message: format!(
+            return Err(problem(
+                file,
+                format!("{path}.modes.count"),
+                format!(
                     "`{}` asks for {n} modes; {} has {}",
                     spec.name,
                     data_path.display(),
                     full.nmodes()
                 ),
-            }]));
+            ));
         }
         _ => {}
     }
@@ -307,14 +300,7 @@ fn from_matrices(
     default_zeta: f64,
     file: &str,
 ) -> Result<Substructure> {
-    let fail = |key: &str, message: String| {
-        MachineError::Invalid(vec![Problem {
-            file: file.into(),
-            path: format!("{path}.matrices.{key}"),
-            line: None,
-            message,
-        }])
-    };
+    let fail = |key: &str, message: String| problem(file, format!("{path}.matrices.{key}"), message);
     let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
     let k = rcsa_io::read_matrix_market(&base.join(&mx.stiffness)).map_err(|e| fail("stiffness", e.to_string()))?;
     let m = rcsa_io::read_matrix_market(&base.join(&mx.mass)).map_err(|e| fail("mass", e.to_string()))?;

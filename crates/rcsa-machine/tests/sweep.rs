@@ -118,6 +118,7 @@ fn mirrored_table_positions_give_the_same_tool_point_response() {
             moved = moved.max((g(&plus) - g(&centre)).norm() / scale);
         }
     }
+    eprintln!("mirror-image poses differ by {mirror:.1e}; x = 0.2 vs 0 by {moved:.1e}");
     assert!(mirror <= 1e-9, "±x differ by {mirror:e}");
     assert!(
         moved > 1e3 * mirror.max(1e-15),
