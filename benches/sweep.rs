@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fs = &m.file.frequency;
     let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
     println!(
-        "{} lines, {} cores\n{:>4} {:>7} {:>10} {:>12} {:>12} {:>11}",
+        "{} lines, {} cores\n{:>4} {:>7} {:>10} {:>12} {:>12} {:>11} {:>11}",
         grid.len(),
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         "n",
@@ -40,7 +40,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "total (s)",
         "per pose (ms)",
         "stage evals",
-        "cache hits"
+        "cache hits",
+        "proj. hits"
     );
     for n in sizes {
         let mut poses = Vec::with_capacity(n * n * n);
@@ -84,11 +85,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )?;
         let secs = t.elapsed().as_secs_f64();
         println!(
-            "{n:>4} {:>7} {secs:>10.2} {:>12.1} {:>12} {:>11}",
+            "{n:>4} {:>7} {secs:>10.2} {:>12.1} {:>12} {:>11} {:>11}",
             stats.poses,
             1e3 * secs / stats.poses as f64,
             stats.stage_evaluations,
-            stats.cache_hits
+            stats.cache_hits,
+            stats.projection_hits
         );
         assert!(checksum.is_finite());
     }

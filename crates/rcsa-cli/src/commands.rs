@@ -559,7 +559,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         "cutting_coefficient": ks,
         "plan": serde_json::from_str::<serde_json::Value>(&plan.to_json()).context("plan JSON")?,
         "timings_s": { "build": t_built, "sweep": t_swept, "plots": t_plotted, "total": t_start.elapsed().as_secs_f64() },
-        "cache": { "stage_evaluations": stats.stage_evaluations, "cache_hits": stats.cache_hits },
+        "cache": { "stage_evaluations": stats.stage_evaluations, "cache_hits": stats.cache_hits, "projection_hits": stats.projection_hits },
         "outputs": outputs.iter().map(|o| serde_json::json!({ "name": o.name, "csv": format!("{}.csv", o.name) })).collect::<Vec<_>>(),
         "plots": plot_files.iter().filter_map(|p| p.file_name().and_then(|n| n.to_str())).collect::<Vec<_>>(),
         "report": "report.md",

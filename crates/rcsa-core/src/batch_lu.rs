@@ -67,6 +67,12 @@ impl BatchLu {
         self.im[i * self.n + j][lane] = z.im;
     }
 
+    /// Sets entry (i, j) of every lane at once.
+    pub fn set_lanes(&mut self, i: usize, j: usize, re: [f64; LANES], im: [f64; LANES]) {
+        self.re[i * self.n + j] = re;
+        self.im[i * self.n + j] = im;
+    }
+
     /// Makes lane `lane` the identity: unused lanes of a partial batch stay finite and cheap.
     pub fn set_identity(&mut self, lane: usize) {
         for i in 0..self.n {

@@ -62,12 +62,39 @@ struct Entry {
 /// Coefficient below which a frame entry is treated as zero (keeps axis-aligned B sparse).
 const FRAME_EPS: f64 = 1e-14;
 
+/// One value per line of a batch.
+type Lanes = [f64; LANES];
+
+const ZERO: Lanes = [0.0; LANES];
+
+// Lane helpers take and return arrays by value: through `&mut` lanes LLVM kept the loops scalar.
+#[inline(always)]
+fn axpy(acc: Lanes, x: Lanes, a: f64) -> Lanes {
+    std::array::from_fn(|l| acc[l] + a * x[l])
+}
+
+#[inline(always)]
+fn neg(x: Lanes) -> Lanes {
+    std::array::from_fn(|l| -x[l])
+}
+
+/// acc + a · b for complex lanes split into (re, im).
+#[inline(always)]
+fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
+    (
+        std::array::from_fn(|l| acc.0[l] + a.0[l] * b.0[l] - a.1[l] * b.1[l]),
+        std::array::from_fn(|l| acc.1[l] + a.0[l] * b.1[l] + a.1[l] * b.0[l]),
+    )
+}
+
 /// Precomputed structure of one coupling problem: which DOFs of each component enter, the
 /// sparse gap rows, their joint laws and the output indices.
 #[derive(Debug, Clone)]
 pub struct CouplingPlan {
     required: Vec<Vec<Dof>>,
     offsets: Vec<usize>,
+    /// Start of component c's `required × required` block in the lane-minor gather buffers.
+    block_offsets: Vec<usize>,
     /// Sparse gap rows; each entry knows its component, so the per-line kernel does no lookups.
     rows: Vec<Vec<Entry>>,
     laws: Vec<JointDirection>,
@@ -78,12 +105,35 @@ pub struct CouplingPlan {
     pair_names: String,
 }
 
+/// A rigid point whose receptances are described about another reference point: the pairs see
+/// the motion `map · [u; θ]` of the component's six DOFs of `point` (e.g.
+/// [`crate::rigid_transfer`] from the stored centre to the joint). Lets a cached projection serve
+/// every joint location without copying the receptances.
+#[derive(Debug, Clone, Copy)]
+pub struct PointMap {
+    /// The point the map applies to.
+    pub point: PointRef,
+    /// Motion seen by the pairs from the stored six DOFs (ux … rz).
+    pub map: [[f64; 6]; 6],
+}
+
 impl CouplingPlan {
     /// Plans the coupling of components whose available DOFs are `components`.
     ///
     /// Fails, naming the culprit, on an unknown component, a pair point missing the DOFs its
     /// joint needs, a pair joining a point to itself, or two outputs with the same label.
     pub fn new(components: &[&DofSet], pairs: &[ContactPair], outputs: &[OutputRef]) -> Result<Self> {
+        Self::with_point_maps(components, pairs, outputs, &[])
+    }
+
+    /// As [`CouplingPlan::new`], with the pairs seeing mapped motions at the points of `maps`
+    /// (their six DOFs must all be present). Outputs at a mapped point stay unmapped.
+    pub fn with_point_maps(
+        components: &[&DofSet],
+        pairs: &[ContactPair],
+        outputs: &[OutputRef],
+        maps: &[PointMap],
+    ) -> Result<Self> {
         let bad = |reason: String| CoreError::InvalidCoupling { reason };
         let nc = components.len();
         let mut required: Vec<Vec<Dof>> = vec![Vec::new(); nc];
@@ -135,6 +185,32 @@ impl CouplingPlan {
                 };
                 let mut row = Vec::new();
                 for (side, sign) in [(p.b, 1.0), (p.a, -1.0)] {
+                    if let Some(m) = maps.iter().find(|m| m.point == side) {
+                        // axis · (G u0)_{dirs} = Σ_m (Σ_k axis_k G[dir_k][m]) u0_m over all six.
+                        let first = if d < 3 { 0 } else { 3 };
+                        let coefs: [f64; 6] =
+                            std::array::from_fn(|j| (0..3).map(|k| axis[k] * m.map[first + k][j]).sum());
+                        let scale = coefs.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+                        for (j, &dir) in Direction::ALL.iter().enumerate() {
+                            if coefs[j].abs() <= FRAME_EPS * scale {
+                                continue;
+                            }
+                            let dof = Dof::new(side.point, dir);
+                            components[side.component].require(
+                                &dof,
+                                &format!(
+                                    "component {} (pair `{}`, mapped point {})",
+                                    side.component, p.name, side.point
+                                ),
+                            )?;
+                            row.push((
+                                side.component,
+                                need(side.component, dof, &mut required),
+                                sign * coefs[j],
+                            ));
+                        }
+                        continue;
+                    }
                     for (k, &dir) in dirs.iter().enumerate() {
                         if axis[k].abs() <= FRAME_EPS {
                             continue;
@@ -151,8 +227,10 @@ impl CouplingPlan {
             }
         }
         let mut offsets = vec![0; nc + 1];
+        let mut block_offsets = vec![0; nc + 1];
         for c in 0..nc {
             offsets[c + 1] = offsets[c] + required[c].len();
+            block_offsets[c + 1] = block_offsets[c] + required[c].len() * required[c].len();
         }
         let rows = local_rows
             .iter()
@@ -178,6 +256,7 @@ impl CouplingPlan {
         Ok(Self {
             required,
             offsets,
+            block_offsets,
             rows,
             laws,
             outputs,
@@ -212,12 +291,19 @@ impl CouplingPlan {
     pub fn workspace(&self) -> CouplingWorkspace {
         let (nr, ng, no) = (self.rows.len(), *self.offsets.last().unwrap_or(&0), self.outputs.len());
         let zero = c64::new(0.0, 0.0);
+        let nblock = *self.block_offsets.last().unwrap_or(&0);
         CouplingWorkspace {
-            by: vec![zero; LANES * nr * ng],
-            ybt: vec![zero; no * nr],
+            y_re: vec![ZERO; nblock],
+            y_im: vec![ZERO; nblock],
+            by_re: vec![ZERO; nr * ng],
+            by_im: vec![ZERO; nr * ng],
+            ybt_re: vec![ZERO; no * nr],
+            ybt_im: vec![ZERO; no * nr],
+            out_re: vec![ZERO; no * no],
+            out_im: vec![ZERO; no * no],
             a: vec![zero; LANES * nr * no],
-            rhs_re: vec![[0.0; LANES]; nr * no],
-            rhs_im: vec![[0.0; LANES]; nr * no],
+            rhs_re: vec![ZERO; nr * no],
+            rhs_im: vec![ZERO; nr * no],
             line_out: vec![zero; no * no],
             noutputs: no,
             last_line: 0,
@@ -270,53 +356,89 @@ impl CouplingPlan {
         rcond: &mut [f64],
     ) {
         let (nl, nc) = (omegas.len(), self.required.len());
-        let nr = self.rows.len();
-        let no = self.outputs.len();
-        let ng = *self.offsets.last().unwrap_or(&0);
         assert!(nl <= LANES, "at most {LANES} lines per batch, got {nl}");
         assert_eq!(blocks.len(), nl * nc, "one block per line and component");
-        assert_eq!(out.len(), nl * no * no, "outputs² values per line");
-        assert_eq!(rcond.len(), nl, "one condition estimate per line");
-        let zero = c64::new(0.0, 0.0);
-        for (lane, &omega) in omegas.iter().enumerate() {
-            let blocks = &blocks[lane * nc..(lane + 1) * nc];
-            let by_line = &mut ws.by[lane * nr * ng..(lane + 1) * nr * ng];
-            // B Y over all required DOFs (only same-component entries are non-zero).
-            for (r, row) in self.rows.iter().enumerate() {
-                let by = &mut by_line[r * ng..(r + 1) * ng];
-                by.fill(zero);
-                for e in row {
-                    let (off, blk) = (self.offsets[e.component], blocks[e.component]);
-                    let dst = &mut by[off..off + blk.ncols()];
+        for (lane, line) in blocks.chunks_exact(nc).enumerate() {
+            for (c, blk) in line.iter().enumerate() {
+                let n = self.required[c].len();
+                assert_eq!((blk.nrows(), blk.ncols()), (n, n), "block of component {c}");
+                let base = self.block_offsets[c];
+                for r in 0..n {
+                    let (dst_re, dst_im) = (
+                        &mut ws.y_re[base + r * n..base + (r + 1) * n],
+                        &mut ws.y_im[base + r * n..base + (r + 1) * n],
+                    );
                     // Row-major blocks (the FrfArray layout) take the contiguous path.
                     match blk.try_as_row_major() {
                         Some(rm) => {
-                            for (d, v) in dst.iter_mut().zip(rm.row(e.local).as_slice()) {
-                                *d += v * e.coef;
+                            for ((re, im), v) in dst_re.iter_mut().zip(dst_im.iter_mut()).zip(rm.row(r).as_slice()) {
+                                re[lane] = v.re;
+                                im[lane] = v.im;
                             }
                         }
                         None => {
-                            for (d, v) in dst.iter_mut().zip(blk.row(e.local).iter()) {
-                                *d += v * e.coef;
+                            for (k, (re, im)) in dst_re.iter_mut().zip(dst_im.iter_mut()).enumerate() {
+                                let v = blk[(r, k)];
+                                re[lane] = v.re;
+                                im[lane] = v.im;
                             }
                         }
                     }
                 }
             }
-            // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
-            for r in 0..nr {
-                let by = &by_line[r * ng..(r + 1) * ng];
-                for (s, row) in self.rows.iter().enumerate() {
-                    let mut z: c64 = row.iter().map(|e| by[e.global] * e.coef).sum();
-                    if r == s {
-                        z += self.laws[r].compliance(omega).unwrap_or_default();
+        }
+        self.solve_gathered(omegas, ws, out, rcond);
+    }
+
+    /// The batch kernel on receptances already gathered lane-minor into `ws.y_re`/`ws.y_im`
+    /// (component c's required block row-major from `block_offsets[c]`). Every step is a vector
+    /// operation across the batch's lines, as in [`BatchLu`]: scalar complex arithmetic per line
+    /// was most of a short coupling's time.
+    fn solve_gathered(&self, omegas: &[f64], ws: &mut CouplingWorkspace, out: &mut [c64], rcond: &mut [f64]) {
+        let nl = omegas.len();
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        let ng = *self.offsets.last().unwrap_or(&0);
+        assert_eq!(out.len(), nl * no * no, "outputs² values per line");
+        assert_eq!(rcond.len(), nl, "one condition estimate per line");
+        // Lanes past the batch hold stale values; they are overwritten with an identity
+        // system below and their results are never read.
+        // B Y over all required DOFs (only same-component entries are non-zero).
+        for (r, row) in self.rows.iter().enumerate() {
+            let (by_re, by_im) = (&mut ws.by_re[r * ng..(r + 1) * ng], &mut ws.by_im[r * ng..(r + 1) * ng]);
+            by_re.fill(ZERO);
+            by_im.fill(ZERO);
+            for e in row {
+                let n = self.required[e.component].len();
+                let src = self.block_offsets[e.component] + e.local * n;
+                let off = self.offsets[e.component];
+                for k in 0..n {
+                    by_re[off + k] = axpy(by_re[off + k], ws.y_re[src + k], e.coef);
+                    by_im[off + k] = axpy(by_im[off + k], ws.y_im[src + k], e.coef);
+                }
+            }
+        }
+        // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
+        for r in 0..nr {
+            let (by_re, by_im) = (&ws.by_re[r * ng..(r + 1) * ng], &ws.by_im[r * ng..(r + 1) * ng]);
+            for (s, row) in self.rows.iter().enumerate() {
+                let (mut zr, mut zi) = (ZERO, ZERO);
+                for e in row {
+                    zr = axpy(zr, by_re[e.global], e.coef);
+                    zi = axpy(zi, by_im[e.global], e.coef);
+                }
+                if r == s {
+                    for (lane, &omega) in omegas.iter().enumerate() {
+                        let k = self.laws[r].compliance(omega).unwrap_or_default();
+                        zr[lane] += k.re;
+                        zi[lane] += k.im;
                     }
-                    ws.lu.set(lane, r, s, z);
                 }
-                for (k, &o) in self.outputs.iter().enumerate() {
-                    ws.rhs_re[r * no + k][lane] = -by[o].re;
-                    ws.rhs_im[r * no + k][lane] = -by[o].im;
-                }
+                ws.lu.set_lanes(r, s, zr, zi);
+            }
+            for (k, &o) in self.outputs.iter().enumerate() {
+                ws.rhs_re[r * no + k] = neg(by_re[o]);
+                ws.rhs_im[r * no + k] = neg(by_im[o]);
             }
         }
         for lane in nl..LANES {
@@ -331,32 +453,48 @@ impl CouplingPlan {
         if nr > 0 {
             ws.lu.solve_in_place(&mut ws.rhs_re, &mut ws.rhs_im, no);
         }
+        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
+        for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
+            let n = self.required[oc].len();
+            let src = self.block_offsets[oc] + ol * n;
+            for (s, row) in self.rows.iter().enumerate() {
+                let (mut tr, mut ti) = (ZERO, ZERO);
+                for e in row.iter().filter(|e| e.component == oc) {
+                    tr = axpy(tr, ws.y_re[src + e.local], e.coef);
+                    ti = axpy(ti, ws.y_im[src + e.local], e.coef);
+                }
+                ws.ybt_re[k * nr + s] = tr;
+                ws.ybt_im[k * nr + s] = ti;
+            }
+        }
+        // Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A.
+        for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
+            for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
+                let (mut accr, mut acci) = if ci == cj {
+                    let at = self.block_offsets[ci] + li * self.required[ci].len() + lj;
+                    (ws.y_re[at], ws.y_im[at])
+                } else {
+                    (ZERO, ZERO)
+                };
+                for s in 0..nr {
+                    (accr, acci) = cmac(
+                        (accr, acci),
+                        (ws.ybt_re[i * nr + s], ws.ybt_im[i * nr + s]),
+                        (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]),
+                    );
+                }
+                ws.out_re[i * no + j] = accr;
+                ws.out_im[i * no + j] = acci;
+            }
+        }
         for lane in 0..nl {
-            let blocks = &blocks[lane * nc..(lane + 1) * nc];
             let a = &mut ws.a[lane * nr * no..(lane + 1) * nr * no];
             for (i, v) in a.iter_mut().enumerate() {
                 *v = c64::new(ws.rhs_re[i][lane], ws.rhs_im[i][lane]);
             }
-            // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
-            for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
-                let y = blocks[oc].row(ol);
-                for (s, row) in self.rows.iter().enumerate() {
-                    ws.ybt[k * nr + s] = row
-                        .iter()
-                        .filter(|e| e.component == oc)
-                        .map(|e| y[e.local] * e.coef)
-                        .sum();
-                }
-            }
             let out = &mut out[lane * no * no..(lane + 1) * no * no];
-            for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
-                for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
-                    let mut acc = if ci == cj { blocks[ci][(li, lj)] } else { zero };
-                    for s in 0..nr {
-                        acc += ws.ybt[i * nr + s] * a[s * no + j];
-                    }
-                    out[i * no + j] = acc;
-                }
+            for (i, v) in out.iter_mut().enumerate() {
+                *v = c64::new(ws.out_re[i][lane], ws.out_im[i][lane]);
             }
             rcond[lane] = rc[lane];
         }
@@ -398,9 +536,6 @@ impl CouplingPlan {
                 ))
             })
             .collect::<Result<_>>()?;
-        let sizes: Vec<usize> = self.required.iter().map(|r| r.len()).collect();
-        let per_line: usize = sizes.iter().map(|n| n * n).sum();
-        let mut gathered = vec![c64::new(0.0, 0.0); LANES * per_line];
         let mut ws = self.workspace();
         let no = self.outputs.len();
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
@@ -415,31 +550,26 @@ impl CouplingPlan {
         let out_data = out.data_mut();
         for f0 in (0..grid.len()).step_by(LANES) {
             let nl = LANES.min(grid.len() - f0);
-            let mut at = 0;
-            for f in f0..f0 + nl {
-                for (c, frf) in components.iter().enumerate() {
-                    let (rows, cols) = &index[c];
-                    let src = frf.at(f);
+            for (c, frf) in components.iter().enumerate() {
+                let (rows, cols) = &index[c];
+                let (data, width) = (frf.data(), frf.inputs().len());
+                let block = frf.outputs().len() * width;
+                let base = self.block_offsets[c];
+                for (lane, f) in (f0..f0 + nl).enumerate() {
+                    let line = &data[f * block..(f + 1) * block];
+                    let mut at = base;
                     for &r in rows {
+                        let src = &line[r * width..(r + 1) * width];
                         for &k in cols {
-                            gathered[at] = src[(r, k)];
+                            ws.y_re[at][lane] = src[k].re;
+                            ws.y_im[at][lane] = src[k].im;
                             at += 1;
                         }
                     }
                 }
             }
-            let mut blocks: Vec<MatRef<'_, c64>> = Vec::with_capacity(LANES * nc);
-            let mut rest: &[c64] = &gathered[..at];
-            for _ in 0..nl {
-                for &n in &sizes {
-                    let (blk, tail) = rest.split_at(n * n);
-                    blocks.push(MatRef::from_row_major_slice(blk, n, n));
-                    rest = tail;
-                }
-            }
-            self.solve_lines(
+            self.solve_gathered(
                 &omegas[f0..f0 + nl],
-                &blocks,
                 &mut ws,
                 &mut out_data[f0 * no * no..(f0 + nl) * no * no],
                 &mut line_rcond[..nl],
@@ -489,13 +619,22 @@ impl Default for CouplingOptions {
     }
 }
 
-/// Work buffers of a [`CouplingPlan`] for one batch of up to [`LANES`] lines.
+/// Work buffers of a [`CouplingPlan`] for one batch of up to [`LANES`] lines, lane-minor
+/// (one `[f64; LANES]` per entry) so the kernel vectorises across lines.
 #[derive(Debug)]
 pub struct CouplingWorkspace {
-    /// B Y per line, row-major `constraints × required DOFs`.
-    by: Vec<c64>,
-    /// (Y Bᵀ)_{O,:} of the line being finished, row-major `outputs × constraints`.
-    ybt: Vec<c64>,
+    /// The components' required receptance blocks, row-major one after the other.
+    y_re: Vec<Lanes>,
+    y_im: Vec<Lanes>,
+    /// B Y, row-major `constraints × required DOFs`.
+    by_re: Vec<Lanes>,
+    by_im: Vec<Lanes>,
+    /// (Y Bᵀ)_{O,:}, row-major `outputs × constraints`.
+    ybt_re: Vec<Lanes>,
+    ybt_im: Vec<Lanes>,
+    /// Coupled receptance at the outputs, row-major `outputs × outputs`.
+    out_re: Vec<Lanes>,
+    out_im: Vec<Lanes>,
     /// A per line, row-major `constraints × outputs`.
     a: Vec<c64>,
     /// Right-hand sides −(B Y)_{:,O}, then A, split by lane: `constraints × outputs`.

@@ -134,6 +134,49 @@ impl FrfArray {
             data,
         })
     }
+
+    /// Applies a 6 × 6 map `g` to the six DOFs (ux … rz) of `point` on whichever sides carry
+    /// them: rows become g · rows, columns become columns · gᵀ. With [`crate::rigid_transfer`]
+    /// this moves a rigid virtual point's receptances to a new centre without re-projecting.
+    /// A side holding only some of the point's six DOFs is an error naming the point.
+    pub fn transform_point(&mut self, point: u64, g: &[[f64; 6]; 6]) -> Result<()> {
+        let six = |set: &DofSet| -> Result<Option<[usize; 6]>> {
+            let idx: Vec<Option<usize>> = crate::Direction::ALL
+                .iter()
+                .map(|&d| set.position(&Dof::new(point, d)))
+                .collect();
+            match idx.iter().filter(|i| i.is_some()).count() {
+                0 => Ok(None),
+                6 => Ok(Some(std::array::from_fn(|i| idx[i].expect("counted")))),
+                n => Err(CoreError::InvalidCoupling {
+                    reason: format!("point {point} has {n} of its six rigid DOFs; a 6 × 6 map needs all"),
+                }),
+            }
+        };
+        let (rows, cols) = (six(&self.outputs)?, six(&self.inputs)?);
+        let ni = self.inputs.len();
+        let b = self.block();
+        for f in 0..self.grid.len() {
+            let m = &mut self.data[f * b..(f + 1) * b];
+            if let Some(r) = rows {
+                for j in 0..ni {
+                    let v: [c64; 6] = std::array::from_fn(|a| m[r[a] * ni + j]);
+                    for a in 0..6 {
+                        m[r[a] * ni + j] = (0..6).map(|k| v[k] * g[a][k]).sum();
+                    }
+                }
+            }
+            if let Some(c) = cols {
+                for row in m.chunks_exact_mut(ni) {
+                    let v: [c64; 6] = std::array::from_fn(|a| row[c[a]]);
+                    for a in 0..6 {
+                        row[c[a]] = (0..6).map(|k| v[k] * g[a][k]).sum();
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

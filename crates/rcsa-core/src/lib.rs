@@ -20,7 +20,7 @@ pub mod vpt;
 #[allow(non_camel_case_types)]
 pub type c64 = num_complex::Complex<f64>;
 
-pub use coupling::{ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, OutputRef, PointRef};
+pub use coupling::{ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, OutputRef, PointMap, PointRef};
 pub use dof::{Direction, Dof, DofSet};
 pub use error::{CoreError, Result};
 pub use frf::FrfArray;
@@ -28,4 +28,4 @@ pub use grid::FrequencyGrid;
 pub use joint::{Joint, JointDirection};
 pub use modal::ModalModel;
 pub use synthesis::{ModalFactors, SynthesisWorkspace};
-pub use vpt::{PointKind, Projection, VirtualPoint};
+pub use vpt::{rigid_transfer, PointKind, Projection, VirtualPoint};

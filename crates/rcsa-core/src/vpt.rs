@@ -43,6 +43,19 @@ pub fn rigid_body_rows(d: [f64; 3]) -> [[f64; 6]; 3] {
     ]
 }
 
+/// The 6 × 6 map from a rigid motion [u; θ] described at `from` to the same motion described at
+/// `to`: u_to = u_from + θ × (to − from), θ unchanged. A rigid point's least-squares fit is
+/// equivariant under a change of centre, so T at `to` equals this map times T at `from`.
+pub fn rigid_transfer(from: [f64; 3], to: [f64; 3]) -> [[f64; 6]; 6] {
+    let rows = rigid_body_rows([to[0] - from[0], to[1] - from[1], to[2] - from[2]]);
+    let mut g = [[0.0; 6]; 6];
+    g[..3].copy_from_slice(&rows);
+    for (i, row) in g.iter_mut().enumerate().skip(3) {
+        row[i] = 1.0;
+    }
+    g
+}
+
 /// Relative singular-value threshold below which a patch motion counts as unobservable.
 /// Geometric scale enters as patch-size ratios (σ_rot/σ_trans ≈ patch radius in metres), so
 /// 1e-9 accepts any physical patch down to nanometre size while collinear nodes give ~1e-16.
@@ -421,6 +434,74 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Moving a rigid point's projected receptances with `rigid_transfer` equals projecting
+    /// about the new centre directly (weighted, non-planar patch; a kept nodal DOF sees the
+    /// one-sided map on its cross terms).
+    #[test]
+    fn rigid_transfer_equals_projection_about_the_new_centre() {
+        use crate::dof::DofSet;
+        use crate::grid::FrequencyGrid;
+        use crate::modal::ModalModel;
+        let patch = vec![
+            (1, [0.0, 0.0, 0.0]),
+            (2, [0.3, 0.0, 0.05]),
+            (3, [0.3, 0.2, 0.0]),
+            (4, [0.0, 0.2, -0.04]),
+            (5, [0.15, 0.1, 0.02]),
+        ];
+        let w = [1.0, 0.5, 2.0, 1.5, 3.0];
+        let (c0, c1) = ([0.15, 0.1, 0.0], [0.42, -0.3, 0.25]);
+        let at = |c| VirtualPoint::new("p", 100, c, PointKind::Rigid, &patch, Some(&w)).unwrap();
+        let (vp0, vp1) = (at(c0), at(c1));
+        let mut labels = vp0.nodal_dofs();
+        labels.push(Dof::new(9, crate::Direction::Uy));
+        let nodal = DofSet::new(labels, "nodal").unwrap();
+        let shapes = Mat::from_fn(16, 6, |i, r| ((i * 5 + r * 11) as f64 * 0.29).cos());
+        let model = ModalModel::from_hz(
+            "m",
+            nodal.clone(),
+            shapes,
+            &[0.0, 40.0, 90.0, 210.0, 500.0, 900.0],
+            vec![0.0, 0.02, 0.03, 0.02, 0.01, 0.05],
+            vec![1.0; 6],
+        )
+        .unwrap();
+        let grid = FrequencyGrid::from_hz(vec![15.0, 95.0, 640.0]).unwrap();
+        let frf = model.receptance(&grid, nodal.as_slice()).unwrap();
+        let keep = [Dof::new(9, crate::Direction::Uy)];
+        let mut moved = Projection::new(&nodal, &[&vp0], &keep)
+            .unwrap()
+            .apply_frf(&frf)
+            .unwrap();
+        moved.transform_point(100, &rigid_transfer(c0, c1)).unwrap();
+        let direct = Projection::new(&nodal, &[&vp1], &keep)
+            .unwrap()
+            .apply_frf(&frf)
+            .unwrap();
+        for f in 0..grid.len() {
+            let scale = direct.at(f).norm_max();
+            for i in 0..7 {
+                for j in 0..7 {
+                    let (a, b) = (moved.get(f, i, j), direct.get(f, i, j));
+                    assert!((a - b).norm() <= 1e-12 * scale, "line {f}, {i}/{j}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn transform_point_needs_all_six_dofs() {
+        use crate::dof::DofSet;
+        use crate::grid::FrequencyGrid;
+        let three = DofSet::of_points(&[4], &crate::Direction::TRANSLATIONS, "t").unwrap();
+        let grid = FrequencyGrid::from_hz(vec![1.0]).unwrap();
+        let mut frf = FrfArray::zeros(grid, three.clone(), three);
+        let e = frf.transform_point(4, &rigid_transfer([0.0; 3], [1.0; 3])).unwrap_err();
+        assert!(e.to_string().contains("point 4 has 3 of its six"), "{e}");
+        // A point the array does not hold is left alone.
+        frf.transform_point(5, &rigid_transfer([0.0; 3], [1.0; 3])).unwrap();
     }
 
     #[test]

@@ -274,3 +274,115 @@ fn batched_lines_match_one_line_solves() {
         }
     }
 }
+
+/// A rigid point projected about one centre and coupled through a [`PointMap`] to the joint
+/// location gives what projecting about the joint location gives, to round-off. Two random
+/// 6-DOF modal components (a 4-node patch on component 0, a point on component 1) are joined by
+/// a 6-DOF flexible joint with one free direction.
+#[test]
+fn point_map_equals_projection_about_the_joint() {
+    let patch = [
+        (1, [0.0, 0.0, 0.0]),
+        (2, [0.2, 0.0, 0.01]),
+        (3, [0.2, 0.15, 0.0]),
+        (4, [0.0, 0.15, -0.02]),
+    ];
+    let (stored, joint_at) = ([0.1, 0.075, 0.0], [0.13, 0.02, 0.05]);
+    let vp = |c| VirtualPoint::new("track", 10, c, PointKind::Rigid, &patch, None).unwrap();
+    let mut labels = vp(stored).nodal_dofs();
+    labels.push(Dof::new(7, Direction::Uz));
+    let nodal = DofSet::new(labels, "track nodes").unwrap();
+    let track = ModalModel::from_hz(
+        "track",
+        nodal.clone(),
+        Mat::from_fn(13, 7, |i, r| ((i * 3 + r * 7) as f64 * 0.41).sin()),
+        &[0.0, 60.0, 140.0, 260.0, 410.0, 700.0, 1100.0],
+        vec![0.0, 0.02, 0.02, 0.03, 0.02, 0.01, 0.02],
+        vec![2.0; 7],
+    )
+    .unwrap();
+    let carriage_dofs = DofSet::of_points(&[20], &Direction::ALL, "carriage").unwrap();
+    let carriage = ModalModel::from_hz(
+        "carriage",
+        carriage_dofs.clone(),
+        Mat::from_fn(6, 6, |i, r| 0.3 + ((i * 5 + r * 2) as f64 * 0.77).cos()),
+        &[0.0, 0.0, 90.0, 180.0, 330.0, 520.0],
+        vec![0.0, 0.0, 0.02, 0.02, 0.02, 0.02],
+        vec![1.5; 6],
+    )
+    .unwrap();
+    let grid = FrequencyGrid::linear(20.0, 900.0, 41).unwrap();
+    let keep = [Dof::new(7, Direction::Uz)];
+    let projected = |c| {
+        let t = track.project(&[&vp(c)], &keep).unwrap();
+        t.receptance(&grid, t.dofs().as_slice()).unwrap()
+    };
+    let (about_stored, about_joint) = (projected(stored), projected(joint_at));
+    let carriage_y = carriage.receptance(&grid, carriage_dofs.as_slice()).unwrap();
+    let k = |s: f64| JointDirection::with_damping_ratio(s, 0.05, 1.0);
+    let joint = Joint::axis_aligned("j", vec![k(2e8), JointDirection::Free, k(4e8), k(3e6), k(2e6), k(5e6)]).unwrap();
+    let pairs = [ContactPair {
+        name: "guide".into(),
+        a: PointRef {
+            component: 0,
+            point: 10,
+        },
+        b: PointRef {
+            component: 1,
+            point: 20,
+        },
+        joint,
+    }];
+    let outputs = [
+        OutputRef {
+            component: 0,
+            dof: Dof::new(7, Direction::Uz),
+        },
+        OutputRef {
+            component: 1,
+            dof: Dof::new(20, Direction::Ux),
+        },
+        OutputRef {
+            component: 1,
+            dof: Dof::new(20, Direction::Rz),
+        },
+    ];
+    let couple = |plan: CouplingPlan, track_y: &FrfArray| {
+        plan.couple(&[track_y, &carriage_y], &CouplingOptions::default())
+            .unwrap()
+            .receptance
+    };
+    let sets = [about_stored.outputs(), carriage_y.outputs()];
+    let reference = couple(
+        CouplingPlan::new(&[about_joint.outputs(), carriage_y.outputs()], &pairs, &outputs).unwrap(),
+        &about_joint,
+    );
+    let map = PointMap {
+        point: PointRef {
+            component: 0,
+            point: 10,
+        },
+        map: rigid_transfer(stored, joint_at),
+    };
+    let mapped = couple(
+        CouplingPlan::with_point_maps(&sets, &pairs, &outputs, &[map]).unwrap(),
+        &about_stored,
+    );
+    let mut moved_y = about_stored.clone();
+    moved_y.transform_point(10, &map.map).unwrap();
+    let moved = couple(CouplingPlan::new(&sets, &pairs, &outputs).unwrap(), &moved_y);
+    for f in 0..grid.len() {
+        let scale = reference.at(f).norm_max();
+        for i in 0..3 {
+            for j in 0..3 {
+                let r = reference.get(f, i, j);
+                for (what, v) in [
+                    ("point map", mapped.get(f, i, j)),
+                    ("moved receptances", moved.get(f, i, j)),
+                ] {
+                    assert!((v - r).norm() <= 1e-11 * scale, "{what}, line {f}, {i}/{j}: {v} vs {r}");
+                }
+            }
+        }
+    }
+}

@@ -6,14 +6,21 @@
 //! has already been merged keeps that track's candidate nodes (position-invariant nodal DOFs) in
 //! the earlier result; its window is projected from them when the contact is coupled. That keeps
 //! earlier results valid for every position of later axes (projection is linear, hence exact).
+//!
+//! That projection is itself cached: it depends only on the input stage's result and on which
+//! track nodes the windows hold, not on where exactly the window centre lies. A translational
+//! point's fit does not involve its centre at all, and a rigid point's fit about one centre maps
+//! to any other by the 6 × 6 rigid transfer, so the cache stores the projection about the
+//! centroid of the window nodes and each pose's joints see it at their own window centre
+//! through a [`PointMap`] of the coupling.
 
 use std::collections::{BTreeSet, HashMap};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
-    ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray, ModalModel, OutputRef,
-    PointKind, PointRef, Projection, VirtualPoint,
+    rigid_transfer, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray,
+    ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
 };
 
 use crate::build::{in_region, Substructure};
@@ -28,6 +35,16 @@ use crate::validate::Machine;
 type StageKey = (usize, Vec<u64>);
 /// A cached stage result, filled once.
 type Slot = Arc<Mutex<Option<Arc<FrfArray>>>>;
+/// A stage index, the input stage it projects with that stage's key, and per contact the track
+/// labels its window holds.
+type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>);
+
+/// The track nodes a window holds (label, machine-frame coordinates) and the window centre.
+type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
+
+/// Bytes of projected track windows the cache keeps; beyond it projections are computed and not
+/// stored, so a sweep whose windows keep meeting new node sets cannot grow memory without bound.
+const PROJECTION_CACHE_BYTES: usize = 512 << 20;
 
 /// Stage results kept across poses, shared between threads of a sweep. The last stage (which
 /// depends on every axis that changes anything) is never stored, so memory grows with the number
@@ -40,9 +57,50 @@ pub struct StageCache {
     map: Mutex<HashMap<StageKey, Slot>>,
     hits: AtomicUsize,
     misses: AtomicUsize,
+    /// Projections of kept track nodes onto windows, same locking scheme as `map`.
+    projections: Mutex<HashMap<ProjectionKey, Slot>>,
+    projection_bytes: AtomicUsize,
+    projection_hits: AtomicUsize,
+    /// Per contact, the track nodes some pose of the sweep puts in its window; earlier stages
+    /// keep only these as nodal DOFs. `None`: every candidate (poses not known in advance).
+    reachable: Option<Vec<Option<BTreeSet<u64>>>>,
 }
 
 impl StageCache {
+    /// A cache for a sweep over `poses`: stages carry only the track nodes these poses' windows
+    /// reach, which shrinks the stored results and every stage that handles them. Results are
+    /// then valid for these poses only (or any pose whose windows stay on those nodes); for
+    /// arbitrary poses use `StageCache::default()`.
+    pub fn for_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
+        let layout = Layout::new(m, plan);
+        let candidates: Vec<Vec<(u64, [f64; 3])>> = (0..m.file.contacts.len())
+            .map(|k| track_candidates(m, subs, &layout, k))
+            .collect();
+        let mut reachable: Vec<Option<BTreeSet<u64>>> = layout
+            .nodal_track
+            .iter()
+            .map(|&nodal| nodal.then(BTreeSet::new))
+            .collect();
+        for pose in poses {
+            let frames = body_frames(m, pose, file)?;
+            for (k, reach) in reachable.iter_mut().enumerate() {
+                let Some(reach) = reach else { continue };
+                let window = &m.file.contacts[k].window;
+                let (fc, ft) = (frames[layout.carriage_sub[k]], frames[layout.track_sub[k]]);
+                reach.extend(
+                    candidates[k]
+                        .iter()
+                        .filter(|n| in_region(window, fc.inverse_apply(ft.apply(n.1))))
+                        .map(|n| n.0),
+                );
+            }
+        }
+        Ok(Self {
+            reachable: Some(reachable),
+            ..Self::default()
+        })
+    }
+
     /// Stage evaluations answered from the cache.
     pub fn hits(&self) -> usize {
         self.hits.load(Ordering::Relaxed)
@@ -64,12 +122,92 @@ impl StageCache {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// Window projections answered from the cache.
+    pub fn projection_hits(&self) -> usize {
+        self.projection_hits.load(Ordering::Relaxed)
+    }
+
+    /// The projection under `key`, computed by `compute` on a miss and stored while the byte
+    /// budget lasts.
+    fn projection(&self, key: ProjectionKey, compute: impl FnOnce() -> Result<FrfArray>) -> Result<Arc<FrfArray>> {
+        let slot = {
+            let mut map = self.projections.lock().unwrap_or_else(|e| e.into_inner());
+            map.entry(key.clone()).or_default().clone()
+        };
+        let mut guard = slot.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(hit) = guard.as_ref() {
+            self.projection_hits.fetch_add(1, Ordering::Relaxed);
+            return Ok(hit.clone());
+        }
+        let result = Arc::new(compute()?);
+        let bytes = std::mem::size_of_val(result.data());
+        if self.projection_bytes.fetch_add(bytes, Ordering::Relaxed) + bytes <= PROJECTION_CACHE_BYTES {
+            *guard = Some(result.clone());
+        } else {
+            self.projection_bytes.fetch_sub(bytes, Ordering::Relaxed);
+            // Threads take the map lock before a slot lock and never the other way round while
+            // waiting, so removing the empty slot here cannot deadlock.
+            self.projections.lock().unwrap_or_else(|e| e.into_inner()).remove(&key);
+        }
+        Ok(result)
+    }
 }
 
 /// Label of track node `node` of substructure `s`, kept as nodal DOFs between stages (shared
 /// by every contact whose track contains the node).
 fn track_label(s: usize, node: u64) -> u64 {
     10_000_000 + 1_000_000 * s as u64 + node
+}
+
+/// Which stage couples each contact, its two substructures, and whether its track is carried
+/// as nodal DOFs (coupled after its track was merged).
+struct Layout {
+    stage_of: Vec<usize>,
+    carriage_sub: Vec<usize>,
+    track_sub: Vec<usize>,
+    nodal_track: Vec<bool>,
+}
+
+impl Layout {
+    fn new(m: &Machine, plan: &Plan) -> Self {
+        let f = &m.file;
+        let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+        let mut stage_of = vec![0; f.contacts.len()];
+        for (i, st) in plan.stages.iter().enumerate() {
+            for &k in &st.contacts {
+                stage_of[k] = i;
+            }
+        }
+        let carriage_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.carriage.substructure)).collect();
+        let track_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.track.substructure)).collect();
+        let first_stage = |s: usize| {
+            plan.stages
+                .iter()
+                .position(|st| st.substructures.contains(&f.substructures[s].name))
+                .unwrap_or(0)
+        };
+        let nodal_track = (0..f.contacts.len())
+            .map(|k| stage_of[k] > first_stage(track_sub[k]))
+            .collect();
+        Self {
+            stage_of,
+            carriage_sub,
+            track_sub,
+            nodal_track,
+        }
+    }
+}
+
+/// Every track node of contact k in its track region (body frame), in a fixed order.
+fn track_candidates(m: &Machine, subs: &[Substructure], layout: &Layout, k: usize) -> Vec<(u64, [f64; 3])> {
+    let c = &m.file.contacts[k];
+    subs[layout.track_sub[k]]
+        .solid_nodes
+        .iter()
+        .copied()
+        .filter(|n| in_region(&c.track.region, n.1))
+        .collect()
 }
 
 struct Ctx<'a> {
@@ -86,6 +224,7 @@ struct Ctx<'a> {
     nodal_track: Vec<bool>,
     carriage_sub: Vec<usize>,
     track_sub: Vec<usize>,
+    reachable: Option<&'a [Option<BTreeSet<u64>>]>,
 }
 
 impl Ctx<'_> {
@@ -131,19 +270,30 @@ impl Ctx<'_> {
         .map_err(|e| problem(self.file, format!("contacts[{k}].carriage.region"), e.to_string()))
     }
 
-    /// Candidate track nodes (body frame), in a fixed order.
+    /// Candidate track nodes (body frame), in a fixed order: those the cache's poses reach, or
+    /// every node of the track region.
     fn track_candidates(&self, k: usize) -> Vec<(u64, [f64; 3])> {
         let c = &self.m.file.contacts[k];
+        let reach = self.reachable.and_then(|r| r[k].as_ref());
         self.subs[self.track_sub[k]]
             .solid_nodes
             .iter()
             .copied()
-            .filter(|n| in_region(&c.track.region, n.1))
+            .filter(|n| in_region(&c.track.region, n.1) && reach.is_none_or(|r| r.contains(&n.0)))
             .collect()
     }
 
-    /// The track window point; node ids are the track's own, or the kept labels when nodal.
-    fn track_vp(&self, k: usize) -> Result<VirtualPoint> {
+    fn pose_text(&self) -> String {
+        self.pose
+            .iter()
+            .map(|(a, v)| format!("{a} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The track nodes in contact k's window (machine frame; ids are the track's own, or the
+    /// kept labels when nodal) and the window centre in the machine frame.
+    fn track_window(&self, k: usize) -> Result<Window> {
         let c = &self.m.file.contacts[k];
         let (cs, ts) = (self.carriage_sub[k], self.track_sub[k]);
         let (fc, ft) = (self.frames[cs], self.frames[ts]);
@@ -153,38 +303,45 @@ impl Ctx<'_> {
                 window.push((if self.nodal_track[k] { track_label(ts, id) } else { id }, ft.apply(x)));
             }
         }
-        let pose_text = self
-            .pose
-            .iter()
-            .map(|(a, v)| format!("{a} = {v}"))
-            .collect::<Vec<_>>()
-            .join(", ");
         if window.is_empty() {
             return Err(problem(
                 self.file,
                 format!("contacts[{k}].window"),
                 format!(
-                    "contact `{}`: the window holds no track node at pose {pose_text}",
-                    c.name
+                    "contact `{}`: the window holds no track node at pose {}",
+                    c.name,
+                    self.pose_text()
                 ),
             ));
         }
         let wc = [0, 1, 2].map(|a| 0.5 * (c.window.min[a] + c.window.max[a]));
+        Ok((window, fc.apply(wc)))
+    }
+
+    /// The window point of contact k about `centre`.
+    fn window_vp(&self, k: usize, window: &[(u64, [f64; 3])], centre: [f64; 3]) -> Result<VirtualPoint> {
+        let c = &self.m.file.contacts[k];
         VirtualPoint::new(
             &format!("{} (track window)", c.name),
             contact_point_id(k) + 1,
-            fc.apply(wc),
+            centre,
             self.kind(k),
-            &window,
+            window,
             None,
         )
         .map_err(|e| {
             problem(
                 self.file,
                 format!("contacts[{k}].window"),
-                format!("at pose {pose_text}: {e}"),
+                format!("at pose {}: {e}", self.pose_text()),
             )
         })
+    }
+
+    /// The track window point about the window centre.
+    fn track_vp(&self, k: usize) -> Result<VirtualPoint> {
+        let (window, centre) = self.track_window(k)?;
+        self.window_vp(k, &window, centre)
     }
 
     /// Substructure s's receptance at everything later stages and outputs need, machine frame.
@@ -332,25 +489,69 @@ impl Ctx<'_> {
             .flat_map(|k| self.track_candidates(k).into_iter().map(move |(id, _)| (k, id)))
             .map(|(k, id)| track_label(self.track_sub[k], id))
             .collect();
+        let mut maps: Vec<PointMap> = Vec::new();
         for c in 0..frfs.len() {
-            let vps: Vec<VirtualPoint> = stage
+            let ks: Vec<usize> = stage
                 .contacts
                 .iter()
-                .filter(|&&k| self.nodal_track[k] && component_of(self.track_sub[k]) == c)
-                .map(|&k| self.track_vp(k))
-                .collect::<Result<_>>()?;
-            if vps.is_empty() {
-                continue;
-            }
-            let keep: Vec<Dof> = frfs[c]
-                .outputs()
-                .iter()
                 .copied()
-                .filter(|d| d.point < 10_000_000 || later_nodes.contains(&d.point))
+                .filter(|&k| self.nodal_track[k] && component_of(self.track_sub[k]) == c)
                 .collect();
-            let refs: Vec<&VirtualPoint> = vps.iter().collect();
-            let proj = Projection::new(frfs[c].outputs(), &refs, &keep)?;
-            frfs[c] = Arc::new(proj.apply_frf(&frfs[c])?);
+            let Some(j) = inputs[c].0.filter(|_| !ks.is_empty()) else {
+                continue;
+            };
+            let windows: Vec<Window> = ks.iter().map(|&k| self.track_window(k)).collect::<Result<_>>()?;
+            let centroids: Vec<[f64; 3]> = windows
+                .iter()
+                .map(|(w, _)| [0, 1, 2].map(|a| w.iter().map(|n| n.1[a]).sum::<f64>() / w.len() as f64))
+                .collect();
+            let key = (
+                i,
+                j,
+                self.key(j),
+                ks.iter()
+                    .zip(&windows)
+                    .map(|(&k, (w, _))| (k, w.iter().map(|n| n.0).collect()))
+                    .collect(),
+            );
+            let input = frfs[c].clone();
+            let project = || -> Result<FrfArray> {
+                let vps: Vec<VirtualPoint> = ks
+                    .iter()
+                    .zip(&windows)
+                    .zip(&centroids)
+                    .map(|((&k, (w, _)), &c0)| self.window_vp(k, w, c0))
+                    .collect::<Result<_>>()?;
+                let keep: Vec<Dof> = input
+                    .outputs()
+                    .iter()
+                    .copied()
+                    .filter(|d| d.point < 10_000_000 || later_nodes.contains(&d.point))
+                    .collect();
+                let refs: Vec<&VirtualPoint> = vps.iter().collect();
+                Ok(Projection::new(input.outputs(), &refs, &keep)?.apply_frf(&input)?)
+            };
+            // An earlier stage's windows are fixed by its own key, so its result cache already
+            // covers them; only the last stage (never stored) revisits a projection.
+            let projected = if i + 1 == self.plan.stages.len() {
+                cache.projection(key, project)?
+            } else {
+                Arc::new(project()?)
+            };
+            // Rigid windows were projected about their centroids; the joints see the motion
+            // at the window centre through the 6 × 6 transfer (no copy of the receptances).
+            for (w, &k) in ks.iter().enumerate() {
+                if self.kind(k) == PointKind::Rigid {
+                    maps.push(PointMap {
+                        point: PointRef {
+                            component: c,
+                            point: contact_point_id(k) + 1,
+                        },
+                        map: rigid_transfer(centroids[w], windows[w].1),
+                    });
+                }
+            }
+            frfs[c] = projected;
         }
         let pairs: Vec<ContactPair> = stage
             .contacts
@@ -395,7 +596,7 @@ impl Ctx<'_> {
             })
             .collect();
         let sets: Vec<&DofSet> = frfs.iter().map(|x| x.outputs()).collect();
-        let plan = CouplingPlan::new(&sets, &pairs, &outputs)?;
+        let plan = CouplingPlan::with_point_maps(&sets, &pairs, &outputs, &maps)?;
         let refs: Vec<&FrfArray> = frfs.iter().map(|a| a.as_ref()).collect();
         Ok(plan.couple(&refs, &CouplingOptions::default())?.receptance)
     }
@@ -412,25 +613,12 @@ pub fn couple_staged(
     cache: &StageCache,
     file: &str,
 ) -> Result<(FrfArray, Vec<NamedPoint>)> {
-    let f = &m.file;
-    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    let mut stage_of = vec![0; f.contacts.len()];
-    for (i, st) in plan.stages.iter().enumerate() {
-        for &k in &st.contacts {
-            stage_of[k] = i;
-        }
-    }
-    let carriage_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.carriage.substructure)).collect();
-    let track_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.track.substructure)).collect();
-    let first_stage = |s: usize| {
-        plan.stages
-            .iter()
-            .position(|st| st.substructures.contains(&f.substructures[s].name))
-            .unwrap_or(0)
-    };
-    let nodal_track = (0..f.contacts.len())
-        .map(|k| stage_of[k] > first_stage(track_sub[k]))
-        .collect();
+    let Layout {
+        stage_of,
+        carriage_sub,
+        track_sub,
+        nodal_track,
+    } = Layout::new(m, plan);
     let ctx = Ctx {
         m,
         subs,
@@ -444,9 +632,18 @@ pub fn couple_staged(
         nodal_track,
         carriage_sub,
         track_sub,
+        reachable: cache.reachable.as_deref(),
     };
     let last = plan.stages.len() - 1;
     let all = ctx.stage(last, cache)?;
     let labels: Vec<Dof> = ctx.named.iter().flat_map(|np| np.labels).collect();
-    Ok((all.select(&labels, &labels)?, ctx.named))
+    // The last stage is never cached, so its result is usually ours alone and, when it holds
+    // exactly the named DOFs in order, needs no copy.
+    let exact = |a: &FrfArray| a.outputs().as_slice() == labels.as_slice() && a.inputs() == a.outputs();
+    let selected = match Arc::try_unwrap(all) {
+        Ok(a) if exact(&a) => a,
+        Ok(a) => a.select(&labels, &labels)?,
+        Err(shared) => shared.select(&labels, &labels)?,
+    };
+    Ok((selected, ctx.named))
 }

@@ -173,6 +173,8 @@ pub struct SweepStats {
     pub cache_hits: usize,
     /// Stage evaluations computed.
     pub stage_evaluations: usize,
+    /// Projections of kept track nodes onto a window answered from the cache.
+    pub projection_hits: usize,
 }
 
 /// Evaluates every pose. Results reach `on_result` in pose order; `on_progress(done, total)` is
@@ -188,7 +190,7 @@ pub fn sweep(
     mut on_result: impl FnMut(PoseOutputs) -> Result<()>,
     on_progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SweepStats> {
-    let cache = StageCache::default();
+    let cache = StageCache::for_poses(m, plan, subs, poses, file)?;
     let done = AtomicUsize::new(0);
     let total = poses.len();
     for (c, block) in poses.chunks(chunk.max(1)).enumerate() {
@@ -214,5 +216,6 @@ pub fn sweep(
         poses: total,
         cache_hits: cache.hits(),
         stage_evaluations: cache.misses(),
+        projection_hits: cache.projection_hits(),
     })
 }
