@@ -8,6 +8,12 @@ use crate::dof::Dof;
 /// CLI) can report it without guessing.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum CoreError {
+    /// The eqs. 7–11 cross-receptance estimate lacks data or got bad modal parameters.
+    #[error("cross-receptance estimate: {reason}")]
+    CrossEstimate {
+        /// What is missing or wrong, naming the DOF or mode.
+        reason: String,
+    },
     /// A frequency grid was empty, unsorted, negative or not finite.
     #[error("invalid frequency grid: {reason}")]
     InvalidGrid {

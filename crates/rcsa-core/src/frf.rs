@@ -135,6 +135,38 @@ impl FrfArray {
         })
     }
 
+    /// The array on another grid by linear interpolation of real and imaginary parts between
+    /// neighbouring lines: the explicit step for data measured on a different grid. Every line
+    /// of `grid` must lie within this array's frequency range (no extrapolation); the error
+    /// names the first that does not.
+    pub fn interpolated(&self, grid: &FrequencyGrid) -> Result<FrfArray> {
+        let hz = self.grid.hz();
+        let (lo, hi) = (hz[0], hz[hz.len() - 1]);
+        let b = self.block();
+        let mut data = Vec::with_capacity(grid.len() * b);
+        for &f in grid.hz() {
+            if !(f >= lo && f <= hi) {
+                return Err(CoreError::InvalidGrid {
+                    reason: format!("{f} Hz lies outside the data's range {lo}–{hi} Hz; rcsa does not extrapolate"),
+                });
+            }
+            let k = hz.partition_point(|&x| x < f).min(hz.len() - 1);
+            if hz[k] == f || k == 0 {
+                data.extend_from_slice(&self.data[k * b..(k + 1) * b]);
+                continue;
+            }
+            let t = (f - hz[k - 1]) / (hz[k] - hz[k - 1]);
+            let (a, c) = (&self.data[(k - 1) * b..k * b], &self.data[k * b..(k + 1) * b]);
+            data.extend(a.iter().zip(c).map(|(&a, &c)| a * (1.0 - t) + c * t));
+        }
+        Ok(FrfArray {
+            grid: grid.clone(),
+            outputs: self.outputs.clone(),
+            inputs: self.inputs.clone(),
+            data,
+        })
+    }
+
     /// Applies a 6 × 6 map `g` to the six DOFs (ux … rz) of `point` on whichever sides carry
     /// them: rows become g · rows, columns become columns · gᵀ. With [`crate::rigid_transfer`]
     /// this moves a rigid virtual point's receptances to a new centre without re-projecting.

@@ -7,6 +7,7 @@
 
 pub mod batch_lu;
 pub mod coupling;
+pub mod cross_estimate;
 pub mod dof;
 pub mod error;
 pub mod frf;
@@ -21,6 +22,7 @@ pub mod vpt;
 pub type c64 = num_complex::Complex<f64>;
 
 pub use coupling::{ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, OutputRef, PointMap, PointRef};
+pub use cross_estimate::{estimate_cross_receptances, CrossEstimate};
 pub use dof::{Direction, Dof, DofSet};
 pub use error::{CoreError, Result};
 pub use frf::FrfArray;
