@@ -88,6 +88,12 @@ pub struct Function {
     pub reference: (i64, i64),
     /// Ordinate data type: 2 real single, 4 real double, 5 complex single, 6 complex double.
     pub ordinate_type: i64,
+    /// Record 9's specific data type of the ordinate numerator (8 displacement, 11 velocity,
+    /// 12 acceleration, …; 0 unknown or absent).
+    pub numerator: i64,
+    /// Record 10's specific data type of the ordinate denominator (13 excitation force; 0
+    /// unknown or absent).
+    pub denominator: i64,
     /// Abscissa of every value.
     pub abscissa: Vec<f64>,
     /// Ordinates (real data have zero imaginary parts).
@@ -617,7 +623,17 @@ fn parse_58(lines: &[Line], binary: Option<(&[u8], bool)>, path: &str, at: usize
     if declared < 0 {
         return Err(bad(r7.number, format!("{declared} values")));
     }
-    // Records 8–11: axis descriptions (skipped). Record 12: the data.
+    // Records 8–11: axis descriptions; of these only the ordinate's numerator and denominator
+    // types (records 9 and 10, first field) matter. Record 12: the data.
+    // An unreadable type is "unknown" (0) rather than an error: only FRF substructures need
+    // it, and they reject 0 with a message naming the dataset.
+    let data_kind = |index: usize| {
+        lines
+            .get(index)
+            .and_then(|l| column_int(l, 0, 10, path).ok())
+            .unwrap_or(0)
+    };
+    let (numerator, denominator) = (data_kind(8), data_kind(9));
     let raw: Vec<f64> = match binary {
         Some((bytes, little)) => {
             let width = if double { 8 } else { 4 };
@@ -685,6 +701,8 @@ fn parse_58(lines: &[Line], binary: Option<(&[u8], bool)>, path: &str, at: usize
         response,
         reference,
         ordinate_type,
+        numerator,
+        denominator,
         abscissa,
         ordinate,
         binary: binary.is_some(),
