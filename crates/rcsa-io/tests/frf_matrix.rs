@@ -73,7 +73,7 @@ fn accelerance_negative_directions_and_units_convert_to_si_receptance() {
         for i in 0..2 {
             for j in 0..2 {
                 let sign = if (i == 1) != (j == 1) { -1.0 } else { 1.0 };
-                m[(i, j)] = m[(i, j)] * (-w * w * 1000.0 * sign);
+                m[(i, j)] *= -w * w * 1000.0 * sign;
             }
         }
     }
@@ -81,11 +81,7 @@ fn accelerance_negative_directions_and_units_convert_to_si_receptance() {
     write_uff58(&path, &acc, ("Acceleration", "mm/s^2")).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let mut out = String::from("    -1\n   164\n         2mm (milli-newton)     2\n");
-    let _ = writeln!(
-        out,
-        "{}",
-        "  1.00000000000000E+03  1.00000000000000E+00  1.00000000000000E+00"
-    );
+    out.push_str("  1.00000000000000E+03  1.00000000000000E+00  1.00000000000000E+00\n");
     out.push_str("  2.73150000000000E+02\n    -1\n");
     for line in text.lines() {
         // Record 9 kind 8 → 12 (acceleration); direction +3 → −3 at node 8.
