@@ -40,6 +40,7 @@ fn solid(
             fixed: fixed.into_iter().collect(),
         }),
         modal_file: None,
+        frf: None,
         matrices: None,
         file_frame: None,
         modes: Some(ModeSelection {

@@ -156,14 +156,21 @@ pub fn validate(file: &Path) -> Result<()> {
     let mf = &m.file;
     let subs_text = subs
         .iter()
-        .map(|s| {
-            format!(
+        .map(|s| match &s.frf {
+            Some(d) => format!(
+                "{} (FRFs at {} DOFs, {} lines{})",
+                s.name,
+                d.receptance.outputs().len(),
+                d.receptance.grid().len(),
+                if d.estimated { ", cross terms estimated" } else { "" }
+            ),
+            None => format!(
                 "{} ({} DOFs, {} modes{})",
                 s.name,
                 s.full_modal.dofs().len(),
                 s.modal.nmodes(),
                 if s.fe.is_none() { ", from modal data" } else { "" }
-            )
+            ),
         })
         .collect::<Vec<_>>()
         .join(", ");

@@ -167,6 +167,62 @@ impl FrfArray {
         })
     }
 
+    /// The array in a rotated frame: every point's translations (and rotations) turn by `r`
+    /// (x_new = r · x_old) on both sides, Y′ = R Y Rᵀ block by block. Each point must carry
+    /// all three of a kind it has; the error names the first that does not.
+    pub fn rotated(&self, r: &[[f64; 3]; 3]) -> Result<FrfArray> {
+        let groups = |set: &DofSet| -> Result<Vec<[usize; 3]>> {
+            let mut out = Vec::new();
+            let mut seen = std::collections::HashSet::new();
+            for d in set.iter() {
+                let kind = if d.dir.index() < 3 { 0 } else { 3 };
+                if !seen.insert((d.point, kind)) {
+                    continue;
+                }
+                let idx: Vec<Option<usize>> = (0..3)
+                    .map(|k| set.position(&Dof::new(d.point, crate::Direction::ALL[kind + k])))
+                    .collect();
+                match idx[..] {
+                    [Some(a), Some(b), Some(c)] => out.push([a, b, c]),
+                    _ => {
+                        return Err(CoreError::InvalidCoupling {
+                            reason: format!(
+                                "rotating receptances needs all three {} of point {}",
+                                if kind == 0 { "translations" } else { "rotations" },
+                                d.point
+                            ),
+                        })
+                    }
+                }
+            }
+            Ok(out)
+        };
+        let (rows, cols) = (groups(&self.outputs)?, groups(&self.inputs)?);
+        let mut out = self.clone();
+        let ni = self.inputs.len();
+        let b = self.block();
+        for f in 0..self.grid.len() {
+            let m = &mut out.data[f * b..(f + 1) * b];
+            for g in &rows {
+                for j in 0..ni {
+                    let v: [c64; 3] = std::array::from_fn(|a| m[g[a] * ni + j]);
+                    for a in 0..3 {
+                        m[g[a] * ni + j] = (0..3).map(|k| v[k] * r[a][k]).sum();
+                    }
+                }
+            }
+            for row in m.chunks_exact_mut(ni) {
+                for g in &cols {
+                    let v: [c64; 3] = std::array::from_fn(|a| row[g[a]]);
+                    for a in 0..3 {
+                        row[g[a]] = (0..3).map(|k| v[k] * r[a][k]).sum();
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+
     /// Applies a 6 × 6 map `g` to the six DOFs (ux … rz) of `point` on whichever sides carry
     /// them: rows become g · rows, columns become columns · gᵀ. With [`crate::rigid_transfer`]
     /// this moves a rigid virtual point's receptances to a new centre without re-projecting.
@@ -215,6 +271,64 @@ impl FrfArray {
 mod tests {
     use super::*;
     use crate::dof::Direction;
+
+    /// Rotating receptances equals synthesising from rotated mode shapes (Φ′ = R Φ per point),
+    /// and interpolation reproduces lines it hits and is linear between them.
+    #[test]
+    fn rotation_matches_rotated_shapes_and_interpolation_is_linear() {
+        use crate::modal::ModalModel;
+        let dofs = DofSet::of_points(&[1, 2], &Direction::TRANSLATIONS, "d").unwrap();
+        let phi = faer::Mat::from_fn(6, 3, |i, r| ((i * 3 + r * 5) as f64 * 0.7).sin());
+        let (c, s) = (0.6f64, 0.8f64);
+        let r = [[c, -s, 0.0], [s * 0.6, c * 0.6, -0.8], [s * 0.8, c * 0.8, 0.6]];
+        let turned = faer::Mat::from_fn(6, 3, |i, m| {
+            (0..3).map(|k| r[i % 3][k] * phi[(3 * (i / 3) + k, m)]).sum()
+        });
+        let model = |shapes| {
+            ModalModel::from_hz(
+                "m",
+                dofs.clone(),
+                shapes,
+                &[30.0, 70.0, 160.0],
+                vec![0.02; 3],
+                vec![1.0; 3],
+            )
+            .unwrap()
+        };
+        let grid = FrequencyGrid::linear(10.0, 200.0, 5).unwrap();
+        let y = model(phi).receptance(&grid, dofs.as_slice()).unwrap();
+        let direct = model(turned).receptance(&grid, dofs.as_slice()).unwrap();
+        let rotated = y.rotated(&r).unwrap();
+        for f in 0..grid.len() {
+            let scale = direct.at(f).norm_max();
+            for i in 0..6 {
+                for j in 0..6 {
+                    assert!((rotated.get(f, i, j) - direct.get(f, i, j)).norm() <= 1e-13 * scale);
+                }
+            }
+        }
+        let part = DofSet::new(vec![Dof::new(1, Direction::Ux)], "p").unwrap();
+        let one = FrfArray::zeros(grid.clone(), part.clone(), part);
+        assert!(one
+            .rotated(&r)
+            .unwrap_err()
+            .to_string()
+            .contains("all three translations of point 1"));
+        // The grid's lines are 10, 57.5, 105, 152.5 and 200 Hz.
+        let fine = FrequencyGrid::from_hz(vec![10.0, 33.75, 57.5, 200.0]).unwrap();
+        let yi = y.interpolated(&fine).unwrap();
+        assert_eq!(yi.get(0, 1, 2), y.get(0, 1, 2));
+        assert_eq!(yi.get(2, 1, 2), y.get(1, 1, 2));
+        assert_eq!(yi.get(3, 4, 5), y.get(4, 4, 5));
+        let mid = (y.get(0, 2, 3) + y.get(1, 2, 3)) * 0.5;
+        assert!((yi.get(1, 2, 3) - mid).norm() <= 1e-15 * mid.norm());
+        let beyond = FrequencyGrid::from_hz(vec![5.0]).unwrap();
+        assert!(y
+            .interpolated(&beyond)
+            .unwrap_err()
+            .to_string()
+            .contains("5 Hz lies outside"));
+    }
 
     #[test]
     fn layout_is_frequency_output_input() {

@@ -29,8 +29,26 @@ pub struct Substructure {
     /// densely; for meshes of [`SPARSE_FROM`] free DOFs or more with a mode selection, the
     /// selected lowest modes from the sparse solver (such meshes are too large for a dense one).
     pub full_modal: ModalModel,
-    /// The retained modes.
+    /// The retained modes (none for a substructure known by FRFs only).
     pub modal: ModalModel,
+    /// For a substructure known by FRFs only: its receptances at the file's nodal DOFs.
+    pub frf: Option<MeasuredFrf>,
+}
+
+/// The receptance matrix of an FRF-only substructure, in its body frame, every entry present
+/// (measured, reciprocal, or estimated when asked).
+#[derive(Debug, Clone)]
+pub struct MeasuredFrf {
+    /// Receptances on the file's grid (or as measured).
+    pub receptance: rcsa_core::FrfArray,
+    /// Which entries the file gave (row-major); the rest are estimates or missing.
+    pub measured: Vec<bool>,
+    /// Whether the estimate filled the rest (then every entry is usable).
+    pub estimated: bool,
+    /// Interpolate onto a run's grid when it differs from the data's.
+    pub interpolate: bool,
+    /// The data file, for messages.
+    pub source: String,
 }
 
 fn material(spec: &MaterialSpec, what: &str) -> std::result::Result<Material, String> {
@@ -84,6 +102,9 @@ pub fn build_substructure(
     }
     if let Some(mx) = &spec.matrices {
         return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?);
+    }
+    if let Some(fr) = &spec.frf {
+        return from_frf_file(spec, fr, &path, default_zeta, file);
     }
     let fe_spec: &FeSpec = spec
         .fe
@@ -240,6 +261,7 @@ pub fn build_substructure(
         nodes,
         full_modal,
         modal,
+        frf: None,
     })
 }
 
@@ -289,6 +311,7 @@ fn from_modal_file(
         nodes: data.nodes,
         full_modal: full,
         modal,
+        frf: None,
     })
 }
 
@@ -355,6 +378,99 @@ fn from_matrices(
         nodes,
         full_modal: full,
         modal,
+        frf: None,
+    })
+}
+
+/// A substructure known by FRFs only, placed by `file_frame` and completed by the cross
+/// estimate when asked.
+fn from_frf_file(
+    spec: &SubstructureSpec,
+    fr: &crate::schema::FrfSpec,
+    path: &str,
+    default_zeta: f64,
+    file: &str,
+) -> Result<Substructure> {
+    let fail = |key: &str, message: String| problem(file, format!("{path}.frf.{key}"), message);
+    let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
+    let data_path = base.join(&fr.file);
+    let data = rcsa_io::read_frf_matrix(&data_path).map_err(|e| fail("file", e.to_string()))?;
+    let mut nodes = data.nodes.clone();
+    if let Some(np) = &fr.nodes {
+        nodes = rcsa_io::read_nodes_csv(&base.join(np)).map_err(|e| fail("nodes", e.to_string()))?;
+    }
+    if nodes.is_empty() {
+        return Err(fail(
+            "nodes",
+            format!(
+                "{} holds no node coordinates; give `nodes:` (CSV node,x,y,z)",
+                data_path.display()
+            ),
+        ));
+    }
+    let mut frf = data.frf;
+    let mut measured = data.measured;
+    let mut estimated = false;
+    if let Some(ce) = &fr.cross_estimate {
+        let zeta = spec.modal_damping.unwrap_or(default_zeta);
+        let omega: Vec<f64> = ce.modes_hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
+        let zetas = ce.damping.clone().unwrap_or_else(|| vec![zeta; omega.len()]);
+        let refs: Vec<rcsa_core::Dof> = ce
+            .references
+            .iter()
+            .map(|d| rcsa_core::Dof::new(d.node, Direction::parse(&d.direction).expect("validated")))
+            .collect();
+        let est = rcsa_core::estimate_cross_receptances(&frf, &measured, &refs, &omega, &zetas)
+            .map_err(|e| fail("cross_estimate", format!("{}: {e}", data_path.display())))?;
+        frf = est.receptance;
+        estimated = true;
+    }
+    // file_frame: node ids offset, coordinates R x + t, receptances R Y Rᵀ.
+    if let Some(ff) = &spec.file_frame {
+        let offset = ff.node_offset.unwrap_or(0);
+        let r = ff
+            .rotation
+            .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        let t = ff.translation.unwrap_or([0.0; 3]);
+        for n in nodes.iter_mut() {
+            n.0 += offset;
+            n.1 = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * n.1[k]).sum::<f64>() + t[i]);
+        }
+        let labels: Vec<rcsa_core::Dof> = frf
+            .outputs()
+            .iter()
+            .map(|d| rcsa_core::Dof::new(d.point + offset, d.dir))
+            .collect();
+        let set = rcsa_core::DofSet::new(labels, &spec.name)?;
+        frf = rcsa_core::FrfArray::from_data(frf.grid().clone(), set.clone(), set, frf.data().to_vec())?
+            .rotated(&r)
+            .map_err(|e| problem(file, format!("{path}.file_frame.rotation"), e.to_string()))?;
+    }
+    if estimated {
+        measured.iter_mut().for_each(|m| *m = true);
+    }
+    let modal = ModalModel::new(
+        &spec.name,
+        frf.outputs().clone(),
+        faer::Mat::zeros(frf.outputs().len(), 0),
+        vec![],
+        vec![],
+        vec![],
+    )?;
+    Ok(Substructure {
+        name: spec.name.clone(),
+        fe: None,
+        solid_nodes: nodes.clone(),
+        nodes,
+        full_modal: modal.clone(),
+        modal,
+        frf: Some(MeasuredFrf {
+            receptance: frf,
+            measured,
+            estimated,
+            interpolate: fr.interpolate,
+            source: data_path.display().to_string(),
+        }),
     })
 }
 

@@ -546,6 +546,17 @@ pub struct PoseModels {
 /// The projected models, pairs and outputs of a pose.
 pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) -> Result<PoseModels> {
     let f = &m.file;
+    if let Some(i) = subs.iter().position(|s| s.frf.is_some()) {
+        return Err(problem(
+            file,
+            format!("substructures[{i}].frf"),
+            format!(
+                "`{}` is known by FRFs only and has no modes for the one-shot modal assembly; the staged \
+                 coupling (`rcsa run`, `couple_staged`) couples it",
+                subs[i].name
+            ),
+        ));
+    }
     let frames = body_frames(m, pose, file)?;
     let points = contact_points(m, subs, &frames, pose, file)?;
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");

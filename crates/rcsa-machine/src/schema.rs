@@ -92,8 +92,13 @@ pub struct SubstructureSpec {
     /// modal analysis. Give exactly one of `fe`, `modal_file` or `matrices`.
     #[serde(default)]
     pub matrices: Option<MatricesSpec>,
-    /// Placement of file-based data (`modal_file`, `matrices`) in this substructure's frame,
-    /// for files written in another frame or numbering.
+    /// Receptances at the substructure's nodes from a file (measured, or computed elsewhere):
+    /// a substructure known by FRFs only. Give exactly one of `fe`, `modal_file`, `matrices`
+    /// or `frf`.
+    #[serde(default)]
+    pub frf: Option<FrfSpec>,
+    /// Placement of file-based data (`modal_file`, `matrices`, `frf`) in this substructure's
+    /// frame, for files written in another frame or numbering.
     #[serde(default)]
     pub file_frame: Option<FileFrameSpec>,
     /// Which modes to keep (all if absent).
@@ -118,6 +123,55 @@ pub struct FileFrameSpec {
     /// Added to every node id of the file; 0 if absent.
     #[serde(default)]
     pub node_offset: Option<u64>,
+}
+
+/// An FRF-only substructure's data, paths relative to the machine file's directory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FrfSpec {
+    /// UFF (`.uff`/`.unv`: datasets 58/58b with function type 4, nodes from 15/2411, units from
+    /// 164) or CSV (`frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im`,
+    /// receptance in m/N). Displacement, velocity or acceleration over force; every node used by
+    /// a point or contact needs its ux, uy, uz FRFs with every other such DOF (one of each
+    /// reciprocal pair), unless `cross_estimate` fills the cross terms.
+    pub file: String,
+    /// CSV `node,x,y,z` of node coordinates (m) in this substructure's frame; needed when the
+    /// FRF file holds no nodes (CSV, or UFF without 15/2411).
+    #[serde(default)]
+    pub nodes: Option<String>,
+    /// Interpolate the data linearly onto the run's frequency grid (it must lie within the
+    /// data's range). Without it the grids must be equal, line for line.
+    #[serde(default)]
+    pub interpolate: bool,
+    /// Estimate the cross receptances that were not measured from the direct ones (the source
+    /// paper's eqs. 7–11; an approximation, see docs/theory.md).
+    #[serde(default)]
+    pub cross_estimate: Option<CrossEstimateSpec>,
+}
+
+/// Parameters of the eqs. 7–11 cross-receptance estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CrossEstimateSpec {
+    /// Natural frequencies (Hz) of the substructure's modes in the band, e.g. from a modal
+    /// test; only these modes enter the estimate.
+    pub modes_hz: Vec<f64>,
+    /// Damping ratio per mode (–); the substructure's `modal_damping` for all if absent.
+    #[serde(default)]
+    pub damping: Option<Vec<f64>>,
+    /// Reference DOFs whose cross FRFs with every other DOF were measured; each mode takes its
+    /// shape signs from the reference that moves most in it.
+    pub references: Vec<DofSpec>,
+}
+
+/// One nodal DOF of a data file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DofSpec {
+    /// Node id (as in the file, before `file_frame.node_offset`).
+    pub node: u64,
+    /// `ux`, `uy`, `uz`, `rx`, `ry` or `rz`.
+    pub direction: String,
 }
 
 /// FE matrices in files, paths relative to the machine file's directory.

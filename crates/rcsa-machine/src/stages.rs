@@ -23,7 +23,7 @@ use rcsa_core::{
     ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
 };
 
-use crate::build::{in_region, Substructure};
+use crate::build::{in_region, MeasuredFrf, Substructure};
 use crate::error::Result;
 use crate::plan::Plan;
 use crate::pose::{
@@ -399,6 +399,9 @@ impl Ctx<'_> {
             .iter()
             .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
             .collect();
+        if let Some(measured) = &self.subs[s].frf {
+            return self.raw_from_frf(s, measured, &dofs, &vps, &kept);
+        }
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
         let refs: Vec<&VirtualPoint> = vps.iter().collect();
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
@@ -419,6 +422,99 @@ impl Ctx<'_> {
             p.modal_mass().to_vec(),
         )?;
         Ok(relabelled.receptance(self.grid, relabelled.dofs().as_slice())?)
+    }
+
+    /// [`Ctx::raw`] for a substructure known by FRFs: the needed nodal block of its matrix on
+    /// the run's grid, turned into the machine frame and projected two-sided.
+    fn raw_from_frf(
+        &self,
+        s: usize,
+        data: &MeasuredFrf,
+        dofs: &[Dof],
+        vps: &[VirtualPoint],
+        kept: &[(Dof, Dof)],
+    ) -> Result<FrfArray> {
+        let name = &self.subs[s].name;
+        let at = format!("substructures[{s}].frf");
+        let set = data.receptance.outputs();
+        let mut index = Vec::with_capacity(dofs.len());
+        for d in dofs {
+            index.push(set.position(d).ok_or_else(|| {
+                problem(
+                    self.file,
+                    at.clone(),
+                    format!(
+                        "substructure `{name}`: {} has no FRF at {d}; every node of a point or contact needs \
+                         its ux, uy and uz",
+                        data.source
+                    ),
+                )
+            })?);
+        }
+        let n = set.len();
+        for (a, &i) in index.iter().enumerate() {
+            for (b, &j) in index.iter().enumerate() {
+                if !data.measured[i * n + j] {
+                    return Err(problem(
+                        self.file,
+                        at.clone(),
+                        format!(
+                            "substructure `{name}`: {} has no FRF between {} and {} (nor its reciprocal); \
+                             measure it or add `cross_estimate`",
+                            data.source, dofs[a], dofs[b]
+                        ),
+                    ));
+                }
+            }
+        }
+        let block = data.receptance.select(dofs, dofs)?;
+        let on_grid = if block.grid() == self.grid {
+            block
+        } else if data.interpolate {
+            block.interpolated(self.grid).map_err(|e| {
+                problem(
+                    self.file,
+                    format!("{at}.interpolate"),
+                    format!("substructure `{name}`: {e}"),
+                )
+            })?
+        } else {
+            let (g, d) = (self.grid.hz(), block.grid().hz());
+            return Err(problem(
+                self.file,
+                at,
+                format!(
+                    "substructure `{name}`: {} has {} lines from {} to {} Hz but the run uses {} lines from {} to \
+                     {} Hz; set `interpolate: true` to interpolate the data",
+                    data.source,
+                    d.len(),
+                    d[0],
+                    d[d.len() - 1],
+                    g.len(),
+                    g[0],
+                    g[g.len() - 1]
+                ),
+            ));
+        };
+        let turned = on_grid.rotated(&self.frames[s].r)?;
+        let refs: Vec<&VirtualPoint> = vps.iter().collect();
+        let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
+        let p = Projection::new(turned.outputs(), &refs, &keep_nodes)?;
+        let projected = p.apply_frf(&turned)?;
+        let nvp = p.dofs().len() - kept.len();
+        let labels: Vec<Dof> = p
+            .dofs()
+            .iter()
+            .enumerate()
+            .map(|(i, d)| if i < nvp { *d } else { kept[i - nvp].1 })
+            .collect();
+        let labels = DofSet::new(labels, name)?;
+        Ok(FrfArray::from_data(
+            projected.grid().clone(),
+            labels.clone(),
+            labels,
+            projected.data().to_vec(),
+        )?)
     }
 
     fn key(&self, i: usize) -> Vec<u64> {

@@ -11,6 +11,7 @@ use petgraph::visit::Bfs;
 use crate::error::{MachineError, Problem, Result};
 use crate::load::{locate, Step};
 use crate::schema::*;
+use rcsa_core::Direction;
 
 /// A validated machine: the schema data plus the contact graph (substructures as nodes,
 /// contacts as edges) and name indices.
@@ -250,30 +251,82 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let sub_names: Vec<&str> = f.substructures.iter().map(|s| s.name.as_str()).collect();
     for (i, s) in f.substructures.iter().enumerate() {
         let p = sp.index(i);
-        let sources = [s.fe.is_some(), s.modal_file.is_some(), s.matrices.is_some()]
-            .iter()
-            .filter(|&&b| b)
-            .count();
+        let sources = [
+            s.fe.is_some(),
+            s.modal_file.is_some(),
+            s.matrices.is_some(),
+            s.frf.is_some(),
+        ]
+        .iter()
+        .filter(|&&b| b)
+        .count();
         match sources {
             0 => r.add(
                 &p,
                 format!(
-                    "substructure `{}` needs a source: `fe`, `modal_file` or `matrices`",
+                    "substructure `{}` needs a source: `fe`, `modal_file`, `matrices` or `frf`",
                     s.name
                 ),
             ),
             1 => {}
             _ => r.add(
-                &p.key(if s.modal_file.is_some() {
+                &p.key(if s.frf.is_some() {
+                    "frf"
+                } else if s.modal_file.is_some() {
                     "modal_file"
                 } else {
                     "matrices"
                 }),
                 format!(
-                    "substructure `{}` has {sources} sources; give one of `fe`, `modal_file` or `matrices`, not both",
+                    "substructure `{}` has {sources} sources; give one of `fe`, `modal_file`, `matrices` or `frf`, not both",
                     s.name
                 ),
             ),
+        }
+        if let Some(frf) = &s.frf {
+            if s.modes.is_some() {
+                r.add(
+                    &p.key("modes"),
+                    format!("substructure `{}` is known by FRFs: it has no modes to select", s.name),
+                );
+            }
+            if let Some(ce) = &frf.cross_estimate {
+                let cp = p.key("frf").key("cross_estimate");
+                if ce.modes_hz.is_empty() {
+                    r.add(&cp.key("modes_hz"), "list at least one natural frequency (Hz)");
+                }
+                if let Some(i) = ce.modes_hz.iter().position(|f| !(f.is_finite() && *f > 0.0)) {
+                    r.add(
+                        &cp.key("modes_hz").index(i),
+                        format!("{} Hz must be positive", ce.modes_hz[i]),
+                    );
+                }
+                if let Some(d) = &ce.damping {
+                    if d.len() != ce.modes_hz.len() {
+                        r.add(
+                            &cp.key("damping"),
+                            format!("{} damping ratios for {} modes", d.len(), ce.modes_hz.len()),
+                        );
+                    }
+                    if let Some(i) = d.iter().position(|z| !(z.is_finite() && *z > 0.0 && *z < 1.0)) {
+                        r.add(
+                            &cp.key("damping").index(i),
+                            format!("damping ratio {} must lie in (0, 1)", d[i]),
+                        );
+                    }
+                }
+                if ce.references.is_empty() {
+                    r.add(&cp.key("references"), "give at least one reference DOF");
+                }
+                for (i, d) in ce.references.iter().enumerate() {
+                    if Direction::parse(&d.direction).is_none() {
+                        r.add(
+                            &cp.key("references").index(i).key("direction"),
+                            format!("`{}` is not ux, uy, uz, rx, ry or rz", d.direction),
+                        );
+                    }
+                }
+            }
         }
         if let Some(ff) = &s.file_frame {
             let fp = p.key("file_frame");

@@ -195,11 +195,16 @@ pub fn direct_at_points(
         .enumerate()
         .map(|(i, s)| {
             s.fe.as_ref().ok_or_else(|| {
+                let (key, what) = if s.frf.is_some() {
+                    ("frf", "FRFs")
+                } else {
+                    ("modal_file", "modal data")
+                };
                 crate::pose::problem(
                     file,
-                    format!("substructures[{i}].modal_file"),
+                    format!("substructures[{i}].{key}"),
                     format!(
-                        "the direct full-order reference needs FE substructures; `{}` is known by modal data only",
+                        "the direct full-order reference needs FE substructures; `{}` is known by {what} only",
                         s.name
                     ),
                 )

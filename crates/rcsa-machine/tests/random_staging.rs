@@ -35,6 +35,7 @@ fn body(i: usize) -> SubstructureSpec {
             fixed: fixed.into_iter().collect(),
         }),
         modal_file: None,
+        frf: None,
         matrices: None,
         file_frame: None,
         modes: Some(ModeSelection {

@@ -1,0 +1,229 @@
+//! A substructure known by FRFs only: the example's spindle head replaced by its receptances
+//! at the nodes its points and contacts use (written as UFF 58 plus a node CSV, as a modal
+//! test would give them) couples to the same machine response as the FE-sourced head; grid
+//! mismatches, missing FRFs and bad estimate settings are reported by name.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use rcsa_core::{Direction, Dof, FrequencyGrid};
+use rcsa_machine::build::{build_all, in_region, Substructure};
+use rcsa_machine::plan::plan;
+use rcsa_machine::pose::pose_at;
+use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::{load_machine, Machine};
+
+struct Built {
+    m: Machine,
+    subs: Vec<Substructure>,
+    name: String,
+}
+
+fn build_at(dir: &Path, file: &str, text: &str) -> std::result::Result<Built, String> {
+    let path = dir.join(file);
+    std::fs::write(&path, text).unwrap();
+    let name = path.to_str().unwrap().to_string();
+    let m = load_machine(text, &name).map_err(|e| e.to_string())?;
+    let subs = build_all(&m, &name).map_err(|e| e.to_string())?;
+    Ok(Built { m, subs, name })
+}
+
+fn grid() -> FrequencyGrid {
+    FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap()
+}
+
+fn couple(x: &Built, t: f64, grid: &FrequencyGrid) -> std::result::Result<(rcsa_core::FrfArray, Vec<Dof>), String> {
+    let pose = pose_at(&x.m, t);
+    let (g, named) = couple_staged(
+        &x.m,
+        &x.subs,
+        &plan(&x.m).unwrap(),
+        &pose,
+        grid,
+        &StageCache::default(),
+        &x.name,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok((g, named.iter().flat_map(|n| n.labels).collect()))
+}
+
+/// Worst difference of the named-point receptances at pose fraction `t`, relative to the
+/// first machine's largest entry per line.
+fn worst_difference(a: &Built, b: &Built, t: f64) -> f64 {
+    let ((ga, labels), (gb, _)) = (couple(a, t, &grid()).unwrap(), couple(b, t, &grid()).unwrap());
+    let mut worst = 0.0f64;
+    for f in 0..grid().len() {
+        let scale = ga.at(f).norm_max();
+        for p in &labels {
+            for q in &labels {
+                let d = ga.get_by_label(f, p, q).unwrap() - gb.get_by_label(f, p, q).unwrap();
+                worst = worst.max(d.norm() / scale);
+            }
+        }
+    }
+    worst
+}
+
+fn example() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    std::fs::read_to_string(path).unwrap()
+}
+
+/// The example with the spindle head's source replaced by `source` (YAML lines).
+fn with_head(source: &str) -> String {
+    let text = example();
+    let start = text.find("  - name: spindle_head\n").expect("head in the example") + "  - name: spindle_head\n".len();
+    let end = text[start..].find("  - name: saddle\n").expect("saddle after the head") + start;
+    format!("{}{source}\n{}", &text[..start], &text[end..])
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rcsa-frf-sub-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes the FE head's receptances at the nodes the machine uses (carriage patches and the
+/// tool) to `head.uff` and `head_nodes.csv`, leaving out the FRF pairs `drop` (both ways).
+fn export_head(dir: &Path, fe: &Built, drop: &[(Dof, Dof)]) {
+    let head = fe.subs.iter().find(|s| s.name == "spindle_head").unwrap();
+    let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
+    for c in
+        fe.m.file
+            .contacts
+            .iter()
+            .filter(|c| c.carriage.substructure == "spindle_head")
+    {
+        nodes.extend(head.solid_nodes.iter().filter(|n| in_region(&c.carriage.region, n.1)));
+    }
+    let tool = [0.0, 0.275, -0.18];
+    let d2 = |x: [f64; 3]| (0..3).map(|a| (x[a] - tool[a]).powi(2)).sum::<f64>();
+    let tip = *head.nodes.iter().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).unwrap();
+    nodes.push(tip);
+    let dofs: Vec<Dof> = nodes
+        .iter()
+        .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
+        .collect();
+    let y = head.modal.receptance(&grid(), &dofs).unwrap();
+    if drop.is_empty() {
+        rcsa_io::write_uff58(&dir.join("head.uff"), &y, ("Displacement", "m")).unwrap();
+    } else {
+        // Keep the upper triangle (reciprocity fills the rest) minus the dropped pairs.
+        let mut text = String::new();
+        for (i, a) in dofs.iter().enumerate() {
+            for b in &dofs[i..] {
+                if drop.contains(&(*a, *b)) || drop.contains(&(*b, *a)) {
+                    continue;
+                }
+                let one = y.select(&[*a], &[*b]).unwrap();
+                let p = dir.join("one.uff");
+                rcsa_io::write_uff58(&p, &one, ("Displacement", "m")).unwrap();
+                text.push_str(&std::fs::read_to_string(&p).unwrap());
+            }
+        }
+        std::fs::write(dir.join("head.uff"), text).unwrap();
+    }
+    let mut csv = String::from("node,x,y,z\n");
+    for (id, x) in &nodes {
+        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
+    }
+    std::fs::write(dir.join("head_nodes.csv"), csv).unwrap();
+}
+
+const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
+
+#[test]
+fn frf_only_head_reproduces_the_fe_head() {
+    let dir = scratch("same");
+    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
+    export_head(&dir, &fe, &[]);
+    let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let head = frf.subs.iter().find(|s| s.name == "spindle_head").unwrap();
+    assert!(head.frf.is_some() && head.modal.nmodes() == 0);
+    for t in [0.0, 0.5, 1.0] {
+        // UFF's E20.12 keeps 13 digits; the coupling loses about two of them.
+        let d = worst_difference(&fe, &frf, t);
+        assert!(d < 1e-9, "pose fraction {t}: FRF-only head differs by {d:e}");
+    }
+}
+
+#[test]
+fn frf_only_head_errors_name_grid_pairs_and_settings() {
+    let dir = scratch("errors");
+    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
+    export_head(&dir, &fe, &[]);
+    let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    // Another grid without `interpolate`.
+    let other = FrequencyGrid::from_hz(vec![50.0, 300.0]).unwrap();
+    let e = couple(&frf, 0.5, &other).unwrap_err();
+    assert!(
+        e.contains("substructures[2].frf")
+            && e.contains("3 lines from 40 to 900 Hz")
+            && e.contains("interpolate: true"),
+        "{e}"
+    );
+    // With it, lines inside the data's range interpolate, and lines outside it are refused.
+    let interp = build_at(
+        &dir,
+        "interp.yaml",
+        &with_head("    frf: { file: head.uff, nodes: head_nodes.csv, interpolate: true }"),
+    )
+    .unwrap();
+    couple(&interp, 0.5, &other).unwrap();
+    let e = couple(&interp, 0.5, &FrequencyGrid::from_hz(vec![20.0]).unwrap()).unwrap_err();
+    assert!(
+        e.contains("substructures[2].frf.interpolate") && e.contains("20 Hz lies outside"),
+        "{e}"
+    );
+    // A missing cross FRF (neither way) is named, with the way out.
+    let head = fe.subs.iter().find(|s| s.name == "spindle_head").unwrap();
+    let first = head
+        .solid_nodes
+        .iter()
+        .find(|n| in_region(&fe.m.file.contacts[0].carriage.region, n.1))
+        .unwrap()
+        .0;
+    let gap = (Dof::new(first, Direction::Ux), Dof::new(first, Direction::Uz));
+    let dir2 = scratch("gap");
+    export_head(&dir2, &fe, &[gap]);
+    let holed = build_at(&dir2, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let e = couple(&holed, 0.5, &grid()).unwrap_err();
+    assert!(
+        e.contains("has no FRF between") && e.contains(&format!("{first}:ux")) && e.contains("cross_estimate"),
+        "{e}"
+    );
+    // No coordinates anywhere.
+    let e = build_at(&dir, "nonodes.yaml", &with_head("    frf: { file: head.uff }"))
+        .err()
+        .unwrap();
+    assert!(
+        e.contains("substructures[2].frf.nodes") && e.contains("no node coordinates"),
+        "{e}"
+    );
+    // Settings that cannot work are refused at validation, by path.
+    let e = build_at(
+        &dir,
+        "bad.yaml",
+        &with_head(
+            "    frf: { file: head.uff, nodes: head_nodes.csv, cross_estimate: { modes_hz: [], references: [{ node: 1, direction: uq }] } }\n    modes: { count: 3 }",
+        ),
+    )
+    .err()
+    .unwrap();
+    for want in [
+        "substructures[2].modes",
+        "no modes to select",
+        "substructures[2].frf.cross_estimate.modes_hz",
+        "substructures[2].frf.cross_estimate.references[0].direction",
+    ] {
+        assert!(e.contains(want), "missing `{want}` in: {e}");
+    }
+    let e = build_at(
+        &dir,
+        "two.yaml",
+        &with_head(&format!("{HEAD_FRF}\n    modal_file: x.json")),
+    )
+    .err()
+    .unwrap();
+    assert!(e.contains("substructures[2].frf") && e.contains("not both"), "{e}");
+}
