@@ -147,7 +147,7 @@ fn bad_modal_file_references_name_the_path() {
     );
     let e = build("    modes: { up_to_hz: 6000 }");
     assert!(
-        e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal_file` or `matrices`"),
+        e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal_file`, `matrices` or `frf`"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
