@@ -39,7 +39,7 @@ fn solid(
             links: vec![],
             fixed: fixed.into_iter().collect(),
         }),
-        modal_file: None,
+        modal: None,
         frf: None,
         matrices: None,
         file_frame: None,

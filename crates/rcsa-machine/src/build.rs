@@ -97,8 +97,8 @@ pub fn build_substructure(
             message,
         }])
     };
-    if let Some(modal_file) = &spec.modal_file {
-        return place(spec, from_modal_file(spec, modal_file, &path, default_zeta, file)?);
+    if let Some(ms) = &spec.modal {
+        return place(spec, from_modal_file(spec, ms, &path, default_zeta, file)?);
     }
     if let Some(mx) = &spec.matrices {
         return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?);
@@ -109,7 +109,7 @@ pub fn build_substructure(
     let fe_spec: &FeSpec = spec
         .fe
         .as_ref()
-        .ok_or_else(|| fail(path.clone(), "no `fe` or `modal_file` source".into()))?;
+        .ok_or_else(|| fail(path.clone(), "no `fe`, `modal`, `matrices` or `frf` source".into()))?;
     let default_mat = material(&fe_spec.material, &spec.name).map_err(|m| fail(format!("{path}.fe.material"), m))?;
     let mut fe = FeModel::new(&spec.name);
     let mut next_id = 1u64;
@@ -268,20 +268,21 @@ pub fn build_substructure(
 /// A substructure from a modal-data file, resolved against the machine file's directory.
 fn from_modal_file(
     spec: &SubstructureSpec,
-    modal_file: &str,
+    ms: &crate::schema::ModalSourceSpec,
     path: &str,
     default_zeta: f64,
     file: &str,
 ) -> Result<Substructure> {
-    let fail = |message: String| problem(file, format!("{path}.modal_file"), message);
+    let (key, name) = match (&ms.uff, &ms.json) {
+        (Some(u), _) => ("uff", u),
+        (None, Some(j)) => ("json", j),
+        (None, None) => return Err(problem(file, format!("{path}.modal"), "no `uff` or `json` file".into())),
+    };
+    let fail = |message: String| problem(file, format!("{path}.modal.{key}"), message);
     let base = std::path::Path::new(file).parent().unwrap_or(std::path::Path::new(""));
-    let data_path = base.join(modal_file);
+    let data_path = base.join(name);
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
-    let is_uff = data_path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("uff") || e.eq_ignore_ascii_case("unv"));
-    let data = if is_uff {
+    let data = if key == "uff" {
         rcsa_io::read_uff_modal(&data_path, &spec.name, zeta)
     } else {
         rcsa_io::read_modal_json(&data_path, &spec.name, zeta)

@@ -82,22 +82,19 @@ pub struct SubstructureSpec {
     /// A built-in FE model from rcsa-fe's generators.
     #[serde(default)]
     pub fe: Option<FeSpec>,
-    /// Modal data from a file: `.uff`/`.unv` (nodes from datasets 15/2411, normal modes from
-    /// 55 or 2414, units from 164, converted to SI) or the `rcsa-modal-1` JSON format
-    /// (docs/modal-format.md). Node positions and shapes in this substructure's frame; path
-    /// relative to the machine file's directory. Give either `fe` or `modal_file`.
+    /// Modal data from a file (`modes` selects, `file_frame` places them).
     #[serde(default)]
-    pub modal_file: Option<String>,
+    pub modal: Option<ModalSourceSpec>,
     /// Stiffness and mass matrices from another FE code (Matrix Market), analysed by rcsa's
-    /// modal analysis. Give exactly one of `fe`, `modal_file` or `matrices`.
+    /// modal analysis. Give exactly one of `fe`, `modal`, `matrices` or `frf`.
     #[serde(default)]
     pub matrices: Option<MatricesSpec>,
     /// Receptances at the substructure's nodes from a file (measured, or computed elsewhere):
-    /// a substructure known by FRFs only. Give exactly one of `fe`, `modal_file`, `matrices`
-    /// or `frf`.
+    /// a substructure known by FRFs only. Give exactly one of `fe`, `modal`, `matrices` or
+    /// `frf`.
     #[serde(default)]
     pub frf: Option<FrfSpec>,
-    /// Placement of file-based data (`modal_file`, `matrices`, `frf`) in this substructure's
+    /// Placement of file-based data (`modal`, `matrices`, `frf`) in this substructure's
     /// frame, for files written in another frame or numbering.
     #[serde(default)]
     pub file_frame: Option<FileFrameSpec>,
@@ -123,6 +120,21 @@ pub struct FileFrameSpec {
     /// Added to every node id of the file; 0 if absent.
     #[serde(default)]
     pub node_offset: Option<u64>,
+}
+
+/// A modal-data file, path relative to the machine file's directory; give `uff` or `json`.
+/// Node positions and shapes are in this substructure's frame unless `file_frame` says
+/// otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModalSourceSpec {
+    /// UFF (`.uff`/`.unv`): nodes from datasets 15/2411, normal modes from 55 or 2414, units
+    /// from 164, converted to SI.
+    #[serde(default)]
+    pub uff: Option<String>,
+    /// The `rcsa-modal-1` JSON format (docs/modal-format.md), SI units.
+    #[serde(default)]
+    pub json: Option<String>,
 }
 
 /// An FRF-only substructure's data, paths relative to the machine file's directory.

@@ -251,20 +251,15 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let sub_names: Vec<&str> = f.substructures.iter().map(|s| s.name.as_str()).collect();
     for (i, s) in f.substructures.iter().enumerate() {
         let p = sp.index(i);
-        let sources = [
-            s.fe.is_some(),
-            s.modal_file.is_some(),
-            s.matrices.is_some(),
-            s.frf.is_some(),
-        ]
-        .iter()
-        .filter(|&&b| b)
-        .count();
+        let sources = [s.fe.is_some(), s.modal.is_some(), s.matrices.is_some(), s.frf.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count();
         match sources {
             0 => r.add(
                 &p,
                 format!(
-                    "substructure `{}` needs a source: `fe`, `modal_file`, `matrices` or `frf`",
+                    "substructure `{}` needs a source: `fe`, `modal`, `matrices` or `frf`",
                     s.name
                 ),
             ),
@@ -272,16 +267,27 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
             _ => r.add(
                 &p.key(if s.frf.is_some() {
                     "frf"
-                } else if s.modal_file.is_some() {
-                    "modal_file"
+                } else if s.modal.is_some() {
+                    "modal"
                 } else {
                     "matrices"
                 }),
                 format!(
-                    "substructure `{}` has {sources} sources; give one of `fe`, `modal_file`, `matrices` or `frf`, not both",
+                    "substructure `{}` has {sources} sources; give one of `fe`, `modal`, `matrices` or `frf`, not both",
                     s.name
                 ),
             ),
+        }
+        if let Some(ms) = &s.modal {
+            if usize::from(ms.uff.is_some()) + usize::from(ms.json.is_some()) != 1 {
+                r.add(
+                    &p.key("modal"),
+                    format!(
+                        "substructure `{}`: give the modal data as `uff: PATH` or `json: PATH` (one)",
+                        s.name
+                    ),
+                );
+            }
         }
         if let Some(frf) = &s.frf {
             if s.modes.is_some() {

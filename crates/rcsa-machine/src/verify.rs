@@ -198,7 +198,7 @@ pub fn direct_at_points(
                 let (key, what) = if s.frf.is_some() {
                     ("frf", "FRFs")
                 } else {
-                    ("modal_file", "modal data")
+                    ("modal", "modal data")
                 };
                 crate::pose::problem(
                     file,

@@ -221,7 +221,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     let e = build_at(
         &dir,
         "two.yaml",
-        &with_head(&format!("{HEAD_FRF}\n    modal_file: x.json")),
+        &with_head(&format!("{HEAD_FRF}\n    modal: {{ json: x.json }}")),
     )
     .err()
     .unwrap();

@@ -90,7 +90,7 @@ fn exported_column_reproduces_the_fe_column() {
     rcsa_io::write_modal_json(&dir.join("column.modal.json"), &column.full_modal, &column.nodes).unwrap();
     let text = example().replace(
         COLUMN_FE,
-        "    modal_file: column.modal.json\n    modes: { up_to_hz: 6000 }",
+        "    modal: { json: column.modal.json }\n    modes: { up_to_hz: 6000 }",
     );
     let file = build_at(&dir, "file.yaml", &text);
     let column2 = file.subs.iter().find(|s| s.name == "column").unwrap();
@@ -105,7 +105,7 @@ fn exported_column_reproduces_the_fe_column() {
 }
 
 #[test]
-fn bad_modal_file_references_name_the_path() {
+fn bad_modal_references_name_the_path() {
     let dir = scratch("errors");
     let yaml = dir.join("m.yaml");
     let name = yaml.to_str().unwrap().to_string();
@@ -116,38 +116,40 @@ fn bad_modal_file_references_name_the_path() {
             Ok(m) => build_all(&m, &name).err().map(|e| e.to_string()).unwrap_or_default(),
         }
     };
-    let e = build("    modal_file: missing.json");
+    let e = build("    modal: { json: missing.json }");
     assert!(
-        e.contains("substructures[1].modal_file") && e.contains("missing.json"),
+        e.contains("substructures[1].modal.json") && e.contains("missing.json"),
         "{e}"
     );
     std::fs::write(dir.join("short.json"), r#"{"format": "rcsa-modal-1", "dofs_per_node": 3, "nodes": [{"id": 1, "position": [0, 0, 0]}], "modes": [{"frequency_hz": 10, "shape": [1, 0]}]}"#).unwrap();
-    let e = build("    modal_file: short.json");
+    let e = build("    modal: { json: short.json }");
     assert!(
-        e.contains("substructures[1].modal_file") && e.contains("short.json") && e.contains("modes[0].shape"),
+        e.contains("substructures[1].modal.json") && e.contains("short.json") && e.contains("modes[0].shape"),
         "{e}"
     );
-    let e = build("    modal_file: short.json\n    modes: { count: 5 }");
-    assert!(e.contains("substructures[1].modal_file"), "{e}");
+    let e = build("    modal: { json: short.json }\n    modes: { count: 5 }");
+    assert!(e.contains("substructures[1].modal.json"), "{e}");
     std::fs::write(
         dir.join("one.json"),
         r#"{"format": "rcsa-modal-1", "dofs_per_node": 3, "nodes": [{"id": 1, "position": [0, 0, 0]}], "modes": [{"frequency_hz": 10, "shape": [1, 0, 0]}]}"#,
     )
     .unwrap();
-    let e = build("    modal_file: one.json\n    modes: { count: 5 }");
+    let e = build("    modal: { json: one.json }\n    modes: { count: 5 }");
     assert!(
         e.contains("substructures[1].modes.count") && e.contains("asks for 5 modes") && e.contains("has 1"),
         "{e}"
     );
-    let both = format!("{COLUMN_FE}\n    modal_file: one.json");
+    let both = format!("{COLUMN_FE}\n    modal: {{ json: one.json }}");
     let e = build(&both);
+    assert!(e.contains("substructures[1].modal") && e.contains("not both"), "{e}");
+    let e = build("    modal: { uff: a.uff, json: b.json }");
     assert!(
-        e.contains("substructures[1].modal_file") && e.contains("not both"),
+        e.contains("substructures[1].modal") && e.contains("`uff: PATH` or `json: PATH` (one)"),
         "{e}"
     );
     let e = build("    modes: { up_to_hz: 6000 }");
     assert!(
-        e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal_file`, `matrices` or `frf`"),
+        e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal`, `matrices` or `frf`"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -161,7 +163,10 @@ fn column_from_uff_reproduces_the_fe_column() {
     let fe = build_at(&dir, "fe.yaml", &example());
     let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     rcsa_io::write_uff55(&dir.join("column.uff"), &column.full_modal, &column.nodes).unwrap();
-    let text = example().replace(COLUMN_FE, "    modal_file: column.uff\n    modes: { up_to_hz: 6000 }");
+    let text = example().replace(
+        COLUMN_FE,
+        "    modal: { uff: column.uff }\n    modes: { up_to_hz: 6000 }",
+    );
     let uff = build_at(&dir, "uff.yaml", &text);
     assert_eq!(uff.subs[1].modal.nmodes(), column.modal.nmodes());
     // E13.5 keeps 6 significant digits of shapes and frequencies.
@@ -288,7 +293,7 @@ fn file_frame_places_data_from_another_frame() {
     )
     .unwrap();
     rcsa_io::write_modal_json(&dir.join("turned.json"), &in_file, &nodes).unwrap();
-    let source = "    modal_file: turned.json\n    file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]], translation: [0.5, -0.25, 0.1], node_offset: 5000 }\n    modes: { up_to_hz: 6000 }";
+    let source = "    modal: { json: turned.json }\n    file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]], translation: [0.5, -0.25, 0.1], node_offset: 5000 }\n    modes: { up_to_hz: 6000 }";
     let placed = build_at(&dir, "placed.yaml", &example().replace(COLUMN_FE, source));
     assert!(placed.subs[1].nodes.iter().all(|n| n.0 > 5000));
     let worst = worst_difference(&fe, &placed, 0.5);

@@ -34,7 +34,7 @@ fn body(i: usize) -> SubstructureSpec {
             links: vec![],
             fixed: fixed.into_iter().collect(),
         }),
-        modal_file: None,
+        modal: None,
         frf: None,
         matrices: None,
         file_frame: None,
