@@ -775,6 +775,41 @@ pub fn inspect(file: &Path, json: bool) -> Result<()> {
         }
         return Ok(());
     }
+    if file
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+    {
+        let d = rcsa_io::read_frf_matrix(file).map_err(|e| BadInput(e.to_string()))?;
+        let hz = d.frf.grid().hz();
+        let n = d.frf.outputs().len();
+        let direct = (0..n).filter(|&i| d.measured[i * n + i]).count();
+        let dofs: Vec<String> = d.frf.outputs().iter().map(|x| x.to_string()).collect();
+        if json {
+            let v = serde_json::json!({
+                "format": "frf-csv",
+                "dofs": dofs,
+                "lines": hz.len(),
+                "start_hz": hz[0],
+                "stop_hz": hz[hz.len() - 1],
+                "pairs_measured": d.measured_count(),
+                "direct": direct,
+            });
+            say!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            say!(
+                "{f}: FRF CSV, {n} DOFs ({}), {} lines {:.3}–{:.3} Hz, {} of {} entries measured (reciprocals \
+                 included), {direct} direct",
+                dofs.join(" "),
+                hz.len(),
+                hz[0],
+                hz[hz.len() - 1],
+                d.measured_count(),
+                n * n
+            );
+        }
+        return Ok(());
+    }
     let sets = rcsa_io::read_uff(file).map_err(|e| BadInput(e.to_string()))?;
     if sets.is_empty() {
         return Err(BadInput(format!(

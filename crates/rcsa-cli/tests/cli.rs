@@ -407,3 +407,40 @@ fn run_writes_npy_matching_the_csv() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `inspect` on a CSV of FRFs: DOFs, grid and how many entries were measured; a bad CSV is
+/// bad input (exit 2) naming the file and line.
+#[test]
+fn inspect_summarises_an_frf_csv() {
+    let dir = scratch("inspect-csv");
+    let mut csv = String::from("frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im\n");
+    for (r, rd, f, fd) in [(1, "ux", 1, "ux"), (2, "uz", 1, "ux"), (2, "uz", 2, "uz")] {
+        for hz in [10.0, 20.0, 30.0] {
+            csv.push_str(&format!("{hz},{r},{rd},{f},{fd},1e-6,-2e-7\n"));
+        }
+    }
+    std::fs::write(dir.join("frfs.csv"), &csv).unwrap();
+    let o = rcsa(&["inspect", "--json", "frfs.csv"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["dofs"], serde_json::json!(["1:ux", "2:uz"]));
+    assert_eq!(
+        (v["lines"].as_u64(), v["pairs_measured"].as_u64(), v["direct"].as_u64()),
+        (Some(3), Some(4), Some(2))
+    );
+    let o = rcsa(&["inspect", "frfs.csv"], &dir);
+    assert!(
+        text(&o).contains("2 DOFs (1:ux 2:uz), 3 lines 10.000–30.000 Hz, 4 of 4 entries"),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(dir.join("bad.csv"), csv.replace("1e-6", "x")).unwrap();
+    let o = rcsa(&["inspect", "bad.csv"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("bad.csv") && text(&o).contains("line 2"),
+        "{}",
+        text(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

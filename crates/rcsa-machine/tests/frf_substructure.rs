@@ -84,8 +84,9 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// Writes the FE head's receptances at the nodes the machine uses (carriage patches and the
-/// tool) to `head.uff` and `head_nodes.csv`, leaving out the FRF pairs `drop` (both ways).
-fn export_head(dir: &Path, fe: &Built, drop: &[(Dof, Dof)]) {
+/// tool) to `head.uff` and `head_nodes.csv`: all of them, or (with `keep`) one of each
+/// reciprocal pair that `keep` accepts. Returns the tool node.
+fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>) -> u64 {
     let head = fe.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for c in
@@ -105,14 +106,12 @@ fn export_head(dir: &Path, fe: &Built, drop: &[(Dof, Dof)]) {
         .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
         .collect();
     let y = head.modal.receptance(&grid(), &dofs).unwrap();
-    if drop.is_empty() {
-        rcsa_io::write_uff58(&dir.join("head.uff"), &y, ("Displacement", "m")).unwrap();
-    } else {
-        // Keep the upper triangle (reciprocity fills the rest) minus the dropped pairs.
+    if let Some(keep) = keep {
+        // The upper triangle (reciprocity fills the rest), as far as `keep` allows.
         let mut text = String::new();
         for (i, a) in dofs.iter().enumerate() {
             for b in &dofs[i..] {
-                if drop.contains(&(*a, *b)) || drop.contains(&(*b, *a)) {
+                if !keep(*a, *b) {
                     continue;
                 }
                 let one = y.select(&[*a], &[*b]).unwrap();
@@ -122,12 +121,15 @@ fn export_head(dir: &Path, fe: &Built, drop: &[(Dof, Dof)]) {
             }
         }
         std::fs::write(dir.join("head.uff"), text).unwrap();
+    } else {
+        rcsa_io::write_uff58(&dir.join("head.uff"), &y, ("Displacement", "m")).unwrap();
     }
     let mut csv = String::from("node,x,y,z\n");
     for (id, x) in &nodes {
         let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
     }
     std::fs::write(dir.join("head_nodes.csv"), csv).unwrap();
+    tip.0
 }
 
 const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
@@ -136,7 +138,7 @@ const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
 fn frf_only_head_reproduces_the_fe_head() {
     let dir = scratch("same");
     let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, &[]);
+    export_head(&dir, &fe, None);
     let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let head = frf.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     assert!(head.frf.is_some() && head.modal.nmodes() == 0);
@@ -151,7 +153,7 @@ fn frf_only_head_reproduces_the_fe_head() {
 fn frf_only_head_errors_name_grid_pairs_and_settings() {
     let dir = scratch("errors");
     let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, &[]);
+    export_head(&dir, &fe, None);
     let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     // Another grid without `interpolate`.
     let other = FrequencyGrid::from_hz(vec![50.0, 300.0]).unwrap();
@@ -185,7 +187,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
         .0;
     let gap = (Dof::new(first, Direction::Ux), Dof::new(first, Direction::Uz));
     let dir2 = scratch("gap");
-    export_head(&dir2, &fe, &[gap]);
+    export_head(&dir2, &fe, Some(&|a, b| (a, b) != gap && (b, a) != gap));
     let holed = build_at(&dir2, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let e = couple(&holed, 0.5, &grid()).unwrap_err();
     assert!(
@@ -226,4 +228,35 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     .err()
     .unwrap();
     assert!(e.contains("substructures[2].frf") && e.contains("not both"), "{e}");
+}
+
+/// `cross_estimate` in the YAML: a head exported with only its direct FRFs and the tool's row
+/// (a fixed-reference test) is completed by the eqs. 7–11 estimate exactly as the core function
+/// completes the file's matrix, with the substructure's damping and the listed reference.
+#[test]
+fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
+    let dir = scratch("estimate");
+    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
+    let tool = export_head(&dir, &fe, None);
+    let reference = Dof::new(tool, Direction::Uy);
+    export_head(&dir, &fe, Some(&|a, b| a == b || a == reference || b == reference));
+    let source = format!(
+        "    modal_damping: 0.03\n    frf:\n      file: head.uff\n      nodes: head_nodes.csv\n      cross_estimate: {{ modes_hz: [120, 480], references: [{{ node: {tool}, direction: uy }}] }}"
+    );
+    let est = build_at(&dir, "est.yaml", &with_head(&source)).unwrap();
+    let head = est.subs.iter().find(|s| s.name == "spindle_head").unwrap();
+    let data = head.frf.as_ref().unwrap();
+    assert!(data.estimated && data.measured.iter().all(|&m| m));
+    let file = rcsa_io::read_frf_matrix(&dir.join("head.uff")).unwrap();
+    assert!(file.measured.iter().any(|&m| !m), "the export left cross terms out");
+    let w: Vec<f64> = [120.0, 480.0].iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
+    let direct =
+        rcsa_core::estimate_cross_receptances(&file.frf, &file.measured, &[reference], &w, &[0.03, 0.03]).unwrap();
+    assert_eq!(data.receptance, direct.receptance);
+    // The completed head couples (the staged path needs every pair).
+    couple(&est, 0.5, &grid()).unwrap();
+    // Without the estimate the same file is refused, naming a missing pair.
+    let plain = build_at(&dir, "plain.yaml", &with_head(HEAD_FRF)).unwrap();
+    let e = couple(&plain, 0.5, &grid()).unwrap_err();
+    assert!(e.contains("has no FRF between") && e.contains("cross_estimate"), "{e}");
 }
