@@ -548,24 +548,30 @@ impl CouplingPlan {
         let nr = self.rows.len();
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
         let out_data = out.data_mut();
+        // Offsets of the required entries within one line's block, row-major like the gather
+        // buffers, so each buffer entry is filled with one lane-wide store.
+        let offsets: Vec<Vec<usize>> = components
+            .iter()
+            .zip(&index)
+            .map(|(frf, (rows, cols))| {
+                let width = frf.inputs().len();
+                rows.iter()
+                    .flat_map(|&r| cols.iter().map(move |&k| r * width + k))
+                    .collect()
+            })
+            .collect();
         for f0 in (0..grid.len()).step_by(LANES) {
             let nl = LANES.min(grid.len() - f0);
             for (c, frf) in components.iter().enumerate() {
-                let (rows, cols) = &index[c];
-                let (data, width) = (frf.data(), frf.inputs().len());
-                let block = frf.outputs().len() * width;
+                let data = frf.data();
+                let block = frf.outputs().len() * frf.inputs().len();
+                // Lanes past a partial batch repeat its last line; their results are not read.
+                let starts: [usize; LANES] = std::array::from_fn(|l| (f0 + l.min(nl - 1)) * block);
                 let base = self.block_offsets[c];
-                for (lane, f) in (f0..f0 + nl).enumerate() {
-                    let line = &data[f * block..(f + 1) * block];
-                    let mut at = base;
-                    for &r in rows {
-                        let src = &line[r * width..(r + 1) * width];
-                        for &k in cols {
-                            ws.y_re[at][lane] = src[k].re;
-                            ws.y_im[at][lane] = src[k].im;
-                            at += 1;
-                        }
-                    }
+                for (t, &off) in offsets[c].iter().enumerate() {
+                    let v: [c64; LANES] = std::array::from_fn(|l| data[starts[l] + off]);
+                    ws.y_re[base + t] = std::array::from_fn(|l| v[l].re);
+                    ws.y_im[base + t] = std::array::from_fn(|l| v[l].im);
                 }
             }
             self.solve_gathered(
