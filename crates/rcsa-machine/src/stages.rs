@@ -74,7 +74,7 @@ impl StageCache {
     pub fn for_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
         let layout = Layout::new(m, plan);
         let candidates: Vec<Vec<(u64, [f64; 3])>> = (0..m.file.contacts.len())
-            .map(|k| track_candidates(m, subs, &layout, k))
+            .map(|k| track_candidates(m, subs, &layout.track_sub, k))
             .collect();
         let mut reachable: Vec<Option<BTreeSet<u64>>> = layout
             .nodal_track
@@ -200,14 +200,26 @@ impl Layout {
 }
 
 /// Every track node of contact k in its track region (body frame), in a fixed order.
-fn track_candidates(m: &Machine, subs: &[Substructure], layout: &Layout, k: usize) -> Vec<(u64, [f64; 3])> {
+fn track_candidates(m: &Machine, subs: &[Substructure], track_sub: &[usize], k: usize) -> Vec<(u64, [f64; 3])> {
     let c = &m.file.contacts[k];
-    subs[layout.track_sub[k]]
+    subs[track_sub[k]]
         .solid_nodes
         .iter()
         .copied()
         .filter(|n| in_region(&c.track.region, n.1))
         .collect()
+}
+
+/// Labels of a projection onto virtual points followed by kept nodal DOFs: the points' own
+/// labels, then each kept DOF under the label later stages know it by.
+fn kept_labels(projected: &DofSet, kept: &[(Dof, Dof)], name: &str) -> Result<DofSet> {
+    let nvp = projected.len() - kept.len();
+    let labels = projected
+        .iter()
+        .enumerate()
+        .map(|(i, d)| if i < nvp { *d } else { kept[i - nvp].1 })
+        .collect();
+    Ok(DofSet::new(labels, name)?)
 }
 
 struct Ctx<'a> {
@@ -273,14 +285,10 @@ impl Ctx<'_> {
     /// Candidate track nodes (body frame), in a fixed order: those the cache's poses reach, or
     /// every node of the track region.
     fn track_candidates(&self, k: usize) -> Vec<(u64, [f64; 3])> {
-        let c = &self.m.file.contacts[k];
         let reach = self.reachable.and_then(|r| r[k].as_ref());
-        self.subs[self.track_sub[k]]
-            .solid_nodes
-            .iter()
-            .copied()
-            .filter(|n| in_region(&c.track.region, n.1) && reach.is_none_or(|r| r.contains(&n.0)))
-            .collect()
+        let mut nodes = track_candidates(self.m, self.subs, &self.track_sub, k);
+        nodes.retain(|n| reach.is_none_or(|r| r.contains(&n.0)));
+        nodes
     }
 
     fn pose_text(&self) -> String {
@@ -399,23 +407,16 @@ impl Ctx<'_> {
             .iter()
             .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
             .collect();
+        let refs: Vec<&VirtualPoint> = vps.iter().collect();
         if let Some(measured) = &self.subs[s].frf {
-            return self.raw_from_frf(s, measured, &dofs, &vps, &kept);
+            return self.raw_from_frf(s, measured, &dofs, &refs, &kept);
         }
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
-        let refs: Vec<&VirtualPoint> = vps.iter().collect();
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
         let p = model.project(&refs, &keep_nodes)?;
-        let nvp = p.dofs().len() - kept.len();
-        let labels: Vec<Dof> = p
-            .dofs()
-            .iter()
-            .enumerate()
-            .map(|(i, d)| if i < nvp { *d } else { kept[i - nvp].1 })
-            .collect();
         let relabelled = ModalModel::new(
             p.name(),
-            DofSet::new(labels, &self.subs[s].name)?,
+            kept_labels(p.dofs(), &kept, &self.subs[s].name)?,
             p.shapes().to_owned(),
             p.omega().to_vec(),
             p.zeta().to_vec(),
@@ -431,7 +432,7 @@ impl Ctx<'_> {
         s: usize,
         data: &MeasuredFrf,
         dofs: &[Dof],
-        vps: &[VirtualPoint],
+        refs: &[&VirtualPoint],
         kept: &[(Dof, Dof)],
     ) -> Result<FrfArray> {
         let name = &self.subs[s].name;
@@ -497,18 +498,10 @@ impl Ctx<'_> {
             ));
         };
         let turned = on_grid.rotated(&self.frames[s].r)?;
-        let refs: Vec<&VirtualPoint> = vps.iter().collect();
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
-        let p = Projection::new(turned.outputs(), &refs, &keep_nodes)?;
+        let p = Projection::new(turned.outputs(), refs, &keep_nodes)?;
         let projected = p.apply_frf(&turned)?;
-        let nvp = p.dofs().len() - kept.len();
-        let labels: Vec<Dof> = p
-            .dofs()
-            .iter()
-            .enumerate()
-            .map(|(i, d)| if i < nvp { *d } else { kept[i - nvp].1 })
-            .collect();
-        let labels = DofSet::new(labels, name)?;
+        let labels = kept_labels(p.dofs(), kept, name)?;
         Ok(FrfArray::from_data(
             projected.grid().clone(),
             labels.clone(),
