@@ -260,6 +260,19 @@ fn assemble(p: &str, series: Vec<Series>, nodes: Vec<(u64, [f64; 3])>) -> Result
     };
     let hz = series[0].hz.clone();
     for s in &series {
+        if let Some(f) = s.values.iter().position(|v| !(v.re.is_finite() && v.im.is_finite())) {
+            return Err(bad(
+                &s.location,
+                format!(
+                    "FRF {}/{} is not finite at {} Hz",
+                    s.response,
+                    s.reference,
+                    s.hz.get(f).copied().unwrap_or(f64::NAN)
+                ),
+            ));
+        }
+    }
+    for s in &series {
         let same = s.hz.len() == hz.len()
             && s.hz
                 .iter()

@@ -13,12 +13,15 @@ use rcsa_core::{Direction, Dof, FrfArray, ModalModel};
 
 use crate::error::{IoError, Result};
 
-/// `v` as Fortran `Ew.d` (`-1.23450E+01`), right-aligned in `width` columns.
+/// `v` as Fortran `Ew.d` (`-1.23450E+01`), right-aligned in `width` columns. Writers refuse
+/// non-finite data before formatting; here they come out as `NaN`/`inf` rather than a panic.
 pub(crate) fn fortran_e(v: f64, width: usize, decimals: usize) -> String {
     let v = if v == 0.0 { 0.0 } else { v }; // no "-0"
     let s = format!("{v:.decimals$e}");
-    let (mantissa, exp) = s.split_once('e').expect("Rust's exponent format has an e");
-    let exp: i32 = exp.parse().expect("an integer exponent");
+    let Some((mantissa, exp)) = s.split_once('e') else {
+        return format!("{s:>width$}");
+    };
+    let exp: i32 = exp.parse().unwrap_or(0);
     let sign = if exp < 0 { '-' } else { '+' };
     format!("{:>width$}", format!("{mantissa}E{sign}{:02}", exp.abs()))
 }
@@ -147,6 +150,19 @@ pub fn write_uff58(path: &Path, frf: &FrfArray, ordinate: (&str, &str)) -> Resul
     } else {
         0.0
     };
+    if let Some(k) = frf.data().iter().position(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        let per_line = frf.outputs().len() * frf.inputs().len();
+        let (f, rest) = (k / per_line, k % per_line);
+        return Err(IoError::Invalid {
+            path: p,
+            location: format!(
+                "FRF {}/{}",
+                frf.outputs().get(rest / frf.inputs().len()),
+                frf.inputs().get(rest % frf.inputs().len())
+            ),
+            message: format!("not finite at {} Hz; UFF 58 cannot carry it", hz[f]),
+        });
+    }
     let mut s = String::new();
     for (o, out) in frf.outputs().iter().enumerate() {
         for (i, inp) in frf.inputs().iter().enumerate() {
@@ -218,6 +234,7 @@ mod tests {
         assert_eq!(fortran_e(-0.00012, 13, 5), " -1.20000E-04");
         assert_eq!(fortran_e(0.0, 13, 5), "  0.00000E+00");
         assert_eq!(fortran_e(-0.0, 13, 5), "  0.00000E+00");
+        assert_eq!(fortran_e(f64::NAN, 13, 5), "          NaN");
         assert_eq!(fortran_e(1e-300, 13, 5), " 1.00000E-300");
         assert_eq!(fortran_e(-1e-300, 13, 5), "-1.00000E-300");
     }

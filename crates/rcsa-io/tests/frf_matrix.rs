@@ -149,6 +149,27 @@ fn csv_reads_and_bad_files_name_the_culprit() {
     let dup = format!("{csv}{}\n", csv.lines().nth(1).unwrap());
     let e = error("dup.csv", &dup);
     assert!(e.contains("dup.csv") && e.contains("share one grid"), "{e}");
+    // A NaN: the writer refuses it, and a UFF file carrying one (hand-edited) is refused on
+    // reading, naming the FRF and the dataset.
+    let mut nan = a.clone();
+    nan.at_mut(0)[(1, 1)] = c64::new(f64::NAN, 0.0);
+    let e = write_uff58(&d.join("nan.uff"), &nan, ("Displacement", "m"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("FRF 8:uz/8:uz") && e.contains("not finite at 10 Hz"), "{e}");
+    assert!(!d.join("nan.uff").exists());
+    let p = d.join("ok.uff");
+    write_uff58(&p, &a, ("Displacement", "m")).unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    let last_record = text.rfind("    58\n").unwrap();
+    let data_at = last_record + text[last_record..].match_indices('\n').nth(11).unwrap().0 + 1;
+    let mut broken = text.clone();
+    broken.replace_range(data_at..data_at + 20, &format!("{:>20}", "NaN"));
+    let e = error("nan.uff", &broken);
+    assert!(
+        e.contains("nan.uff") && e.contains("dataset 58") && e.contains("8:uz/8:uz is not finite at 10 Hz"),
+        "{e}"
+    );
     let e = error("frfs.txt", "x");
     assert!(e.contains("must end in .uff"), "{e}");
     // A UFF whose record 10 is not force.
