@@ -127,7 +127,8 @@ impl CouplingPlan {
     }
 
     /// As [`CouplingPlan::new`], with the pairs seeing mapped motions at the points of `maps`
-    /// (their six DOFs must all be present). Outputs at a mapped point stay unmapped.
+    /// (the DOFs the mapped gap rows touch must be present; a map no pair uses changes nothing).
+    /// Outputs at a mapped point stay unmapped.
     pub fn with_point_maps(
         components: &[&DofSet],
         pairs: &[ContactPair],
