@@ -152,7 +152,8 @@ pub struct FrfSpec {
     #[serde(default)]
     pub nodes: Option<String>,
     /// Interpolate the data linearly onto the run's frequency grid (it must lie within the
-    /// data's range). Without it the grids must be equal, line for line.
+    /// data's range). Without it the grids must be equal, line for line (to 1e-5 relative, the
+    /// 6 digits UFF 58 gives abscissae).
     #[serde(default)]
     pub interpolate: bool,
     /// Estimate the cross receptances that were not measured from the direct ones (the source

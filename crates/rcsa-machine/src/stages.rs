@@ -469,8 +469,22 @@ impl Ctx<'_> {
             }
         }
         let block = data.receptance.select(dofs, dofs)?;
-        let on_grid = if block.grid() == self.grid {
-            block
+        // UFF 58 writes abscissae with 6 significant digits (E13.5), so a file made on the run's
+        // grid reads back within 1e-5 of it: that is the same grid, and the data are used as is.
+        let same_grid = block.grid().len() == self.grid.len()
+            && block
+                .grid()
+                .hz()
+                .iter()
+                .zip(self.grid.hz())
+                .all(|(a, b)| (a - b).abs() <= 1e-5 * b.abs().max(1.0));
+        let on_grid = if same_grid {
+            FrfArray::from_data(
+                self.grid.clone(),
+                block.outputs().clone(),
+                block.inputs().clone(),
+                block.data().to_vec(),
+            )?
         } else if data.interpolate {
             block.interpolated(self.grid).map_err(|e| {
                 problem(

@@ -86,7 +86,7 @@ fn scratch(name: &str) -> PathBuf {
 /// Writes the FE head's receptances at the nodes the machine uses (carriage patches and the
 /// tool) to `head.uff` and `head_nodes.csv`: all of them, or (with `keep`) one of each
 /// reciprocal pair that `keep` accepts. Returns the tool node.
-fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>) -> u64 {
+fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>, on: &FrequencyGrid) -> u64 {
     let head = fe.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for c in
@@ -105,7 +105,7 @@ fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>) 
         .iter()
         .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
         .collect();
-    let y = head.modal.receptance(&grid(), &dofs).unwrap();
+    let y = head.modal.receptance(on, &dofs).unwrap();
     if let Some(keep) = keep {
         // The upper triangle (reciprocity fills the rest), as far as `keep` allows.
         let mut text = String::new();
@@ -138,7 +138,7 @@ const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
 fn frf_only_head_reproduces_the_fe_head() {
     let dir = scratch("same");
     let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, None);
+    export_head(&dir, &fe, None, &grid());
     let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let head = frf.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     assert!(head.frf.is_some() && head.modal.nmodes() == 0);
@@ -153,7 +153,7 @@ fn frf_only_head_reproduces_the_fe_head() {
 fn frf_only_head_errors_name_grid_pairs_and_settings() {
     let dir = scratch("errors");
     let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, None);
+    export_head(&dir, &fe, None, &grid());
     let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     // Another grid without `interpolate`.
     let other = FrequencyGrid::from_hz(vec![50.0, 300.0]).unwrap();
@@ -187,13 +187,30 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
         .0;
     let gap = (Dof::new(first, Direction::Ux), Dof::new(first, Direction::Uz));
     let dir2 = scratch("gap");
-    export_head(&dir2, &fe, Some(&|a, b| (a, b) != gap && (b, a) != gap));
+    export_head(&dir2, &fe, Some(&|a, b| (a, b) != gap && (b, a) != gap), &grid());
     let holed = build_at(&dir2, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let e = couple(&holed, 0.5, &grid()).unwrap_err();
     assert!(
         e.contains("has no FRF between") && e.contains(&format!("{first}:ux")) && e.contains("cross_estimate"),
         "{e}"
     );
+    // UFF keeps 6 digits of each abscissa: data written on a grid of 1000/3 Hz steps read back
+    // a little off it and still count as that grid, without `interpolate`.
+    let dir3 = scratch("digits");
+    let thirds = FrequencyGrid::linear(1000.0 / 3.0, 2000.0, 6).unwrap();
+    export_head(&dir3, &fe, None, &thirds);
+    let digits = build_at(&dir3, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let stored = digits.subs[2].frf.as_ref().unwrap().receptance.grid().hz()[0];
+    assert!(
+        stored != thirds.hz()[0] && (stored - thirds.hz()[0]).abs() < 1e-3,
+        "{stored}"
+    );
+    let (g, _) = couple(&digits, 0.5, &thirds).unwrap();
+    let (reference, _) = couple(&fe, 0.5, &thirds).unwrap();
+    let d = (0..thirds.len())
+        .map(|f| (g.at(f) - reference.at(f)).norm_max() / reference.at(f).norm_max())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-9, "{d:e}");
     // No coordinates anywhere.
     let e = build_at(&dir, "nonodes.yaml", &with_head("    frf: { file: head.uff }"))
         .err()
@@ -237,9 +254,14 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
 fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
     let dir = scratch("estimate");
     let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    let tool = export_head(&dir, &fe, None);
+    let tool = export_head(&dir, &fe, None, &grid());
     let reference = Dof::new(tool, Direction::Uy);
-    export_head(&dir, &fe, Some(&|a, b| a == b || a == reference || b == reference));
+    export_head(
+        &dir,
+        &fe,
+        Some(&|a, b| a == b || a == reference || b == reference),
+        &grid(),
+    );
     let source = format!(
         "    modal_damping: 0.03\n    frf:\n      file: head.uff\n      nodes: head_nodes.csv\n      cross_estimate: {{ modes_hz: [120, 480], references: [{{ node: {tool}, direction: uy }}] }}"
     );

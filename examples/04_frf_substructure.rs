@@ -1,0 +1,134 @@
+//! Example 04: a substructure known by FRFs only. A spindle head is often bought in and known
+//! from a modal test, not from a mesh. This example plays that test on the FE head of
+//! `examples/machines/three_axis_column.yaml`: it writes the head's receptances at the nodes
+//! the machine uses (four guide-block patches and the tool) as UFF 58 with a node CSV, as a
+//! test lab would deliver them, references them from a copy of the machine file with
+//! `frf: { file, nodes }`, and couples both machines at three z positions. With every FRF given
+//! the two agree to the 13 digits UFF carries.
+//!
+//! Run: `cargo run --release --example 04_frf_substructure` (writes into `out/04_frf_head/`).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use rcsa::core::{Direction, Dof, FrequencyGrid};
+use rcsa::machine::build::{build_all, in_region};
+use rcsa::machine::load_machine;
+use rcsa::machine::plan::plan;
+use rcsa::machine::pose::Pose;
+use rcsa::machine::stages::{couple_staged, StageCache};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let source = "examples/machines/three_axis_column.yaml";
+    let dir = Path::new("out/04_frf_head");
+    std::fs::create_dir_all(dir)?;
+    let text = std::fs::read_to_string(source).map_err(|e| format!("{source}: {e}"))?;
+    // 200 lines keep the FRF file small (about 12 MB); the machine file says 1000.
+    let text = text.replace(
+        "frequency: { start_hz: 5, stop_hz: 2000, lines: 1000 }",
+        "frequency: { start_hz: 5, stop_hz: 2000, lines: 200 }",
+    );
+    let fe_path = dir.join("fe.yaml");
+    std::fs::write(&fe_path, &text)?;
+    let fe_name = fe_path.display().to_string();
+    let fe = load_machine(&text, &fe_name)?;
+    let fe_subs = build_all(&fe, &fe_name)?;
+    let fs = &fe.file.frequency;
+    let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
+
+    // The "modal test": receptances at the guide-block patch nodes and the tool node, upper
+    // triangle only (the reader fills reciprocals), in the head's own frame.
+    let head = fe_subs
+        .iter()
+        .find(|s| s.name == "spindle_head")
+        .ok_or("no spindle_head")?;
+    let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
+    for c in fe
+        .file
+        .contacts
+        .iter()
+        .filter(|c| c.carriage.substructure == "spindle_head")
+    {
+        nodes.extend(head.solid_nodes.iter().filter(|n| in_region(&c.carriage.region, n.1)));
+    }
+    let tool = [0.0, 0.275, -0.18];
+    let d2 = |x: [f64; 3]| (0..3).map(|a| (x[a] - tool[a]).powi(2)).sum::<f64>();
+    nodes.push(
+        *head
+            .nodes
+            .iter()
+            .min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)))
+            .ok_or("no nodes")?,
+    );
+    let dofs: Vec<Dof> = nodes
+        .iter()
+        .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
+        .collect();
+    let y = head.modal.receptance(&grid, &dofs)?;
+    let mut uff = String::new();
+    let one = dir.join("one.uff");
+    for (i, a) in dofs.iter().enumerate() {
+        for b in &dofs[i..] {
+            rcsa::io::write_uff58(&one, &y.select(&[*a], &[*b])?, ("Displacement", "m"))?;
+            uff.push_str(&std::fs::read_to_string(&one)?);
+        }
+    }
+    std::fs::remove_file(&one)?;
+    std::fs::write(dir.join("head.uff"), &uff)?;
+    let mut csv = String::from("node,x,y,z\n");
+    for (id, x) in &nodes {
+        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
+    }
+    std::fs::write(dir.join("head_nodes.csv"), csv)?;
+    println!(
+        "wrote {} FRFs at {} nodes × {} lines to {} ({:.1} MB) and head_nodes.csv",
+        dofs.len() * (dofs.len() + 1) / 2,
+        nodes.len(),
+        grid.len(),
+        dir.join("head.uff").display(),
+        uff.len() as f64 / 1e6
+    );
+
+    // The same machine with the head known by those FRFs only.
+    let start = text.find("  - name: spindle_head\n").ok_or("no head entry")? + "  - name: spindle_head\n".len();
+    let end = start + text[start..].find("  - name: saddle\n").ok_or("no saddle entry")?;
+    let frf_text = format!(
+        "{}    frf: {{ file: head.uff, nodes: head_nodes.csv }}\n{}",
+        &text[..start],
+        &text[end..]
+    );
+    let frf_path = dir.join("frf.yaml");
+    std::fs::write(&frf_path, &frf_text)?;
+    let frf_name = frf_path.display().to_string();
+    let frf = load_machine(&frf_text, &frf_name)?;
+    let frf_subs = build_all(&frf, &frf_name)?;
+
+    println!(
+        "\n{:>6} {:>24} {:>14} {:>14}",
+        "z (m)", "worst difference", "FE head (ms)", "FRF head (ms)"
+    );
+    for z in [0.1, 0.35, 0.6] {
+        let pose = Pose::from([("x".into(), 0.0), ("y".into(), 0.0), ("z".into(), z)]);
+        let run = |m, subs: &[_], name: &str| -> Result<_, Box<dyn std::error::Error>> {
+            let t = Instant::now();
+            let (g, named) = couple_staged(m, subs, &plan(m)?, &pose, &grid, &StageCache::default(), name)?;
+            Ok((g, named, 1e3 * t.elapsed().as_secs_f64()))
+        };
+        let (a, named, ta) = run(&fe, &fe_subs, &fe_name)?;
+        let (b, _, tb) = run(&frf, &frf_subs, &frf_name)?;
+        let labels: Vec<Dof> = named.iter().flat_map(|n| n.labels).collect();
+        let mut worst = 0.0f64;
+        for f in 0..grid.len() {
+            let scale = a.at(f).norm_max();
+            for p in &labels {
+                for q in &labels {
+                    worst = worst.max((a.get_by_label(f, p, q)? - b.get_by_label(f, p, q)?).norm() / scale);
+                }
+            }
+        }
+        println!("{z:>6.2} {worst:>24.2e} {ta:>14.1} {tb:>14.1}");
+    }
+    println!("\n(difference relative to each line's largest tool/workpiece receptance)");
+    Ok(())
+}
