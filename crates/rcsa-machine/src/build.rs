@@ -41,7 +41,8 @@ pub struct Substructure {
 pub struct MeasuredFrf {
     /// Receptances on the file's grid (or as measured).
     pub receptance: rcsa_core::FrfArray,
-    /// Which entries the file gave (row-major); the rest are estimates or missing.
+    /// Which entries are usable (row-major): given by the file or as a reciprocal; every entry
+    /// once the estimate has filled the rest.
     pub measured: Vec<bool>,
     /// Whether the estimate filled the rest (then every entry is usable).
     pub estimated: bool,
@@ -426,26 +427,39 @@ fn from_frf_file(
         frf = est.receptance;
         estimated = true;
     }
-    // file_frame: node ids offset, coordinates R x + t, receptances R Y Rᵀ.
+    // file_frame: node ids offset, coordinates R x + t, receptances R Y Rᵀ (only when a
+    // rotation is given: it needs all three translations of every node).
     if let Some(ff) = &spec.file_frame {
         let offset = ff.node_offset.unwrap_or(0);
+        let shifted = |id: u64| {
+            id.checked_add(offset).ok_or_else(|| {
+                problem(
+                    file,
+                    format!("{path}.file_frame.node_offset"),
+                    format!("node {id} + {offset} overflows a node id"),
+                )
+            })
+        };
         let r = ff
             .rotation
             .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
         let t = ff.translation.unwrap_or([0.0; 3]);
         for n in nodes.iter_mut() {
-            n.0 += offset;
+            n.0 = shifted(n.0)?;
             n.1 = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * n.1[k]).sum::<f64>() + t[i]);
         }
         let labels: Vec<rcsa_core::Dof> = frf
             .outputs()
             .iter()
-            .map(|d| rcsa_core::Dof::new(d.point + offset, d.dir))
-            .collect();
+            .map(|d| Ok(rcsa_core::Dof::new(shifted(d.point)?, d.dir)))
+            .collect::<Result<_>>()?;
         let set = rcsa_core::DofSet::new(labels, &spec.name)?;
-        frf = rcsa_core::FrfArray::from_data(frf.grid().clone(), set.clone(), set, frf.data().to_vec())?
-            .rotated(&r)
-            .map_err(|e| problem(file, format!("{path}.file_frame.rotation"), e.to_string()))?;
+        frf = rcsa_core::FrfArray::from_data(frf.grid().clone(), set.clone(), set, frf.data().to_vec())?;
+        if ff.rotation.is_some() {
+            frf = frf
+                .rotated(&r)
+                .map_err(|e| problem(file, format!("{path}.file_frame.rotation"), e.to_string()))?;
+        }
     }
     if estimated {
         measured.iter_mut().for_each(|m| *m = true);

@@ -282,3 +282,65 @@ fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
     let e = couple(&plain, 0.5, &grid()).unwrap_err();
     assert!(e.contains("has no FRF between") && e.contains("cross_estimate"), "{e}");
 }
+
+/// `file_frame` on FRF data: the head's FRFs and nodes written in a frame turned 90° about z
+/// and shifted, placed back by rotation and translation with a node offset of 5000 (points and
+/// contacts find nodes by geometry, so the ids only have to agree between FRFs and nodes: an
+/// offset applied to one and not the other fails), give the FE-sourced machine response.
+#[test]
+fn file_frame_places_frf_data_written_in_another_frame() {
+    let dir = scratch("frame");
+    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
+    export_head(&dir, &fe, None, &grid());
+    let data = rcsa_io::read_frf_matrix(&dir.join("head.uff")).unwrap();
+    // x_machine = R x_file + t, so the file holds x_file = Rᵀ (x − t) and Rᵀ Y R.
+    let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let rt = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let t = [0.3, -0.2, 0.05];
+    rcsa_io::write_uff58(
+        &dir.join("head.uff"),
+        &data.frf.rotated(&rt).unwrap(),
+        ("Displacement", "m"),
+    )
+    .unwrap();
+    let nodes = rcsa_io::read_nodes_csv(&dir.join("head_nodes.csv")).unwrap();
+    let mut csv = String::from("node,x,y,z\n");
+    for (id, x) in nodes {
+        let d = [x[0] - t[0], x[1] - t[1], x[2] - t[2]];
+        let xf: Vec<f64> = (0..3).map(|i| (0..3).map(|k| rt[i][k] * d[k]).sum()).collect();
+        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", xf[0], xf[1], xf[2]);
+    }
+    std::fs::write(dir.join("head_nodes.csv"), csv).unwrap();
+    let frame = |extra: &str| format!("{HEAD_FRF}\n    file_frame: {{ rotation: {r:?}, translation: {t:?}{extra} }}");
+    let placed = build_at(&dir, "frf.yaml", &with_head(&frame(", node_offset: 5000"))).unwrap();
+    assert!(placed.subs[2].solid_nodes.iter().all(|n| n.0 > 5000));
+    for tp in [0.0, 1.0] {
+        let d = worst_difference(&fe, &placed, tp);
+        assert!(d < 1e-9, "pose fraction {tp}: placed FRF head differs by {d:e}");
+    }
+    // Without the rotation the data sit turned: the tool point is no longer where the machine
+    // file says.
+    let unturned = build_at(
+        &dir,
+        "plain.yaml",
+        &with_head(&format!("{HEAD_FRF}\n    file_frame: {{ translation: {t:?} }}")),
+    );
+    let e = unturned
+        .and_then(|u| couple(&u, 0.5, &grid()).map(|_| worst_difference(&fe, &u, 0.5)))
+        .unwrap_err();
+    assert!(
+        e.contains("points[0].near") && e.contains("beyond the tolerance"),
+        "{e}"
+    );
+    let e = build_at(
+        &dir,
+        "huge.yaml",
+        &with_head(&frame(", node_offset: 18446744073709551615")),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("substructures[2].file_frame.node_offset") && e.contains("overflows"),
+        "{e}"
+    );
+}
