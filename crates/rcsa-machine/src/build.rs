@@ -99,10 +99,10 @@ pub fn build_substructure(
         }])
     };
     if let Some(ms) = &spec.modal {
-        return place(spec, from_modal_file(spec, ms, &path, default_zeta, file)?);
+        return place(spec, from_modal_file(spec, ms, &path, default_zeta, file)?, &path, file);
     }
     if let Some(mx) = &spec.matrices {
-        return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?);
+        return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?, &path, file);
     }
     if let Some(fr) = &spec.frf {
         return from_frf_file(spec, fr, &path, default_zeta, file);
@@ -430,16 +430,7 @@ fn from_frf_file(
     // file_frame: node ids offset, coordinates R x + t, receptances R Y Rᵀ (only when a
     // rotation is given: it needs all three translations of every node).
     if let Some(ff) = &spec.file_frame {
-        let offset = ff.node_offset.unwrap_or(0);
-        let shifted = |id: u64| {
-            id.checked_add(offset).ok_or_else(|| {
-                problem(
-                    file,
-                    format!("{path}.file_frame.node_offset"),
-                    format!("node {id} + {offset} overflows a node id"),
-                )
-            })
-        };
+        let shifted = |id| offset_id(id, ff.node_offset.unwrap_or(0), path, file);
         let r = ff
             .rotation
             .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
@@ -489,31 +480,43 @@ fn from_frf_file(
     })
 }
 
+/// `id` + the `file_frame` node offset, or an error naming the offset when it overflows.
+fn offset_id(id: u64, offset: u64, path: &str, file: &str) -> Result<u64> {
+    id.checked_add(offset).ok_or_else(|| {
+        problem(
+            file,
+            format!("{path}.file_frame.node_offset"),
+            format!("node {id} + {offset} overflows a node id"),
+        )
+    })
+}
+
 /// Applies `file_frame` to a substructure read from files: node ids offset, coordinates
 /// R x + t, mode-shape rows rotated by R.
-fn place(spec: &SubstructureSpec, mut sub: Substructure) -> Result<Substructure> {
+fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str) -> Result<Substructure> {
     let Some(ff) = &spec.file_frame else {
         return Ok(sub);
     };
+    let shifted = |id| offset_id(id, ff.node_offset.unwrap_or(0), path, file);
     let r = ff
         .rotation
         .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
     let t = ff.translation.unwrap_or([0.0; 3]);
-    let offset = ff.node_offset.unwrap_or(0);
-    let map = |nodes: &mut Vec<(u64, [f64; 3])>| {
+    let map = |nodes: &mut Vec<(u64, [f64; 3])>| -> Result<()> {
         for n in nodes.iter_mut() {
-            n.0 += offset;
+            n.0 = shifted(n.0)?;
             n.1 = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * n.1[k]).sum::<f64>() + t[i]);
         }
+        Ok(())
     };
-    map(&mut sub.nodes);
-    map(&mut sub.solid_nodes);
+    map(&mut sub.nodes)?;
+    map(&mut sub.solid_nodes)?;
     let moved = |m: &ModalModel| -> Result<ModalModel> {
         let labels: Vec<rcsa_core::Dof> = m
             .dofs()
             .iter()
-            .map(|d| rcsa_core::Dof::new(d.point + offset, d.dir))
-            .collect();
+            .map(|d| Ok(rcsa_core::Dof::new(shifted(d.point)?, d.dir)))
+            .collect::<Result<_>>()?;
         let relabelled = ModalModel::new(
             m.name(),
             rcsa_core::DofSet::new(labels, &spec.name)?,
