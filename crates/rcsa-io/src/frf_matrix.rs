@@ -22,6 +22,9 @@ use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
 use crate::error::{IoError, Result};
 use crate::uff::{read_uff, DatasetData};
 
+/// Largest square matrix a file may ask for (bytes).
+const MAX_MATRIX_BYTES: u128 = 8_000_000_000;
+
 /// A square receptance matrix over every DOF a file mentions.
 #[derive(Debug, Clone)]
 pub struct FrfMatrix {
@@ -304,20 +307,33 @@ fn assemble(p: &str, series: Vec<Series>, nodes: Vec<(u64, [f64; 3])>) -> Result
         }
     }
     let n = labels.len();
+    // The matrix is stored square over every DOF named: a file of many FRFs between distinct
+    // DOFs would otherwise ask for memory far beyond its own size.
+    let bytes = (n as u128).pow(2) * grid.len() as u128 * std::mem::size_of::<c64>() as u128;
+    if bytes > MAX_MATRIX_BYTES {
+        return Err(bad(
+            "file",
+            format!(
+                "{n} DOFs × {n} × {} lines would take {:.1} GB as a square matrix (limit {} GB)",
+                grid.len(),
+                bytes as f64 / 1e9,
+                MAX_MATRIX_BYTES / 1_000_000_000
+            ),
+        ));
+    }
     let index: HashMap<Dof, usize> = labels.iter().enumerate().map(|(i, &d)| (d, i)).collect();
     let set = DofSet::new(labels, "measured FRF DOFs").map_err(|e| bad("file", e.to_string()))?;
     let mut frf = FrfArray::zeros(grid, set.clone(), set);
     let mut measured = vec![false; n * n];
-    let mut source: Vec<Option<&str>> = vec![None; n * n];
+    let mut source: HashMap<(usize, usize), &str> = HashMap::with_capacity(series.len());
     for s in &series {
         let (i, j) = (index[&s.response], index[&s.reference]);
-        if let Some(first) = source[i * n + j] {
+        if let Some(first) = source.insert((i, j), &s.location) {
             return Err(bad(
                 &s.location,
                 format!("FRF {}/{} given twice (first at {first})", s.response, s.reference),
             ));
         }
-        source[i * n + j] = Some(&s.location);
         measured[i * n + j] = true;
         for (f, &v) in s.values.iter().enumerate() {
             frf.at_mut(f)[(i, j)] = v;

@@ -170,6 +170,27 @@ fn csv_reads_and_bad_files_name_the_culprit() {
         e.contains("nan.uff") && e.contains("dataset 58") && e.contains("8:uz/8:uz is not finite at 10 Hz"),
         "{e}"
     );
+    // The same FRF twice in a UFF file.
+    let p = d.join("once.uff");
+    write_uff58(&p, &a, ("Displacement", "m")).unwrap();
+    let once = std::fs::read_to_string(&p).unwrap();
+    let e = error("twice.uff", &format!("{once}{once}"));
+    assert!(
+        e.contains("twice.uff") && e.contains("FRF 3:ux/3:ux given twice (first at line"),
+        "{e}"
+    );
+    // Many FRFs between distinct DOFs: a small file asking for a huge square matrix.
+    let mut many = String::from("frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im\n");
+    for k in 0..30_000 {
+        for hz in [1.0, 2.0, 3.0, 4.0] {
+            let _ = writeln!(many, "{hz},{k},ux,{},uy,1e-6,0", k + 1_000_000);
+        }
+    }
+    let e = error("many.csv", &many);
+    assert!(
+        e.contains("many.csv") && e.contains("60000 DOFs") && e.contains("limit 8 GB"),
+        "{e}"
+    );
     let e = error("frfs.txt", "x");
     assert!(e.contains("must end in .uff"), "{e}");
     // A UFF whose record 10 is not force.
