@@ -3,6 +3,9 @@
 //! test would give them) couples to the same machine response as the FE-sourced head; grid
 //! mismatches, missing FRFs and bad estimate settings are reported by name.
 
+mod common;
+
+use common::worst_difference_at;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -51,17 +54,7 @@ fn couple(x: &Built, t: f64, grid: &FrequencyGrid) -> std::result::Result<(rcsa_
 /// first machine's largest entry per line.
 fn worst_difference(a: &Built, b: &Built, t: f64) -> f64 {
     let ((ga, labels), (gb, _)) = (couple(a, t, &grid()).unwrap(), couple(b, t, &grid()).unwrap());
-    let mut worst = 0.0f64;
-    for f in 0..grid().len() {
-        let scale = ga.at(f).norm_max();
-        for p in &labels {
-            for q in &labels {
-                let d = ga.get_by_label(f, p, q).unwrap() - gb.get_by_label(f, p, q).unwrap();
-                worst = worst.max(d.norm() / scale);
-            }
-        }
-    }
-    worst
+    worst_difference_at(&gb, &ga, &labels)
 }
 
 fn example() -> String {

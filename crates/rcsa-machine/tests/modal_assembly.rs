@@ -4,6 +4,9 @@
 //! shapes but nothing of the coupling algebra (receptances and LU per interface vs one assembled
 //! modal system), so agreement shows the staged coupling exact whatever the truncation.
 
+mod common;
+
+use common::worst_difference_at;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
@@ -28,22 +31,12 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
             let pose = pose_at(&m, t);
             let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
             let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
-            for f in 0..grid.len() {
-                let scale = reference.at(f).norm_max();
-                for a in named.iter().flat_map(|n| n.labels) {
-                    for b in named.iter().flat_map(|n| n.labels) {
-                        let (u, v) = (
-                            fbs.get_by_label(f, &a, &b).unwrap(),
-                            reference.get_by_label(f, &a, &b).unwrap(),
-                        );
-                        assert!(
-                            (u - v).norm() <= 1e-9 * scale,
-                            "{name} at {pose:?}, {} Hz, {a}/{b}: FBS {u} vs modal assembly {v}",
-                            grid.hz()[f]
-                        );
-                    }
-                }
-            }
+            let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+            let d = worst_difference_at(&fbs, &reference, &labels);
+            assert!(
+                d <= 1e-9,
+                "{name} at {pose:?}: FBS differs from the modal assembly by {d:e}"
+            );
         }
     }
 }

@@ -3,6 +3,9 @@
 //! from the YAML, gives the same machine response as the FE-sourced column; bad references name
 //! the YAML path and the data file.
 
+mod common;
+
+use common::worst_difference_at;
 use std::path::{Path, PathBuf};
 
 use rcsa_core::FrequencyGrid;
@@ -46,17 +49,8 @@ fn worst_difference(a: &Built, b: &Built, t: f64) -> f64 {
         .unwrap()
     };
     let ((ga, named), (gb, _)) = (run(a), run(b));
-    let mut worst = 0.0f64;
-    for f in 0..grid.len() {
-        let scale = ga.at(f).norm_max();
-        for p in named.iter().flat_map(|n| n.labels) {
-            for q in named.iter().flat_map(|n| n.labels) {
-                let d = ga.get_by_label(f, &p, &q).unwrap() - gb.get_by_label(f, &p, &q).unwrap();
-                worst = worst.max(d.norm() / scale);
-            }
-        }
-    }
-    worst
+    let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+    worst_difference_at(&gb, &ga, &labels)
 }
 
 const COLUMN_FE: &str = "    fe:

@@ -3,6 +3,9 @@
 //! virtual points), one-shot coupling (body-frame virtual points) and the modal-coordinate
 //! assembly.
 
+mod common;
+
+use common::worst_difference_at;
 use std::path::Path;
 
 use rcsa_core::{FrequencyGrid, FrfArray};
@@ -28,17 +31,8 @@ fn example() -> String {
 
 /// Largest |a − b| over the named points' DOF pairs, relative to b's largest entry per line.
 fn worst(a: &FrfArray, b: &FrfArray, named: &[NamedPoint]) -> f64 {
-    let mut worst = 0.0f64;
-    for f in 0..b.grid().len() {
-        let scale = b.at(f).norm_max();
-        for p in named.iter().flat_map(|n| n.labels) {
-            for q in named.iter().flat_map(|n| n.labels) {
-                let d = a.get_by_label(f, &p, &q).unwrap() - b.get_by_label(f, &p, &q).unwrap();
-                worst = worst.max(d.norm() / scale);
-            }
-        }
-    }
-    worst
+    let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+    worst_difference_at(a, b, &labels)
 }
 
 #[test]

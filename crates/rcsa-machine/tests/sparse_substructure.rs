@@ -2,6 +2,9 @@
 //! with a mode selection) inside a whole machine: its modes match a dense solve of the same
 //! mesh, and staged FBS with it still equals the modal-coordinate assembly (check (a)).
 
+mod common;
+
+use common::worst_difference_at;
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
@@ -53,21 +56,8 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
         let pose = pose_at(&m, t);
         let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
         let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
-        for f in 0..grid.len() {
-            let scale = reference.at(f).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let (u, v) = (
-                        fbs.get_by_label(f, &a, &b).unwrap(),
-                        reference.get_by_label(f, &a, &b).unwrap(),
-                    );
-                    assert!(
-                        (u - v).norm() <= 1e-9 * scale,
-                        "{pose:?}, {} Hz, {a}/{b}: {u} vs {v}",
-                        grid.hz()[f]
-                    );
-                }
-            }
-        }
+        let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+        let d = worst_difference_at(&fbs, &reference, &labels);
+        assert!(d <= 1e-9, "{pose:?}: FBS differs from the modal assembly by {d:e}");
     }
 }
