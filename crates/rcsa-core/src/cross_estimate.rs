@@ -9,8 +9,8 @@
 //! sign(φ_qr) = −sign(Im R_q,ref(ω_r)). One axis-aligned reference rarely moves in every mode
 //! of a symmetric part (a vertical sensor misses lateral bending), so several references may be
 //! given (a multi-reference test); each mode takes the one whose own direct estimate |φ_ref,r| is
-//! largest. A cross FRF exactly at round-off (the DOF does not move in that mode) keeps the
-//! positive root.
+//! largest. A cross FRF whose imaginary part is exactly zero (the DOF does not move in that
+//! mode) keeps the positive root.
 //!
 //! The estimate ignores the other modes' contributions at ω_r and everything outside the listed
 //! modes, so it is an approximation; measured entries are kept as measured.
