@@ -364,13 +364,14 @@ impl CouplingPlan {
                 let n = self.required[c].len();
                 assert_eq!((blk.nrows(), blk.ncols()), (n, n), "block of component {c}");
                 let base = self.block_offsets[c];
+                // Row-major blocks (the FrfArray layout) take the contiguous path.
+                let row_major = blk.try_as_row_major();
                 for r in 0..n {
                     let (dst_re, dst_im) = (
                         &mut ws.y_re[base + r * n..base + (r + 1) * n],
                         &mut ws.y_im[base + r * n..base + (r + 1) * n],
                     );
-                    // Row-major blocks (the FrfArray layout) take the contiguous path.
-                    match blk.try_as_row_major() {
+                    match row_major {
                         Some(rm) => {
                             for ((re, im), v) in dst_re.iter_mut().zip(dst_im.iter_mut()).zip(rm.row(r).as_slice()) {
                                 re[lane] = v.re;

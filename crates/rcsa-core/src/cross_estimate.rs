@@ -21,6 +21,7 @@ use crate::c64;
 use crate::dof::Dof;
 use crate::error::{CoreError, Result};
 use crate::frf::FrfArray;
+use crate::grid::FrequencyGrid;
 
 /// Result of [`estimate_cross_receptances`].
 #[derive(Debug, Clone)]
@@ -31,20 +32,6 @@ pub struct CrossEstimate {
     pub shapes: Mat<f64>,
     /// The reference each mode's signs were taken from.
     pub references: Vec<Dof>,
-}
-
-/// Linear interpolation of one FRF series at ω (rad/s) on the array's grid.
-fn at_omega(frf: &FrfArray, o: usize, i: usize, omega: f64) -> Option<c64> {
-    let w: Vec<f64> = (0..frf.grid().len()).map(|f| frf.grid().omega(f)).collect();
-    let k = w.partition_point(|&x| x < omega);
-    if k < w.len() && w[k] == omega {
-        return Some(frf.get(k, o, i));
-    }
-    if k == 0 || k == w.len() {
-        return None;
-    }
-    let t = (omega - w[k - 1]) / (w[k] - w[k - 1]);
-    Some(frf.get(k - 1, o, i) * (1.0 - t) + frf.get(k, o, i) * t)
 }
 
 /// Fills the entries of the square `frf` that `measured` (row-major, outputs × inputs) marks
@@ -109,17 +96,13 @@ pub fn estimate_cross_receptances(
                 "mode {r}: natural frequency {w} rad/s and damping ratio {z} must be positive (ζ < 1)"
             )));
         }
-        let sample = |o: usize, i: usize| {
-            at_omega(frf, o, i, w).ok_or_else(|| {
-                bad(format!(
-                    "mode {r} at {:.6} Hz lies outside the FRF grid",
-                    w / (2.0 * std::f64::consts::PI)
-                ))
-            })
-        };
-        let magnitude: Vec<f64> = (0..n)
-            .map(|q| sample(q, q).map(|y| (y.norm() * 2.0 * z * w * w).sqrt()))
-            .collect::<Result<_>>()?;
+        // The matrix at ω_r: one interpolated line.
+        let hz = w / (2.0 * std::f64::consts::PI);
+        let at_mode = FrequencyGrid::from_hz(vec![hz])
+            .and_then(|g| frf.interpolated(&g))
+            .map_err(|_| bad(format!("mode {r} at {hz:.6} Hz lies outside the FRF grid")))?;
+        let sample = |o: usize, i: usize| at_mode.get(0, o, i);
+        let magnitude: Vec<f64> = (0..n).map(|q| (sample(q, q).norm() * 2.0 * z * w * w).sqrt()).collect();
         let r0 = refs
             .iter()
             .copied()
@@ -128,9 +111,9 @@ pub fn estimate_cross_receptances(
         chosen.push(dofs[r0]);
         for q in 0..n {
             let cross = if measured[q * n + r0] {
-                sample(q, r0)?
+                sample(q, r0)
             } else {
-                sample(r0, q)?
+                sample(r0, q)
             };
             shapes[(q, r)] = if q == r0 || cross.im <= 0.0 {
                 magnitude[q]

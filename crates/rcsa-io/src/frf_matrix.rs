@@ -20,6 +20,7 @@ use std::path::Path;
 use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
 
 use crate::error::{IoError, Result};
+use crate::matrix_market::csv_reader;
 use crate::uff::{read_uff, DatasetData};
 
 /// Largest square matrix a file may ask for (bytes).
@@ -171,14 +172,7 @@ fn read_uff_frfs(path: &Path) -> Result<FrfMatrix> {
 
 fn read_csv_frfs(path: &Path) -> Result<FrfMatrix> {
     let p = path.display().to_string();
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| IoError::Invalid {
-            path: p.clone(),
-            location: "file".into(),
-            message: e.to_string(),
-        })?;
+    let mut reader = csv_reader(path)?;
     let expected = [
         "frequency_hz",
         "response_node",

@@ -108,7 +108,8 @@ pub fn read_matrix_market(path: &Path) -> Result<Triplets> {
     Ok(Triplets { n: rows, entries })
 }
 
-fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
+/// A CSV reader with trimmed fields and a header row, or an error naming the file.
+pub(crate) fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
     csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)

@@ -460,6 +460,18 @@ fn node_values(lines: &[Line], path: &str, dataset: &str, count: usize, complex:
     Ok(out)
 }
 
+/// A header's values-per-node count, 1–64, or an error naming the line.
+fn values_per_node(ndv: i64, line: usize, path: &str, dataset: &str) -> Result<usize> {
+    usize::try_from(ndv)
+        .ok()
+        .filter(|&n| (1..=64).contains(&n))
+        .ok_or_else(|| IoError::Invalid {
+            path: path.into(),
+            location: format!("line {line}, dataset {dataset}"),
+            message: format!("{ndv} values per node is not plausible"),
+        })
+}
+
 fn parse_55(lines: &[Line], path: &str, at: usize) -> Result<DataAtNodes> {
     let d = "55";
     // Records 1–5: text. Record 6: model type, analysis type, data characteristic, specific
@@ -474,14 +486,7 @@ fn parse_55(lines: &[Line], path: &str, at: usize) -> Result<DataAtNodes> {
     };
     let r7 = ints(need(lines, 6, path, d, at, "record 7")?, path, d)?;
     let reals8 = reals(need(lines, 7, path, d, at, "record 8")?, path, d)?;
-    let ndv = usize::try_from(ndv)
-        .ok()
-        .filter(|&n| (1..=64).contains(&n))
-        .ok_or_else(|| IoError::Invalid {
-            path: path.into(),
-            location: format!("line {}, dataset 55", lines[5].number),
-            message: format!("{ndv} values per node is not plausible"),
-        })?;
+    let ndv = values_per_node(ndv, lines[5].number, path, d)?;
     let complex = data_type == 5;
     let mut ds = DataAtNodes {
         analysis_type,
@@ -526,14 +531,7 @@ fn parse_2414(lines: &[Line], path: &str, at: usize) -> Result<AnalysisData> {
     };
     let mut record12 = reals(need(lines, 11, path, d, at, "record 12")?, path, d)?;
     record12.extend(reals(need(lines, 12, path, d, at, "record 13")?, path, d)?);
-    let ndv = usize::try_from(ndv)
-        .ok()
-        .filter(|&n| (1..=64).contains(&n))
-        .ok_or_else(|| IoError::Invalid {
-            path: path.into(),
-            location: format!("line {}, dataset 2414", lines[8].number),
-            message: format!("{ndv} values per node is not plausible"),
-        })?;
+    let ndv = values_per_node(ndv, lines[8].number, path, d)?;
     let complex = data_type == 5 || data_type == 6;
     Ok(AnalysisData {
         analysis_type,

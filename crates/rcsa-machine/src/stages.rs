@@ -154,10 +154,13 @@ impl StageCache {
     }
 }
 
+/// First label of kept track nodes; anything below is a point or node of its own.
+const TRACK_LABELS: u64 = 10_000_000;
+
 /// Label of track node `node` of substructure `s`, kept as nodal DOFs between stages (shared
 /// by every contact whose track contains the node).
 fn track_label(s: usize, node: u64) -> u64 {
-    10_000_000 + 1_000_000 * s as u64 + node
+    TRACK_LABELS + 1_000_000 * s as u64 + node
 }
 
 /// Which stage couples each contact, its two substructures, and whether its track is carried
@@ -533,14 +536,13 @@ impl Ctx<'_> {
     }
 
     fn stage(&self, i: usize, cache: &StageCache) -> Result<Arc<FrfArray>> {
-        let key = (i, self.key(i));
         if i + 1 == self.plan.stages.len() {
             cache.misses.fetch_add(1, Ordering::Relaxed);
             return self.compute_stage(i, cache).map(Arc::new);
         }
         let slot = {
             let mut map = cache.map.lock().unwrap_or_else(|e| e.into_inner());
-            map.entry(key).or_default().clone()
+            map.entry((i, self.key(i))).or_default().clone()
         };
         let mut guard = slot.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(hit) = guard.as_ref() {
@@ -608,15 +610,6 @@ impl Ctx<'_> {
                 .iter()
                 .map(|(w, _)| [0, 1, 2].map(|a| w.iter().map(|n| n.1[a]).sum::<f64>() / w.len() as f64))
                 .collect();
-            let key = (
-                i,
-                j,
-                self.key(j),
-                ks.iter()
-                    .zip(&windows)
-                    .map(|(&k, (w, _))| (k, w.iter().map(|n| n.0).collect()))
-                    .collect(),
-            );
             let input = frfs[c].clone();
             let project = || -> Result<FrfArray> {
                 let vps: Vec<VirtualPoint> = ks
@@ -629,7 +622,7 @@ impl Ctx<'_> {
                     .outputs()
                     .iter()
                     .copied()
-                    .filter(|d| d.point < 10_000_000 || later_nodes.contains(&d.point))
+                    .filter(|d| d.point < TRACK_LABELS || later_nodes.contains(&d.point))
                     .collect();
                 let refs: Vec<&VirtualPoint> = vps.iter().collect();
                 Ok(Projection::new(input.outputs(), &refs, &keep)?.apply_frf(&input)?)
@@ -637,7 +630,12 @@ impl Ctx<'_> {
             // An earlier stage's windows are fixed by its own key, so its result cache already
             // covers them; only the last stage (never stored) revisits a projection.
             let projected = if i + 1 == self.plan.stages.len() {
-                cache.projection(key, project)?
+                let windows_held = ks
+                    .iter()
+                    .zip(&windows)
+                    .map(|(&k, (w, _))| (k, w.iter().map(|n| n.0).collect()))
+                    .collect();
+                cache.projection((i, j, self.key(j), windows_held), project)?
             } else {
                 Arc::new(project()?)
             };
