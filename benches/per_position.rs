@@ -4,19 +4,26 @@
 //! One iteration is everything that changes with position: select the track nodes in each
 //! window, build the 4 track virtual points, re-project the column's mode shapes, synthesise the
 //! column receptances at the coupled DOFs on all lines, and couple every line. The carriage side
-//! (spindle housing) is position-invariant and synthesised once, as a sweep would.
+//! (spindle housing) is position-invariant: synthesised and gathered into lane-minor batches
+//! once, as a sweep would. Synthesis and coupling are fused per chunk of [`CHUNK`] lines, so the
+//! column's receptances go from the GEMM to the coupling kernel through cache, and the column's
+//! modal factors are compressed to 1e-12 ([`ModalFactors::compressed`]).
 //!
 //! Run: `cargo bench --bench per_position`.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented public function.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use faer::{Mat, MatRef};
+use faer::Mat;
 use rcsa::core::*;
 
 const MODES: usize = 150;
 const LINES: usize = 2000;
 const RAIL_NODES: usize = 60;
+/// Lines synthesised and coupled per fused chunk (a multiple of `batch_lu::LANES`).
+const CHUNK: usize = 64;
+/// Per-factor tolerance of the column's compressed modal factors.
+const COMPRESSION: f64 = 1e-12;
 
 /// Deterministic pseudo-random numbers (no extra dependency needed for synthetic data).
 fn lcg(seed: &mut u64) -> f64 {
@@ -73,7 +80,7 @@ struct Case {
     column_factors: ModalFactors,
     rail: Vec<(u64, [f64; 3])>,
     plan: CouplingPlan,
-    housing_y: FrfArray,
+    housing: LaneBlocks,
 }
 
 fn joint(kind: PointKind) -> Joint {
@@ -91,7 +98,12 @@ fn case(kind: PointKind) -> Case {
     let grid = FrequencyGrid::linear(1.0, 2000.0, LINES).unwrap();
     let (column, rail) = column(&mut seed);
     let housing = housing(&mut seed, kind);
-    let column_factors = ModalFactors::new(&column, &grid).unwrap();
+    let column_factors = ModalFactors::compressed(&column, &grid, COMPRESSION).unwrap();
+    eprintln!(
+        "{kind:?} points: column factors compressed to {} terms of {} modes",
+        column_factors.rank(),
+        column_factors.nmodes()
+    );
     let pairs: Vec<ContactPair> = (0..4)
         .map(|k| ContactPair {
             name: format!("guide {k}"),
@@ -117,6 +129,7 @@ fn case(kind: PointKind) -> Case {
         .collect();
     let plan = CouplingPlan::new(&[housing.dofs(), &column_dofs], &pairs, &outputs).unwrap();
     let housing_y = housing.receptance(&grid, plan.required_dofs(0)).unwrap();
+    let housing = plan.gather_lanes(0, &housing_y).unwrap();
     Case {
         grid,
         kind,
@@ -124,17 +137,21 @@ fn case(kind: PointKind) -> Case {
         column_factors,
         rail,
         plan,
-        housing_y,
+        housing,
     }
 }
 
 /// Buffers allocated once per sweep.
 struct Buffers {
-    column_y: Vec<c64>,
     synth: SynthesisWorkspace,
     coupling: coupling::CouplingWorkspace,
+    /// Column receptances of one chunk (or of every line, for the coupling-only stage),
+    /// lane-minor.
+    column_re: Vec<[f64; batch_lu::LANES]>,
+    column_im: Vec<[f64; batch_lu::LANES]>,
     omegas: Vec<f64>,
     out: Vec<c64>,
+    rcond: Vec<f64>,
 }
 
 /// Stage 1: track nodes in each window, track virtual points, re-projected column shapes.
@@ -159,43 +176,60 @@ fn project(c: &Case, z: f64) -> ModalModel {
         .unwrap()
 }
 
-/// Stage 2: column receptances at the coupled DOFs on every line.
-fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
-    c.column_factors
-        .synthesize_symmetric(projected.shapes(), None, &mut b.synth, &mut b.column_y);
-}
-
-/// Stage 3: coupling on every line, [`LANES`](batch_lu::LANES) lines per batch.
-fn couple(c: &Case, b: &mut Buffers) {
-    let n1 = c.plan.required_dofs(1).len();
+/// Couples the batches of lines `f0 .. f0 + len` whose column blocks start at `column_at`
+/// (in batches) in the lane buffers.
+fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize, column_at: usize) {
     let lanes = batch_lu::LANES;
-    let mut blocks = Vec::with_capacity(2 * lanes);
-    let mut rcond = [0.0; batch_lu::LANES];
-    for f0 in (0..c.grid.len()).step_by(lanes) {
-        let nl = lanes.min(c.grid.len() - f0);
-        blocks.clear();
-        for f in f0..f0 + nl {
-            blocks.push(c.housing_y.at(f));
-            blocks.push(MatRef::from_row_major_slice(
-                &b.column_y[f * n1 * n1..(f + 1) * n1 * n1],
-                n1,
-                n1,
-            ));
-        }
-        c.plan.solve_lines(
-            &b.omegas[f0..f0 + nl],
-            &blocks,
+    let n2 = c.plan.required_dofs(1).len().pow(2);
+    for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
+        let nl = lanes.min(f0 + len - l0);
+        let at = (column_at + k) * n2..(column_at + k + 1) * n2;
+        let column = LaneBlock {
+            re: &b.column_re[at.clone()],
+            im: &b.column_im[at],
+        };
+        c.plan.solve_batch(
+            &b.omegas[l0..l0 + nl],
+            &[c.housing.batch(l0 / lanes), column],
             &mut b.coupling,
-            &mut b.out[f0 * 9..(f0 + nl) * 9],
-            &mut rcond[..nl],
+            &mut b.out[l0 * 9..(l0 + nl) * 9],
+            &mut b.rcond[l0..l0 + nl],
         );
     }
 }
 
+/// Stages 2 and 3 fused: per chunk of lines, synthesise the column receptances lane-minor,
+/// then couple the chunk's batches while they are in cache.
+fn synthesize_and_couple(c: &Case, projected: &ModalModel, b: &mut Buffers) {
+    c.column_factors.load_shapes(projected.shapes(), None, &mut b.synth);
+    for f0 in (0..LINES).step_by(CHUNK) {
+        let len = CHUNK.min(LINES - f0);
+        c.column_factors
+            .synthesize_lanes(&mut b.synth, f0, len, &mut b.column_re, &mut b.column_im);
+        couple_lines(c, b, f0, len, 0);
+    }
+}
+
+/// Stage 2 alone: the column receptances of every line, lane-minor, kept for stage 3 alone.
+fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
+    c.column_factors.load_shapes(projected.shapes(), None, &mut b.synth);
+    let n2 = c.plan.required_dofs(1).len().pow(2);
+    for f0 in (0..LINES).step_by(CHUNK) {
+        let len = CHUNK.min(LINES - f0);
+        let at = f0 / batch_lu::LANES * n2;
+        c.column_factors
+            .synthesize_lanes(&mut b.synth, f0, len, &mut b.column_re[at..], &mut b.column_im[at..]);
+    }
+}
+
+/// Stage 3 alone, on the receptances [`synthesize`] left in the buffers.
+fn couple(c: &Case, b: &mut Buffers) {
+    couple_lines(c, b, 0, LINES, 0);
+}
+
 fn position(c: &Case, z: f64, b: &mut Buffers) {
     let projected = project(c, z);
-    synthesize(c, &projected, b);
-    couple(c, b);
+    synthesize_and_couple(c, &projected, b);
 }
 
 fn bench(cr: &mut Criterion) {
@@ -205,12 +239,15 @@ fn bench(cr: &mut Criterion) {
     ] {
         let c = case(kind);
         let n1 = c.plan.required_dofs(1).len();
+        let all_lines = LINES.div_ceil(batch_lu::LANES) * n1 * n1;
         let mut b = Buffers {
-            column_y: vec![c64::new(0.0, 0.0); LINES * n1 * n1],
             synth: SynthesisWorkspace::default(),
             coupling: c.plan.workspace(),
+            column_re: vec![[0.0; batch_lu::LANES]; all_lines],
+            column_im: vec![[0.0; batch_lu::LANES]; all_lines],
             omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),
             out: vec![c64::new(0.0, 0.0); LINES * 9],
+            rcond: vec![0.0; LINES],
         };
         let mut z = 0.1;
         cr.bench_function(
@@ -229,6 +266,7 @@ fn bench(cr: &mut Criterion) {
         cr.bench_function(&format!("stage 2 synthesis, {label}"), |bch| {
             bch.iter(|| synthesize(&c, &projected, &mut b))
         });
+        synthesize(&c, &projected, &mut b);
         cr.bench_function(&format!("stage 3 coupling, {label}"), |bch| {
             bch.iter(|| couple(&c, &mut b))
         });

@@ -124,7 +124,7 @@ impl BatchLu {
             let (prow_re, prow_im) = (&top_re[k * n..], &top_im[k * n..]);
             for (row_re, row_im) in rest_re.chunks_exact_mut(n).zip(rest_im.chunks_exact_mut(n)) {
                 let (ar, ai) = (row_re[k], row_im[k]);
-                if ar.iter().chain(&ai).all(|&v| v == 0.0) {
+                if ar == ZERO && ai == ZERO {
                     continue; // structurally zero in every lane: keeps block-sparse Z cheap
                 }
                 let (lr, li) = cmul(ar, ai, ir, ii);

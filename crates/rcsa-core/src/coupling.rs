@@ -73,6 +73,14 @@ fn axpy(acc: Lanes, x: Lanes, a: f64) -> Lanes {
     std::array::from_fn(|l| acc[l] + a * x[l])
 }
 
+/// dst += a · src over whole lane-minor slices.
+#[inline(always)]
+fn flat_axpy(dst: &mut [Lanes], src: &[Lanes], a: f64) {
+    for (d, s) in dst.as_flattened_mut().iter_mut().zip(src.as_flattened()) {
+        *d += a * s;
+    }
+}
+
 #[inline(always)]
 fn neg(x: Lanes) -> Lanes {
     std::array::from_fn(|l| -x[l])
@@ -103,6 +111,45 @@ pub struct CouplingPlan {
     outputs_local: Vec<(usize, usize)>,
     output_labels: DofSet,
     pair_names: String,
+}
+
+/// One component's required receptance block for one batch of [`LANES`] lines, lane-minor:
+/// entry i·n + j (row-major over [`CouplingPlan::required_dofs`]) holds that entry of every
+/// line of the batch, split into real and imaginary parts. The layout
+/// [`crate::ModalFactors::synthesize_lanes`] writes and [`CouplingPlan::gather_lanes`]
+/// builds from an [`FrfArray`].
+#[derive(Debug, Clone, Copy)]
+pub struct LaneBlock<'a> {
+    /// Real parts, `n²` entries.
+    pub re: &'a [[f64; LANES]],
+    /// Imaginary parts, `n²` entries.
+    pub im: &'a [[f64; LANES]],
+}
+
+/// A component's required receptances on every line, gathered once into [`LaneBlock`]s (for
+/// a position-invariant side coupled at many positions).
+#[derive(Debug, Clone)]
+pub struct LaneBlocks {
+    re: Vec<[f64; LANES]>,
+    im: Vec<[f64; LANES]>,
+    block: usize,
+    nlines: usize,
+}
+
+impl LaneBlocks {
+    /// Number of lines.
+    pub fn nlines(&self) -> usize {
+        self.nlines
+    }
+
+    /// The block of batch `b` (lines `b·LANES ..`).
+    pub fn batch(&self, b: usize) -> LaneBlock<'_> {
+        let r = b * self.block..(b + 1) * self.block;
+        LaneBlock {
+            re: &self.re[r.clone()],
+            im: &self.im[r],
+        }
+    }
 }
 
 /// A rigid point whose receptances are described about another reference point: the pairs see
@@ -389,14 +436,104 @@ impl CouplingPlan {
                 }
             }
         }
-        self.solve_gathered(omegas, ws, out, rcond);
+        let (y_re, y_im) = (std::mem::take(&mut ws.y_re), std::mem::take(&mut ws.y_im));
+        let blocks = self.blocks_of(&y_re, &y_im);
+        self.solve_gathered(omegas, &blocks, ws, out, rcond);
+        (ws.y_re, ws.y_im) = (y_re, y_im);
     }
 
-    /// The batch kernel on receptances already gathered lane-minor into `ws.y_re`/`ws.y_im`
-    /// (component c's required block row-major from `block_offsets[c]`). Every step is a vector
-    /// operation across the batch's lines, as in [`BatchLu`]: scalar complex arithmetic per line
-    /// was most of a short coupling's time.
-    fn solve_gathered(&self, omegas: &[f64], ws: &mut CouplingWorkspace, out: &mut [c64], rcond: &mut [f64]) {
+    /// Each component's block within the workspace's gather buffers.
+    fn blocks_of<'a>(&self, re: &'a [Lanes], im: &'a [Lanes]) -> Vec<LaneBlock<'a>> {
+        self.block_offsets
+            .windows(2)
+            .map(|w| LaneBlock {
+                re: &re[w[0]..w[1]],
+                im: &im[w[0]..w[1]],
+            })
+            .collect()
+    }
+
+    /// Couples one batch of up to [`LANES`] lines whose receptances are already lane-minor
+    /// ([`LaneBlock`], one per component): the fastest entry point, with no gather at all.
+    /// `out` and `rcond` as in [`CouplingPlan::solve_lines`]; lanes past `omegas.len()` are
+    /// ignored.
+    ///
+    /// # Panics
+    /// If a block's length differs from its component's `required²` or more than [`LANES`]
+    /// lines are passed (programming errors).
+    pub fn solve_batch(
+        &self,
+        omegas: &[f64],
+        blocks: &[LaneBlock<'_>],
+        ws: &mut CouplingWorkspace,
+        out: &mut [c64],
+        rcond: &mut [f64],
+    ) {
+        assert!(
+            omegas.len() <= LANES,
+            "at most {LANES} lines per batch, got {}",
+            omegas.len()
+        );
+        assert_eq!(blocks.len(), self.required.len(), "one block per component");
+        for (c, b) in blocks.iter().enumerate() {
+            let n2 = self.required[c].len().pow(2);
+            assert!(
+                b.re.len() == n2 && b.im.len() == n2,
+                "block of component {c}: {n2} entries"
+            );
+        }
+        self.solve_gathered(omegas, blocks, ws, out, rcond);
+    }
+
+    /// Gathers component `c`'s required receptances on every line of `frf` into lane-minor
+    /// batches for [`CouplingPlan::solve_batch`]; the last batch's spare lanes repeat its last
+    /// line.
+    pub fn gather_lanes(&self, c: usize, frf: &FrfArray) -> Result<LaneBlocks> {
+        let req = self.required.get(c).ok_or_else(|| CoreError::InvalidCoupling {
+            reason: format!("component {c} of {}", self.required.len()),
+        })?;
+        let rows = frf.outputs().require_all(req, "FRF outputs")?;
+        let cols = frf.inputs().require_all(req, "FRF inputs")?;
+        let (n, nl) = (req.len(), frf.grid().len());
+        let block = n * n;
+        let batches = nl.div_ceil(LANES);
+        let mut re = vec![ZERO; batches * block];
+        let mut im = vec![ZERO; batches * block];
+        for b in 0..batches {
+            for lane in 0..LANES {
+                let f = (b * LANES + lane).min(nl.saturating_sub(1));
+                if nl == 0 {
+                    break;
+                }
+                let y = frf.at(f);
+                for (i, &r) in rows.iter().enumerate() {
+                    for (j, &k) in cols.iter().enumerate() {
+                        let v = y[(r, k)];
+                        re[b * block + i * n + j][lane] = v.re;
+                        im[b * block + i * n + j][lane] = v.im;
+                    }
+                }
+            }
+        }
+        Ok(LaneBlocks {
+            re,
+            im,
+            block,
+            nlines: nl,
+        })
+    }
+
+    /// The batch kernel on receptances gathered lane-minor (component c's required block
+    /// row-major in `blocks[c]`). Every step is a vector operation across the batch's lines, as
+    /// in [`BatchLu`]: scalar complex arithmetic per line was most of a short coupling's time.
+    fn solve_gathered(
+        &self,
+        omegas: &[f64],
+        blocks: &[LaneBlock<'_>],
+        ws: &mut CouplingWorkspace,
+        out: &mut [c64],
+        rcond: &mut [f64],
+    ) {
         let nl = omegas.len();
         let nr = self.rows.len();
         let no = self.outputs.len();
@@ -412,12 +549,16 @@ impl CouplingPlan {
             by_im.fill(ZERO);
             for e in row {
                 let n = self.required[e.component].len();
-                let src = self.block_offsets[e.component] + e.local * n;
+                let blk = &blocks[e.component];
+                let (src_re, src_im) = (
+                    &blk.re[e.local * n..(e.local + 1) * n],
+                    &blk.im[e.local * n..(e.local + 1) * n],
+                );
                 let off = self.offsets[e.component];
-                for k in 0..n {
-                    by_re[off + k] = axpy(by_re[off + k], ws.y_re[src + k], e.coef);
-                    by_im[off + k] = axpy(by_im[off + k], ws.y_im[src + k], e.coef);
-                }
+                // Flat loops over lane-minor rows: written per entry, LLVM vectorised across
+                // entries with per-lane shuffles (a third of the kernel's time).
+                flat_axpy(&mut by_re[off..off + n], src_re, e.coef);
+                flat_axpy(&mut by_im[off..off + n], src_im, e.coef);
             }
         }
         // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
@@ -458,12 +599,13 @@ impl CouplingPlan {
         // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
         for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
             let n = self.required[oc].len();
-            let src = self.block_offsets[oc] + ol * n;
+            let src = ol * n;
+            let blk = &blocks[oc];
             for (s, row) in self.rows.iter().enumerate() {
                 let (mut tr, mut ti) = (ZERO, ZERO);
                 for e in row.iter().filter(|e| e.component == oc) {
-                    tr = axpy(tr, ws.y_re[src + e.local], e.coef);
-                    ti = axpy(ti, ws.y_im[src + e.local], e.coef);
+                    tr = axpy(tr, blk.re[src + e.local], e.coef);
+                    ti = axpy(ti, blk.im[src + e.local], e.coef);
                 }
                 ws.ybt_re[k * nr + s] = tr;
                 ws.ybt_im[k * nr + s] = ti;
@@ -473,8 +615,8 @@ impl CouplingPlan {
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
                 let (mut accr, mut acci) = if ci == cj {
-                    let at = self.block_offsets[ci] + li * self.required[ci].len() + lj;
-                    (ws.y_re[at], ws.y_im[at])
+                    let at = li * self.required[ci].len() + lj;
+                    (blocks[ci].re[at], blocks[ci].im[at])
                 } else {
                     (ZERO, ZERO)
                 };
@@ -539,6 +681,7 @@ impl CouplingPlan {
             })
             .collect::<Result<_>>()?;
         let mut ws = self.workspace();
+        let (mut y_re, mut y_im) = (std::mem::take(&mut ws.y_re), std::mem::take(&mut ws.y_im));
         let no = self.outputs.len();
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
         let mut rcond = Vec::with_capacity(grid.len());
@@ -572,12 +715,14 @@ impl CouplingPlan {
                 let base = self.block_offsets[c];
                 for (t, &off) in offsets[c].iter().enumerate() {
                     let v: [c64; LANES] = std::array::from_fn(|l| data[starts[l] + off]);
-                    ws.y_re[base + t] = std::array::from_fn(|l| v[l].re);
-                    ws.y_im[base + t] = std::array::from_fn(|l| v[l].im);
+                    y_re[base + t] = std::array::from_fn(|l| v[l].re);
+                    y_im[base + t] = std::array::from_fn(|l| v[l].im);
                 }
             }
+            let blocks = self.blocks_of(&y_re, &y_im);
             self.solve_gathered(
                 &omegas[f0..f0 + nl],
+                &blocks,
                 &mut ws,
                 &mut out_data[f0 * no * no..(f0 + nl) * no * no],
                 &mut line_rcond[..nl],

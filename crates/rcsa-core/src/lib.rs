@@ -21,7 +21,9 @@ pub mod vpt;
 #[allow(non_camel_case_types)]
 pub type c64 = num_complex::Complex<f64>;
 
-pub use coupling::{ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, OutputRef, PointMap, PointRef};
+pub use coupling::{
+    ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, LaneBlock, LaneBlocks, OutputRef, PointMap, PointRef,
+};
 pub use cross_estimate::{estimate_cross_receptances, CrossEstimate};
 pub use dof::{Direction, Dof, DofSet};
 pub use error::{CoreError, Result};
@@ -29,5 +31,5 @@ pub use frf::FrfArray;
 pub use grid::FrequencyGrid;
 pub use joint::{Joint, JointDirection};
 pub use modal::ModalModel;
-pub use synthesis::{ModalFactors, SynthesisWorkspace};
+pub use synthesis::{ModalFactors, SynthesisWorkspace, CHUNK_LINES};
 pub use vpt::{rigid_transfer, PointKind, Projection, VirtualPoint};

@@ -4,17 +4,27 @@
 //! Splitting the complex modal factors into real and imaginary columns halves the flops of a
 //! complex GEMM (the shapes are real), and treating the (i, j) pairs as rows lets one GEMM serve
 //! every frequency line at once instead of many tiny products.
+//!
+//! [`ModalFactors::compressed`] also factors the modal factors into a low-rank product
+//! H ≈ W G. Modes far above the band contribute smooth, nearly static terms whose factors span
+//! only a few functions of ω, so a 150-mode model on a 2 kHz band typically needs 30–40 basis
+//! functions at 1e-12: the per-position GEMM shrinks by that ratio while W and G are computed
+//! once per sweep.
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 
+use crate::batch_lu::LANES;
 use crate::c64;
-use crate::error::Result;
+use crate::error::{CoreError, Result};
 use crate::grid::FrequencyGrid;
 use crate::modal::ModalModel;
 
 /// Frequency lines per GEMM chunk: bounds the workspace at `pairs × 2·CHUNK` doubles.
 const CHUNK: usize = 512;
+
+/// Most lines one [`ModalFactors::synthesize_lanes`] call takes.
+pub const CHUNK_LINES: usize = CHUNK;
 
 /// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·nlines`
 /// (real and imaginary parts interleaved per line). Depends only on natural frequencies,
@@ -22,14 +32,24 @@ const CHUNK: usize = 512;
 /// track patches at a new position).
 #[derive(Debug, Clone)]
 pub struct ModalFactors {
+    /// The factors (exact), or the basis G of the low-rank form H ≈ W G.
     h: Mat<f64>,
+    /// W (`nmodes × rank`) of the low-rank form.
+    weights: Option<Mat<f64>>,
+    nmodes: usize,
     nlines: usize,
 }
 
 /// Reusable buffers for [`ModalFactors::synthesize_symmetric`]; allocate once per sweep.
 #[derive(Debug, Clone)]
 pub struct SynthesisWorkspace {
+    /// DOFs of the loaded shapes.
+    n: usize,
+    /// Residual flexibility per (i, j) pair (zeros without one).
+    residual: Vec<f64>,
     products: Mat<f64>,
+    /// `products · W` when the factors are compressed.
+    reduced: Mat<f64>,
     result: Mat<f64>,
     pairs: Vec<(usize, usize)>,
 }
@@ -37,7 +57,10 @@ pub struct SynthesisWorkspace {
 impl Default for SynthesisWorkspace {
     fn default() -> Self {
         Self {
+            n: 0,
+            residual: Vec::new(),
             products: Mat::zeros(0, 0),
+            reduced: Mat::zeros(0, 0),
             result: Mat::zeros(0, 0),
             pairs: Vec::new(),
         }
@@ -60,11 +83,84 @@ impl ModalFactors {
                 hr.im
             }
         });
-        Ok(Self { h, nlines: nl })
+        Ok(Self {
+            nmodes: h.nrows(),
+            h,
+            weights: None,
+            nlines: nl,
+        })
+    }
+
+    /// As [`ModalFactors::new`], stored as a low-rank product H ≈ W G when that has fewer
+    /// terms than modes.
+    ///
+    /// Each mode's factor row is scaled to a largest entry of 1; a column-pivoted QR picks the
+    /// basis, and the attained error is checked, so every factor h_r(ω) is reproduced to within
+    /// `tolerance` times its own largest value on the grid, and each synthesised receptance to
+    /// within `tolerance · Σ_r |φ_ir φ_jr| max_ω |h_r(ω)|` plus rounding. 1e-12 keeps results
+    /// equal to the exact synthesis far below any modal data's accuracy. Costs a QR of the
+    /// `2·lines × modes` factors, once per model and grid.
+    ///
+    /// Fails as [`ModalFactors::new`] does, or if `tolerance` is not in (0, 1).
+    pub fn compressed(model: &ModalModel, grid: &FrequencyGrid, tolerance: f64) -> Result<Self> {
+        if !(tolerance > 0.0 && tolerance < 1.0) {
+            return Err(CoreError::InvalidModalData {
+                model: model.name().to_string(),
+                mode: 0,
+                reason: format!("compression tolerance {tolerance} must lie in (0, 1)"),
+            });
+        }
+        let exact = Self::new(model, grid)?;
+        let (m, cols) = (exact.h.nrows(), exact.h.ncols());
+        if m < 2 {
+            return Ok(exact);
+        }
+        let peak: Vec<f64> = (0..m)
+            .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(exact.h[(r, c)].abs())))
+            .collect();
+        // Column-pivoted QR of the tall scaled factors H̃ᵀ (lines × modes): H̃ᵀ P = Q R with
+        // |R_kk| non-increasing, and every row of H̃ lies within |R_kk| (2-norm) of the span of
+        // Q's first k columns. (faer's SVD reconstructed this matrix only to ~5e-11, so it
+        // cannot honour tolerances near 1e-12; the QR is accurate to rounding.)
+        let scaled = Mat::from_fn(cols, m, |c, r| exact.h[(r, c)] / peak[r]);
+        let qr = scaled.col_piv_qr();
+        let r_diag = qr.thin_R().diagonal().column_vector().to_owned();
+        let q = qr.compute_thin_Q();
+        let mut rank = (0..m).take_while(|&k| r_diag[k].abs() > tolerance).count();
+        // The bound holds up to rounding: check the error actually attained and add terms
+        // until it meets the tolerance (or compression stops paying).
+        let (weights, basis) = loop {
+            if rank >= m {
+                return Ok(exact);
+            }
+            let basis = q.subcols(0, rank);
+            let coef = scaled.transpose() * basis;
+            let rebuilt = &coef * basis.transpose();
+            let err = (0..m)
+                .flat_map(|r| (0..cols).map(move |c| (r, c)))
+                .fold(0.0f64, |a, (r, c)| a.max((rebuilt[(r, c)] - scaled[(c, r)]).abs()));
+            if err <= tolerance {
+                let weights = Mat::from_fn(m, rank, |r, k| peak[r] * coef[(r, k)]);
+                break (weights, basis.transpose().to_owned());
+            }
+            rank += 1 + rank / 8;
+        };
+        Ok(Self {
+            h: basis,
+            weights: Some(weights),
+            nmodes: m,
+            nlines: exact.nlines,
+        })
     }
 
     /// Number of modes.
     pub fn nmodes(&self) -> usize {
+        self.nmodes
+    }
+
+    /// Number of terms each synthesised entry costs: the modes, or the rank of the low-rank
+    /// form of [`ModalFactors::compressed`].
+    pub fn rank(&self) -> usize {
         self.h.nrows()
     }
 
@@ -84,10 +180,37 @@ impl ModalFactors {
         ws: &mut SynthesisWorkspace,
         out: &mut [c64],
     ) {
+        self.load_shapes(shapes, residual, ws);
+        let n = ws.n;
+        assert_eq!(out.len(), self.nlines * n * n, "output buffer size");
+        let block = n * n;
+        let mut start = 0;
+        while start < self.nlines {
+            let len = CHUNK.min(self.nlines - start);
+            self.product(ws, start, len);
+            // Line by line: the result's columns are contiguous in the pairs and each line's
+            // block is written in one place (pair-major order strode across all lines' blocks).
+            for l in 0..len {
+                let (re, im) = (ws.result.col(2 * l), ws.result.col(2 * l + 1));
+                let line = &mut out[(start + l) * block..(start + l + 1) * block];
+                for (p, &(i, j)) in ws.pairs.iter().enumerate() {
+                    let v = c64::new(re[p] + ws.residual[p], im[p]);
+                    line[i * n + j] = v;
+                    line[j * n + i] = v;
+                }
+            }
+            start += len;
+        }
+    }
+
+    /// Prepares `ws` for synthesis at new mode shapes (`n × nmodes`, at the requested DOFs
+    /// only) and optional residual flexibility (`n × n`): the per-position part of
+    /// [`ModalFactors::synthesize_lanes`], done once before its calls.
+    pub fn load_shapes(&self, shapes: MatRef<'_, f64>, residual: Option<MatRef<'_, f64>>, ws: &mut SynthesisWorkspace) {
         let n = shapes.nrows();
         let m = self.nmodes();
         assert_eq!(shapes.ncols(), m, "mode count of shapes and factors differ");
-        assert_eq!(out.len(), self.nlines * n * n, "output buffer size");
+        ws.n = n;
         ws.pairs.clear();
         for i in 0..n {
             for j in i..n {
@@ -95,6 +218,9 @@ impl ModalFactors {
             }
         }
         let np = ws.pairs.len();
+        ws.residual.clear();
+        ws.residual
+            .extend(ws.pairs.iter().map(|&(i, j)| residual.map_or(0.0, |r| r[(i, j)])));
         if ws.products.nrows() != np || ws.products.ncols() != m {
             ws.products = Mat::zeros(np, m);
         }
@@ -103,32 +229,201 @@ impl ModalFactors {
                 ws.products[(p, r)] = shapes[(i, r)] * shapes[(j, r)];
             }
         }
-        let block = n * n;
-        let mut start = 0;
-        while start < self.nlines {
-            let len = CHUNK.min(self.nlines - start);
-            if ws.result.nrows() != np || ws.result.ncols() < 2 * len {
-                ws.result = Mat::zeros(np, 2 * CHUNK.min(self.nlines));
+        if let Some(w) = &self.weights {
+            if ws.reduced.nrows() != np || ws.reduced.ncols() != w.ncols() {
+                ws.reduced = Mat::zeros(np, w.ncols());
             }
-            let mut dst = ws.result.as_mut().subcols_mut(0, 2 * len);
             matmul(
-                dst.as_mut(),
+                ws.reduced.as_mut(),
                 Accum::Replace,
                 ws.products.as_ref(),
-                self.h.as_ref().subcols(2 * start, 2 * len),
+                w.as_ref(),
                 1.0,
                 Par::Seq,
             );
-            for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-                let res = residual.map_or(0.0, |r| r[(i, j)]);
-                for l in 0..len {
-                    let v = c64::new(dst[(p, 2 * l)] + res, dst[(p, 2 * l + 1)]);
-                    let base = (start + l) * block;
-                    out[base + i * n + j] = v;
-                    out[base + j * n + i] = v;
+        }
+    }
+
+    /// Synthesises lines `start .. start + len` (at most [`CHUNK_LINES`]) at the shapes last
+    /// given to [`ModalFactors::load_shapes`], lane-minor for the batched coupling kernel:
+    /// line `start + l` goes to lane `l % LANES` of batch `l / LANES`, whose entry i·n + j
+    /// is `re[batch·n² + i·n + j]`, `im[…]`. Lanes past `len` in the last batch repeat its last
+    /// line, so every lane holds finite values.
+    ///
+    /// # Panics
+    /// If the range leaves the grid or exceeds [`CHUNK_LINES`], or the buffers are shorter
+    /// than `⌈len / LANES⌉ · n²` (programming errors).
+    pub fn synthesize_lanes(
+        &self,
+        ws: &mut SynthesisWorkspace,
+        start: usize,
+        len: usize,
+        re: &mut [[f64; LANES]],
+        im: &mut [[f64; LANES]],
+    ) {
+        assert!(
+            start + len <= self.nlines && len <= CHUNK,
+            "lines {start}..{} of {}",
+            start + len,
+            self.nlines
+        );
+        let n = ws.n;
+        let block = n * n;
+        let batches = len.div_ceil(LANES);
+        assert!(
+            re.len() >= batches * block && im.len() >= batches * block,
+            "lane buffers too short"
+        );
+        if len == 0 {
+            return;
+        }
+        self.product(ws, start, len);
+        for b in 0..batches {
+            let (re, im) = (&mut re[b * block..(b + 1) * block], &mut im[b * block..(b + 1) * block]);
+            for lane in 0..LANES {
+                let l = (b * LANES + lane).min(len - 1);
+                let (yr, yi) = (ws.result.col(2 * l), ws.result.col(2 * l + 1));
+                for (p, &(i, j)) in ws.pairs.iter().enumerate() {
+                    let (vr, vi) = (yr[p] + ws.residual[p], yi[p]);
+                    re[i * n + j][lane] = vr;
+                    im[i * n + j][lane] = vi;
+                    re[j * n + i][lane] = vr;
+                    im[j * n + i][lane] = vi;
                 }
             }
-            start += len;
+        }
+    }
+
+    /// `ws.result[:, ..2·len] = terms · H[:, lines start..start + len]`.
+    fn product(&self, ws: &mut SynthesisWorkspace, start: usize, len: usize) {
+        let np = ws.pairs.len();
+        if ws.result.nrows() != np || ws.result.ncols() < 2 * len {
+            ws.result = Mat::zeros(np, 2 * CHUNK.min(self.nlines).max(len));
+        }
+        let terms = match &self.weights {
+            Some(_) => ws.reduced.as_ref(),
+            None => ws.products.as_ref(),
+        };
+        matmul(
+            ws.result.as_mut().subcols_mut(0, 2 * len),
+            Accum::Replace,
+            terms,
+            self.h.as_ref().subcols(2 * start, 2 * len),
+            1.0,
+            Par::Seq,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dof::{Direction, Dof, DofSet};
+
+    fn model(hz: &[f64], ndofs: u64) -> ModalModel {
+        let dofs = DofSet::new(
+            (0..ndofs)
+                .flat_map(|p| Dof::of_point(p, &Direction::TRANSLATIONS))
+                .collect(),
+            "test",
+        )
+        .unwrap();
+        let shapes = Mat::from_fn(dofs.len(), hz.len(), |i, r| ((1 + i * 7 + r * 13) as f64 * 0.61).sin());
+        let m = hz.len();
+        ModalModel::from_hz(
+            "test",
+            dofs,
+            shapes,
+            hz,
+            vec![0.02; m],
+            vec![1.0 + 0.1 * (m as f64).sqrt(); m],
+        )
+        .unwrap()
+    }
+
+    /// Worst |Y_compressed − Y_exact| over the bound's scale Σ_r |φ_ir φ_jr| max_ω |h_r(ω)|.
+    fn worst_scaled_error(model: &ModalModel, grid: &FrequencyGrid, tol: f64) -> (f64, usize) {
+        let exact = ModalFactors::new(model, grid).unwrap();
+        let low = ModalFactors::compressed(model, grid, tol).unwrap();
+        let n = model.dofs().len();
+        let (mut a, mut b) = (
+            vec![c64::new(0.0, 0.0); grid.len() * n * n],
+            vec![c64::new(0.0, 0.0); grid.len() * n * n],
+        );
+        let mut ws = SynthesisWorkspace::default();
+        exact.synthesize_symmetric(model.shapes(), None, &mut ws, &mut a);
+        low.synthesize_symmetric(model.shapes(), None, &mut ws, &mut b);
+        let peak: Vec<f64> = (0..exact.nmodes())
+            .map(|r| (0..2 * grid.len()).fold(0.0f64, |acc, c| acc.max(exact.h[(r, c)].abs())))
+            .collect();
+        let phi = model.shapes();
+        let mut worst = 0.0f64;
+        for f in 0..grid.len() {
+            for i in 0..n {
+                for j in 0..n {
+                    let scale: f64 = (0..peak.len())
+                        .map(|r| (phi[(i, r)] * phi[(j, r)]).abs() * peak[r])
+                        .sum();
+                    let k = f * n * n + i * n + j;
+                    worst = worst.max((a[k] - b[k]).norm() / scale);
+                }
+            }
+        }
+        (worst, low.rank())
+    }
+
+    #[test]
+    fn compression_meets_its_bound_and_cuts_the_rank_for_modes_above_the_band() {
+        let grid = FrequencyGrid::linear(1.0, 2000.0, 800).unwrap();
+        let hz: Vec<f64> = (0..150).map(|r| 60.0 * (1.0 + r as f64).powf(1.3)).collect();
+        let m = model(&hz, 4);
+        let mut ranks = Vec::new();
+        for tol in [1e-8, 1e-12] {
+            let (err, rank) = worst_scaled_error(&m, &grid, tol);
+            let factor_err = worst_factor_error(&m, &grid, tol);
+            // The per-factor guarantee, and the receptance bound it implies (plus rounding).
+            assert!(factor_err <= tol, "tol {tol}: factor error {factor_err:.2e}");
+            assert!(err <= tol + 1e-13, "tol {tol}: scaled error {err:.2e}");
+            assert!(rank < 60, "tol {tol}: rank {rank} of 150");
+            ranks.push(rank);
+        }
+        // A looser tolerance must drop terms, or the truncation is not being exercised.
+        assert!(ranks[0] < ranks[1], "ranks {ranks:?}");
+    }
+
+    /// Worst |(W G − H)_rc| / max_c |H_rc| over every mode r and column c.
+    fn worst_factor_error(model: &ModalModel, grid: &FrequencyGrid, tol: f64) -> f64 {
+        let exact = ModalFactors::new(model, grid).unwrap();
+        let low = ModalFactors::compressed(model, grid, tol).unwrap();
+        let w = low.weights.as_ref().expect("compressed");
+        let rebuilt = w * &low.h;
+        let mut worst = 0.0f64;
+        for r in 0..exact.h.nrows() {
+            let peak = (0..exact.h.ncols()).fold(0.0f64, |a, c| a.max(exact.h[(r, c)].abs()));
+            for c in 0..exact.h.ncols() {
+                worst = worst.max((rebuilt[(r, c)] - exact.h[(r, c)]).abs() / peak);
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn modes_inside_the_band_keep_their_terms() {
+        let grid = FrequencyGrid::linear(1.0, 2000.0, 400).unwrap();
+        let hz: Vec<f64> = (0..12).map(|r| 120.0 + 150.0 * r as f64).collect();
+        let m = model(&hz, 2);
+        let (err, rank) = worst_scaled_error(&m, &grid, 1e-12);
+        assert!(err <= 1e-12, "scaled error {err:.2e}");
+        assert!(rank >= 10, "resonant modes each need a term, got rank {rank} of 12");
+    }
+
+    #[test]
+    fn compression_rejects_a_bad_tolerance() {
+        let grid = FrequencyGrid::linear(1.0, 100.0, 10).unwrap();
+        let m = model(&[50.0, 80.0], 1);
+        for tol in [0.0, -1.0, 1.0, f64::NAN] {
+            let e = ModalFactors::compressed(&m, &grid, tol).unwrap_err().to_string();
+            assert!(e.contains("compression tolerance"), "{e}");
         }
     }
 }
