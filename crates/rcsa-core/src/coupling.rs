@@ -59,6 +59,25 @@ struct Entry {
     coef: f64,
 }
 
+/// One term of a direct sum over receptance entries: `coef · Y_component[at]`.
+#[derive(Debug, Clone, Copy)]
+struct Term {
+    component: usize,
+    /// Entry i·n + j of the component's required block.
+    at: usize,
+    coef: f64,
+}
+
+/// Z = B Y Bᵀ and (B Y)_{:,O} as sums over receptance entries, term lists indexed by
+/// `start[r·cols + s] .. start[r·cols + s + 1]`.
+#[derive(Debug, Clone)]
+struct DirectTerms {
+    z: Vec<Term>,
+    z_start: Vec<usize>,
+    rhs: Vec<Term>,
+    rhs_start: Vec<usize>,
+}
+
 /// Coefficient below which a frame entry is treated as zero (keeps axis-aligned B sparse).
 const FRAME_EPS: f64 = 1e-14;
 
@@ -111,6 +130,9 @@ pub struct CouplingPlan {
     outputs_local: Vec<(usize, usize)>,
     output_labels: DofSet,
     pair_names: String,
+    /// Set when summing Z and the right-hand sides term by term is cheaper than forming B Y
+    /// (axis-aligned joints: about four terms per entry instead of a `rows × DOFs` buffer).
+    direct: Option<DirectTerms>,
 }
 
 /// One component's required receptance block for one batch of [`LANES`] lines, lane-minor:
@@ -280,7 +302,7 @@ impl CouplingPlan {
             offsets[c + 1] = offsets[c] + required[c].len();
             block_offsets[c + 1] = block_offsets[c] + required[c].len() * required[c].len();
         }
-        let rows = local_rows
+        let rows: Vec<Vec<Entry>> = local_rows
             .iter()
             .map(|(r, _)| {
                 r.iter()
@@ -301,7 +323,9 @@ impl CouplingPlan {
         )
         .map_err(|e| bad(e.to_string()))?;
         let outputs = out_local.iter().map(|&(c, i)| offsets[c] + i).collect();
+        let direct = direct_terms(&rows, &required, &out_local);
         Ok(Self {
+            direct,
             required,
             offsets,
             block_offsets,
@@ -343,8 +367,9 @@ impl CouplingPlan {
         CouplingWorkspace {
             y_re: vec![ZERO; nblock],
             y_im: vec![ZERO; nblock],
-            by_re: vec![ZERO; nr * ng],
-            by_im: vec![ZERO; nr * ng],
+            // Only the B Y path uses these.
+            by_re: vec![ZERO; if self.direct.is_some() { 0 } else { nr * ng }],
+            by_im: vec![ZERO; if self.direct.is_some() { 0 } else { nr * ng }],
             ybt_re: vec![ZERO; no * nr],
             ybt_im: vec![ZERO; no * nr],
             out_re: vec![ZERO; no * no],
@@ -537,12 +562,56 @@ impl CouplingPlan {
         let nl = omegas.len();
         let nr = self.rows.len();
         let no = self.outputs.len();
-        let ng = *self.offsets.last().unwrap_or(&0);
         assert_eq!(out.len(), nl * no * no, "outputs² values per line");
         assert_eq!(rcond.len(), nl, "one condition estimate per line");
         // Lanes past the batch hold stale values; they are overwritten with an identity
         // system below and their results are never read.
-        // B Y over all required DOFs (only same-component entries are non-zero).
+        if let Some(d) = &self.direct {
+            let sum = |terms: &[Term]| {
+                let (mut zr, mut zi) = (ZERO, ZERO);
+                for t in terms {
+                    let b = &blocks[t.component];
+                    zr = axpy(zr, b.re[t.at], t.coef);
+                    zi = axpy(zi, b.im[t.at], t.coef);
+                }
+                (zr, zi)
+            };
+            for r in 0..nr {
+                for s in 0..nr {
+                    let (mut zr, mut zi) = sum(&d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
+                    if r == s {
+                        self.add_compliance(r, omegas, &mut zr, &mut zi);
+                    }
+                    ws.lu.set_lanes(r, s, zr, zi);
+                }
+                for k in 0..no {
+                    let (br, bi) = sum(&d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
+                    ws.rhs_re[r * no + k] = neg(br);
+                    ws.rhs_im[r * no + k] = neg(bi);
+                }
+            }
+        } else {
+            self.form_through_by(omegas, blocks, ws);
+        }
+        self.finish_batch(omegas, blocks, ws, out, rcond);
+    }
+
+    /// Adds row r's joint compliance on every lane to a diagonal entry of Z.
+    fn add_compliance(&self, r: usize, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
+        for (lane, &omega) in omegas.iter().enumerate() {
+            let k = self.laws[r].compliance(omega).unwrap_or_default();
+            zr[lane] += k.re;
+            zi[lane] += k.im;
+        }
+    }
+
+    /// Z and the right-hand sides through B Y over all required DOFs (only same-component
+    /// entries are non-zero): cheaper than direct sums when gap rows have many entries (mapped
+    /// points, rotated frames).
+    fn form_through_by(&self, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        let ng = *self.offsets.last().unwrap_or(&0);
         for (r, row) in self.rows.iter().enumerate() {
             let (by_re, by_im) = (&mut ws.by_re[r * ng..(r + 1) * ng], &mut ws.by_im[r * ng..(r + 1) * ng]);
             by_re.fill(ZERO);
@@ -571,11 +640,7 @@ impl CouplingPlan {
                     zi = axpy(zi, by_im[e.global], e.coef);
                 }
                 if r == s {
-                    for (lane, &omega) in omegas.iter().enumerate() {
-                        let k = self.laws[r].compliance(omega).unwrap_or_default();
-                        zr[lane] += k.re;
-                        zi[lane] += k.im;
-                    }
+                    self.add_compliance(r, omegas, &mut zr, &mut zi);
                 }
                 ws.lu.set_lanes(r, s, zr, zi);
             }
@@ -584,6 +649,20 @@ impl CouplingPlan {
                 ws.rhs_im[r * no + k] = neg(by_im[o]);
             }
         }
+    }
+
+    /// The interface solve and output update once Z and the right-hand sides are set.
+    fn finish_batch(
+        &self,
+        omegas: &[f64],
+        blocks: &[LaneBlock<'_>],
+        ws: &mut CouplingWorkspace,
+        out: &mut [c64],
+        rcond: &mut [f64],
+    ) {
+        let nl = omegas.len();
+        let nr = self.rows.len();
+        let no = self.outputs.len();
         for lane in nl..LANES {
             ws.lu.set_identity(lane);
             for (re, im) in ws.rhs_re.iter_mut().zip(ws.rhs_im.iter_mut()) {
@@ -752,6 +831,50 @@ impl CouplingPlan {
     }
 }
 
+/// The direct term lists of a plan, or `None` when forming B Y costs fewer operations
+/// (counted as lane operations per batch: the B Y rows, their clearing and the sums over them).
+fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, usize)]) -> Option<DirectTerms> {
+    let nr = rows.len();
+    let mut d = DirectTerms {
+        z: Vec::new(),
+        z_start: vec![0],
+        rhs: Vec::new(),
+        rhs_start: vec![0],
+    };
+    for r in rows {
+        for s in rows {
+            for e in r {
+                let n = required[e.component].len();
+                for f in s.iter().filter(|f| f.component == e.component) {
+                    d.z.push(Term {
+                        component: e.component,
+                        at: e.local * n + f.local,
+                        coef: e.coef * f.coef,
+                    });
+                }
+            }
+            d.z_start.push(d.z.len());
+        }
+        for &(oc, ol) in outputs {
+            let n = required[oc].len();
+            for e in r.iter().filter(|e| e.component == oc) {
+                d.rhs.push(Term {
+                    component: oc,
+                    at: e.local * n + ol,
+                    coef: e.coef,
+                });
+            }
+            d.rhs_start.push(d.rhs.len());
+        }
+    }
+    let ng: usize = required.iter().map(Vec::len).sum();
+    let through_by: usize = rows
+        .iter()
+        .map(|r| ng + r.iter().map(|e| required[e.component].len()).sum::<usize>() + nr * r.len())
+        .sum();
+    (d.z.len() + d.rhs.len() <= through_by).then_some(d)
+}
+
 /// Options of [`CouplingPlan::couple`].
 #[derive(Debug, Clone)]
 pub struct CouplingOptions {
@@ -823,4 +946,100 @@ pub struct CoupledFrf {
     pub a: Option<Vec<c64>>,
     /// Number of constraint rows.
     pub nconstraints: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    /// Deterministic values in [-1, 1).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// Both ways of forming Z and the right-hand sides, on one plan: the direct term sums and
+    /// B Y, for non-symmetric blocks (so no symmetry is silently assumed).
+    fn both_paths_agree(plan: &CouplingPlan) {
+        let mut through_by = plan.clone();
+        through_by.direct = None;
+        let mut direct = plan.clone();
+        direct.direct = direct_terms(&plan.rows, &plan.required, &plan.outputs_local);
+        assert!(direct.direct.is_some());
+        let mut seed = 3;
+        let omegas: Vec<f64> = (0..5).map(|l| 100.0 + 40.0 * l as f64).collect();
+        let blocks: Vec<Mat<c64>> = (0..omegas.len() * plan.required.len())
+            .map(|k| {
+                let n = plan.required[k % plan.required.len()].len();
+                Mat::from_fn(n, n, |i, j| {
+                    let d = if i == j { 2e-6 } else { 0.0 };
+                    c64::new(d + 1e-7 * lcg(&mut seed), 1e-7 * lcg(&mut seed))
+                })
+            })
+            .collect();
+        let views: Vec<MatRef<'_, c64>> = blocks.iter().map(|b| b.as_ref()).collect();
+        let no = plan.outputs.len();
+        let mut results = Vec::new();
+        for p in [&direct, &through_by] {
+            let mut ws = p.workspace();
+            let mut out = vec![c64::new(0.0, 0.0); omegas.len() * no * no];
+            let mut rc = vec![0.0; omegas.len()];
+            p.solve_lines(&omegas, &views, &mut ws, &mut out, &mut rc);
+            results.push((out, rc));
+        }
+        let scale = results[1].0.iter().fold(0.0f64, |a, v| a.max(v.norm()));
+        for (x, y) in results[0].0.iter().zip(&results[1].0) {
+            assert!((x - y).norm() <= 1e-13 * scale, "{x} vs {y}");
+        }
+        for (x, y) in results[0].1.iter().zip(&results[1].1) {
+            assert!((x - y).abs() <= 1e-10 * y, "rcond {x} vs {y}");
+        }
+    }
+
+    fn pair(name: &str, a: u64, b: u64, joint: Joint) -> ContactPair {
+        ContactPair {
+            name: name.into(),
+            a: PointRef { component: 0, point: a },
+            b: PointRef { component: 1, point: b },
+            joint,
+        }
+    }
+
+    #[test]
+    fn direct_sums_equal_forming_b_y() {
+        let k = JointDirection::flexible(1e7, 30.0);
+        let dofs0 = DofSet::of_points(&[1, 10, 11], &Direction::ALL, "a").unwrap();
+        let dofs1 = DofSet::of_points(&[20, 21], &Direction::ALL, "b").unwrap();
+        let outputs: Vec<OutputRef> = Dof::of_point(1, &Direction::TRANSLATIONS)
+            .into_iter()
+            .map(|dof| OutputRef { component: 0, dof })
+            .collect();
+        let (c, s) = (0.6, 0.8);
+        let pairs = vec![
+            pair("straight", 10, 20, Joint::axis_aligned("j", vec![k, k, JointDirection::Free, k, k, k]).unwrap()),
+            pair(
+                "rotated",
+                11,
+                21,
+                Joint::new("r", [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]], vec![k; 6]).unwrap(),
+            ),
+        ];
+        let plan = CouplingPlan::new(&[&dofs0, &dofs1], &pairs, &outputs).unwrap();
+        assert!(plan.direct.is_some(), "axis-aligned and 2-entry rows take the direct sums");
+        both_paths_agree(&plan);
+        // A point seen through a full 6 × 6 map: every gap row touches six DOFs of it.
+        let map = crate::rigid_transfer([0.0; 3], [0.1, -0.2, 0.3]);
+        let mapped = CouplingPlan::with_point_maps(
+            &[&dofs0, &dofs1],
+            &pairs,
+            &outputs,
+            &[PointMap {
+                point: PointRef { component: 1, point: 20 },
+                map,
+            }],
+        )
+        .unwrap();
+        both_paths_agree(&mapped);
+    }
 }
