@@ -1017,7 +1017,12 @@ mod tests {
             .collect();
         let (c, s) = (0.6, 0.8);
         let pairs = vec![
-            pair("straight", 10, 20, Joint::axis_aligned("j", vec![k, k, JointDirection::Free, k, k, k]).unwrap()),
+            pair(
+                "straight",
+                10,
+                20,
+                Joint::axis_aligned("j", vec![k, k, JointDirection::Free, k, k, k]).unwrap(),
+            ),
             pair(
                 "rotated",
                 11,
@@ -1026,7 +1031,10 @@ mod tests {
             ),
         ];
         let plan = CouplingPlan::new(&[&dofs0, &dofs1], &pairs, &outputs).unwrap();
-        assert!(plan.direct.is_some(), "axis-aligned and 2-entry rows take the direct sums");
+        assert!(
+            plan.direct.is_some(),
+            "axis-aligned and 2-entry rows take the direct sums"
+        );
         both_paths_agree(&plan);
         // A point seen through a full 6 × 6 map: every gap row touches six DOFs of it.
         let map = crate::rigid_transfer([0.0; 3], [0.1, -0.2, 0.3]);
@@ -1035,7 +1043,10 @@ mod tests {
             &pairs,
             &outputs,
             &[PointMap {
-                point: PointRef { component: 1, point: 20 },
+                point: PointRef {
+                    component: 1,
+                    point: 20,
+                },
                 map,
             }],
         )
