@@ -219,16 +219,36 @@ pub fn plan(file: &Path, json: bool) -> Result<()> {
     Ok(())
 }
 
-/// Arguments of `rcsa run`.
+/// Arguments of `rcsa run` (also its `--help`).
+#[derive(Debug, clap::Args)]
 pub struct RunArgs {
+    /// Machine description (YAML).
     pub file: PathBuf,
+    /// Output directory (default: out/<file stem>).
+    #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Override the file's positions: `axis=from:to:count` or `axis=value`, comma
+    /// separated (a grid), or the path of a CSV file with one column per axis.
+    #[arg(long)]
     pub positions: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
     pub threads: Option<usize>,
+    /// Cutting coefficient K_s (N/m²) for the limiting depth of cut (overrides the file).
+    #[arg(long)]
     pub ks: Option<f64>,
+    /// No progress bar and no report table on stdout.
+    #[arg(long, conflicts_with = "verbose")]
     pub quiet: bool,
+    /// Also print per-pose timings and cache figures.
+    #[arg(long)]
     pub verbose: bool,
+    /// Also write each output as UFF dataset 58 (`uff/<output>_poseNNNNN.uff`).
+    #[arg(long)]
     pub uff: bool,
+    /// Also write each output as a NumPy array `<output>.npy`, complex128 of shape
+    /// (poses, frequency lines, outputs, inputs).
+    #[arg(long)]
     pub npy: bool,
 }
 

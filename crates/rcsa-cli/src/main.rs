@@ -39,36 +39,7 @@ enum Command {
         json: bool,
     },
     /// Run the sweep: CSV per output, run.json, plots (SVG and PNG) and report.md.
-    Run {
-        /// Machine description (YAML).
-        file: PathBuf,
-        /// Output directory (default: out/<file stem>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Override the file's positions: `axis=from:to:count` or `axis=value`, comma
-        /// separated (a grid), or the path of a CSV file with one column per axis.
-        #[arg(long)]
-        positions: Option<String>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Cutting coefficient K_s (N/m²) for the limiting depth of cut (overrides the file).
-        #[arg(long)]
-        ks: Option<f64>,
-        /// No progress bar and no report table on stdout.
-        #[arg(long, conflicts_with = "verbose")]
-        quiet: bool,
-        /// Also print per-pose timings and cache figures.
-        #[arg(long)]
-        verbose: bool,
-        /// Also write each output as UFF dataset 58 (`uff/<output>_poseNNNNN.uff`).
-        #[arg(long)]
-        uff: bool,
-        /// Also write each output as a NumPy array `<output>.npy`, complex128 of shape
-        /// (poses, frequency lines, outputs, inputs).
-        #[arg(long)]
-        npy: bool,
-    },
+    Run(commands::RunArgs),
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
     /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
     Verify {
@@ -153,27 +124,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Validate { file } => commands::validate(&file),
         Command::Plan { file, json } => commands::plan(&file, json),
-        Command::Run {
-            file,
-            out,
-            positions,
-            threads,
-            ks,
-            quiet,
-            verbose,
-            uff,
-            npy,
-        } => commands::run(&commands::RunArgs {
-            file,
-            out,
-            positions,
-            threads,
-            ks,
-            quiet,
-            verbose,
-            uff,
-            npy,
-        }),
+        Command::Run(args) => commands::run(&args),
         Command::Inspect { file, json } => commands::inspect(&file, json),
         Command::Verify {
             file,
