@@ -165,6 +165,9 @@ impl LaneBlocks {
     }
 
     /// The block of batch `b` (lines `b·LANES ..`).
+    ///
+    /// # Panics
+    /// If `b` is not below `⌈nlines / LANES⌉`.
     pub fn batch(&self, b: usize) -> LaneBlock<'_> {
         let r = b * self.block..(b + 1) * self.block;
         LaneBlock {
@@ -526,11 +529,8 @@ impl CouplingPlan {
         let mut im = vec![ZERO; batches * block];
         for b in 0..batches {
             for lane in 0..LANES {
-                let f = (b * LANES + lane).min(nl.saturating_sub(1));
-                if nl == 0 {
-                    break;
-                }
-                let y = frf.at(f);
+                // There are batches only if nl > 0.
+                let y = frf.at((b * LANES + lane).min(nl - 1));
                 for (i, &r) in rows.iter().enumerate() {
                     for (j, &k) in cols.iter().enumerate() {
                         let v = y[(r, k)];

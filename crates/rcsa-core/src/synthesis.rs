@@ -7,7 +7,7 @@
 //!
 //! [`ModalFactors::compressed`] also factors the modal factors into a low-rank product
 //! H ≈ W G. Modes far above the band contribute smooth, nearly static terms whose factors span
-//! only a few functions of ω, so a 150-mode model on a 2 kHz band typically needs 30–40 basis
+//! only a few functions of ω, so a 150-mode model on a 2 kHz band typically needs 30–45 basis
 //! functions at 1e-12: the per-position GEMM shrinks by that ratio while W and G are computed
 //! once per sweep.
 
@@ -118,6 +118,9 @@ impl ModalFactors {
         let peak: Vec<f64> = (0..m)
             .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(exact.h[(r, c)].abs())))
             .collect();
+        if peak.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
+            return Ok(exact); // nothing to scale by; the exact factors are always valid
+        }
         // Column-pivoted QR of the tall scaled factors H̃ᵀ (lines × modes): H̃ᵀ P = Q R with
         // |R_kk| non-increasing, and every row of H̃ lies within |R_kk| (2-norm) of the span of
         // Q's first k columns. (faer's SVD reconstructed this matrix only to ~5e-11, so it
@@ -203,7 +206,7 @@ impl ModalFactors {
         }
     }
 
-    /// Prepares `ws` for synthesis at new mode shapes (`n × nmodes`, at the requested DOFs
+    /// Prepares `ws` for synthesis by these factors at new mode shapes (`n × nmodes`, at the requested DOFs
     /// only) and optional residual flexibility (`n × n`): the per-position part of
     /// [`ModalFactors::synthesize_lanes`], done once before its calls.
     pub fn load_shapes(&self, shapes: MatRef<'_, f64>, residual: Option<MatRef<'_, f64>>, ws: &mut SynthesisWorkspace) {
