@@ -465,20 +465,31 @@ impl CouplingPlan {
             }
         }
         let (y_re, y_im) = (std::mem::take(&mut ws.y_re), std::mem::take(&mut ws.y_im));
-        let blocks = self.blocks_of(&y_re, &y_im);
-        self.solve_gathered(omegas, &blocks, ws, out, rcond);
+        self.with_blocks(&y_re, &y_im, |blocks| {
+            self.solve_gathered(omegas, blocks, ws, out, rcond)
+        });
         (ws.y_re, ws.y_im) = (y_re, y_im);
     }
 
-    /// Each component's block within the workspace's gather buffers.
-    fn blocks_of<'a>(&self, re: &'a [Lanes], im: &'a [Lanes]) -> Vec<LaneBlock<'a>> {
-        self.block_offsets
-            .windows(2)
-            .map(|w| LaneBlock {
-                re: &re[w[0]..w[1]],
-                im: &im[w[0]..w[1]],
-            })
-            .collect()
+    /// Calls `f` with each component's block within the gather buffers, built on the stack for
+    /// up to four components (one small allocation per batch beyond that).
+    fn with_blocks<R>(&self, re: &[Lanes], im: &[Lanes], f: impl FnOnce(&[LaneBlock<'_>]) -> R) -> R {
+        const ON_STACK: usize = 4;
+        let nc = self.required.len();
+        let block = |c: usize| {
+            let r = self.block_offsets[c]..self.block_offsets[c + 1];
+            LaneBlock {
+                re: &re[r.clone()],
+                im: &im[r],
+            }
+        };
+        if nc <= ON_STACK {
+            let empty = LaneBlock { re: &[], im: &[] };
+            let blocks: [LaneBlock<'_>; ON_STACK] = std::array::from_fn(|c| if c < nc { block(c) } else { empty });
+            f(&blocks[..nc])
+        } else {
+            f(&(0..nc).map(block).collect::<Vec<_>>())
+        }
     }
 
     /// Couples one batch of up to [`LANES`] lines whose receptances are already lane-minor
@@ -798,14 +809,15 @@ impl CouplingPlan {
                     y_im[base + t] = std::array::from_fn(|l| v[l].im);
                 }
             }
-            let blocks = self.blocks_of(&y_re, &y_im);
-            self.solve_gathered(
-                &omegas[f0..f0 + nl],
-                &blocks,
-                &mut ws,
-                &mut out_data[f0 * no * no..(f0 + nl) * no * no],
-                &mut line_rcond[..nl],
-            );
+            self.with_blocks(&y_re, &y_im, |blocks| {
+                self.solve_gathered(
+                    &omegas[f0..f0 + nl],
+                    blocks,
+                    &mut ws,
+                    &mut out_data[f0 * no * no..(f0 + nl) * no * no],
+                    &mut line_rcond[..nl],
+                )
+            });
             for (lane, &rc) in line_rcond[..nl].iter().enumerate() {
                 let f = f0 + lane;
                 if !(rc > threshold) && nr > 0 {
@@ -1052,5 +1064,77 @@ mod tests {
         )
         .unwrap();
         both_paths_agree(&mapped);
+    }
+
+    /// Five components (past the on-stack block list): `couple`, which gathers per batch,
+    /// equals `solve_batch` on blocks gathered once.
+    #[test]
+    fn many_components_couple_like_pre_gathered_batches() {
+        let grid = crate::FrequencyGrid::linear(10.0, 500.0, 13).unwrap();
+        let k = JointDirection::flexible(2e6, 15.0);
+        let joint = Joint::axis_aligned("j", vec![k, k, k]).unwrap();
+        let mut seed = 9;
+        let frfs: Vec<FrfArray> = (0..5u64)
+            .map(|c| {
+                let dofs = DofSet::of_points(&[10 * c + 1, 10 * c + 2], &Direction::TRANSLATIONS, "c").unwrap();
+                let mut y = FrfArray::zeros(grid.clone(), dofs.clone(), dofs);
+                let base = Mat::from_fn(6, 6, |_, _| 1e-7 * lcg(&mut seed));
+                for f in 0..grid.len() {
+                    for i in 0..6 {
+                        for j in 0..6 {
+                            let d = if i == j { 1e-6 } else { 0.0 };
+                            y.at_mut(f)[(i, j)] = c64::new(d + base[(i, j)] + base[(j, i)], 1e-8 * (f as f64 + 1.0));
+                        }
+                    }
+                }
+                y
+            })
+            .collect();
+        let pairs: Vec<ContactPair> = (0..4u64)
+            .map(|c| ContactPair {
+                name: format!("p{c}"),
+                a: PointRef {
+                    component: c as usize,
+                    point: 10 * c + 2,
+                },
+                b: PointRef {
+                    component: c as usize + 1,
+                    point: 10 * (c + 1) + 1,
+                },
+                joint: joint.clone(),
+            })
+            .collect();
+        let outputs = vec![
+            OutputRef {
+                component: 0,
+                dof: Dof::new(1, Direction::Ux),
+            },
+            OutputRef {
+                component: 4,
+                dof: Dof::new(42, Direction::Uz),
+            },
+        ];
+        let sets: Vec<&DofSet> = frfs.iter().map(|f| f.outputs()).collect();
+        let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
+        let refs: Vec<&FrfArray> = frfs.iter().collect();
+        let coupled = plan.couple(&refs, &CouplingOptions::default()).unwrap();
+        let lanes: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &frfs[c]).unwrap()).collect();
+        let mut ws = plan.workspace();
+        let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
+        let mut out = vec![c64::new(0.0, 0.0); grid.len() * 4];
+        let mut rc = vec![0.0; grid.len()];
+        for f0 in (0..grid.len()).step_by(LANES) {
+            let nl = LANES.min(grid.len() - f0);
+            let blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(f0 / LANES)).collect();
+            plan.solve_batch(
+                &omegas[f0..f0 + nl],
+                &blocks,
+                &mut ws,
+                &mut out[f0 * 4..(f0 + nl) * 4],
+                &mut rc[f0..f0 + nl],
+            );
+        }
+        assert_eq!(coupled.receptance.data(), &out[..]);
+        assert_eq!(coupled.rcond, rc);
     }
 }
