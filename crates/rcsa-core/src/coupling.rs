@@ -577,103 +577,10 @@ impl CouplingPlan {
         assert_eq!(rcond.len(), nl, "one condition estimate per line");
         // Lanes past the batch hold stale values; they are overwritten with an identity
         // system below and their results are never read.
-        if let Some(d) = &self.direct {
-            let sum = |terms: &[Term]| {
-                let (mut zr, mut zi) = (ZERO, ZERO);
-                for t in terms {
-                    let b = &blocks[t.component];
-                    zr = axpy(zr, b.re[t.at], t.coef);
-                    zi = axpy(zi, b.im[t.at], t.coef);
-                }
-                (zr, zi)
-            };
-            for r in 0..nr {
-                for s in 0..nr {
-                    let (mut zr, mut zi) = sum(&d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
-                    if r == s {
-                        self.add_compliance(r, omegas, &mut zr, &mut zi);
-                    }
-                    ws.lu.set_lanes(r, s, zr, zi);
-                }
-                for k in 0..no {
-                    let (br, bi) = sum(&d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
-                    ws.rhs_re[r * no + k] = neg(br);
-                    ws.rhs_im[r * no + k] = neg(bi);
-                }
-            }
-        } else {
-            self.form_through_by(omegas, blocks, ws);
+        match &self.direct {
+            Some(d) => self.form_direct(d, omegas, blocks, ws),
+            None => self.form_through_by(omegas, blocks, ws),
         }
-        self.finish_batch(omegas, blocks, ws, out, rcond);
-    }
-
-    /// Adds row r's joint compliance on every lane to a diagonal entry of Z.
-    fn add_compliance(&self, r: usize, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
-        for (lane, &omega) in omegas.iter().enumerate() {
-            let k = self.laws[r].compliance(omega).unwrap_or_default();
-            zr[lane] += k.re;
-            zi[lane] += k.im;
-        }
-    }
-
-    /// Z and the right-hand sides through B Y over all required DOFs (only same-component
-    /// entries are non-zero): cheaper than direct sums when gap rows have many entries (mapped
-    /// points, rotated frames).
-    fn form_through_by(&self, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
-        let nr = self.rows.len();
-        let no = self.outputs.len();
-        let ng = *self.offsets.last().unwrap_or(&0);
-        for (r, row) in self.rows.iter().enumerate() {
-            let (by_re, by_im) = (&mut ws.by_re[r * ng..(r + 1) * ng], &mut ws.by_im[r * ng..(r + 1) * ng]);
-            by_re.fill(ZERO);
-            by_im.fill(ZERO);
-            for e in row {
-                let n = self.required[e.component].len();
-                let blk = &blocks[e.component];
-                let (src_re, src_im) = (
-                    &blk.re[e.local * n..(e.local + 1) * n],
-                    &blk.im[e.local * n..(e.local + 1) * n],
-                );
-                let off = self.offsets[e.component];
-                // Flat loops over lane-minor rows: written per entry, LLVM vectorised across
-                // entries with per-lane shuffles (a third of the kernel's time).
-                flat_axpy(&mut by_re[off..off + n], src_re, e.coef);
-                flat_axpy(&mut by_im[off..off + n], src_im, e.coef);
-            }
-        }
-        // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
-        for r in 0..nr {
-            let (by_re, by_im) = (&ws.by_re[r * ng..(r + 1) * ng], &ws.by_im[r * ng..(r + 1) * ng]);
-            for (s, row) in self.rows.iter().enumerate() {
-                let (mut zr, mut zi) = (ZERO, ZERO);
-                for e in row {
-                    zr = axpy(zr, by_re[e.global], e.coef);
-                    zi = axpy(zi, by_im[e.global], e.coef);
-                }
-                if r == s {
-                    self.add_compliance(r, omegas, &mut zr, &mut zi);
-                }
-                ws.lu.set_lanes(r, s, zr, zi);
-            }
-            for (k, &o) in self.outputs.iter().enumerate() {
-                ws.rhs_re[r * no + k] = neg(by_re[o]);
-                ws.rhs_im[r * no + k] = neg(by_im[o]);
-            }
-        }
-    }
-
-    /// The interface solve and output update once Z and the right-hand sides are set.
-    fn finish_batch(
-        &self,
-        omegas: &[f64],
-        blocks: &[LaneBlock<'_>],
-        ws: &mut CouplingWorkspace,
-        out: &mut [c64],
-        rcond: &mut [f64],
-    ) {
-        let nl = omegas.len();
-        let nr = self.rows.len();
-        let no = self.outputs.len();
         for lane in nl..LANES {
             ws.lu.set_identity(lane);
             for (re, im) in ws.rhs_re.iter_mut().zip(ws.rhs_im.iter_mut()) {
@@ -733,6 +640,90 @@ impl CouplingPlan {
             rcond[lane] = rc[lane];
         }
         ws.last_line = nl.saturating_sub(1);
+    }
+
+    /// Z and the right-hand sides as direct sums over receptance entries.
+    fn form_direct(&self, d: &DirectTerms, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        let sum = |terms: &[Term]| {
+            let (mut zr, mut zi) = (ZERO, ZERO);
+            for t in terms {
+                let b = &blocks[t.component];
+                zr = axpy(zr, b.re[t.at], t.coef);
+                zi = axpy(zi, b.im[t.at], t.coef);
+            }
+            (zr, zi)
+        };
+        for r in 0..nr {
+            for s in 0..nr {
+                let (mut zr, mut zi) = sum(&d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
+                if r == s {
+                    self.add_compliance(r, omegas, &mut zr, &mut zi);
+                }
+                ws.lu.set_lanes(r, s, zr, zi);
+            }
+            for k in 0..no {
+                let (br, bi) = sum(&d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
+                ws.rhs_re[r * no + k] = neg(br);
+                ws.rhs_im[r * no + k] = neg(bi);
+            }
+        }
+    }
+
+    /// Adds row r's joint compliance on every lane to a diagonal entry of Z.
+    fn add_compliance(&self, r: usize, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
+        for (lane, &omega) in omegas.iter().enumerate() {
+            let k = self.laws[r].compliance(omega).unwrap_or_default();
+            zr[lane] += k.re;
+            zi[lane] += k.im;
+        }
+    }
+
+    /// Z and the right-hand sides through B Y over all required DOFs (only same-component
+    /// entries are non-zero): cheaper than direct sums when gap rows have many entries (mapped
+    /// points, rotated frames).
+    fn form_through_by(&self, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        let ng = *self.offsets.last().unwrap_or(&0);
+        for (r, row) in self.rows.iter().enumerate() {
+            let (by_re, by_im) = (&mut ws.by_re[r * ng..(r + 1) * ng], &mut ws.by_im[r * ng..(r + 1) * ng]);
+            by_re.fill(ZERO);
+            by_im.fill(ZERO);
+            for e in row {
+                let n = self.required[e.component].len();
+                let blk = &blocks[e.component];
+                let (src_re, src_im) = (
+                    &blk.re[e.local * n..(e.local + 1) * n],
+                    &blk.im[e.local * n..(e.local + 1) * n],
+                );
+                let off = self.offsets[e.component];
+                // Flat loops over lane-minor rows: written per entry, LLVM vectorised across
+                // entries with per-lane shuffles (a third of the kernel's time).
+                flat_axpy(&mut by_re[off..off + n], src_re, e.coef);
+                flat_axpy(&mut by_im[off..off + n], src_im, e.coef);
+            }
+        }
+        // Z = B Y Bᵀ + K⁻¹, and the right-hand side −(B Y)_{:,O}.
+        for r in 0..nr {
+            let (by_re, by_im) = (&ws.by_re[r * ng..(r + 1) * ng], &ws.by_im[r * ng..(r + 1) * ng]);
+            for (s, row) in self.rows.iter().enumerate() {
+                let (mut zr, mut zi) = (ZERO, ZERO);
+                for e in row {
+                    zr = axpy(zr, by_re[e.global], e.coef);
+                    zi = axpy(zi, by_im[e.global], e.coef);
+                }
+                if r == s {
+                    self.add_compliance(r, omegas, &mut zr, &mut zi);
+                }
+                ws.lu.set_lanes(r, s, zr, zi);
+            }
+            for (k, &o) in self.outputs.iter().enumerate() {
+                ws.rhs_re[r * no + k] = neg(by_re[o]);
+                ws.rhs_im[r * no + k] = neg(by_im[o]);
+            }
+        }
     }
 
     /// Couples every line of the components' FRF arrays. Each array must hold (at least) the
