@@ -241,4 +241,51 @@ proptest! {
         let err = rel_error(&two, &one);
         prop_assert!(err <= 1e-9, "two-stage vs one-stage {err:e}");
     }
+
+    /// Property 8: the per-position fast path (every component synthesised lane-minor from
+    /// modal factors compressed to 1e-12, coupled batch by batch with `solve_batch`) equals the
+    /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility.
+    #[test]
+    fn lane_path_equals_plain_path(sys in toy_system(), fr in fractions(), truncate in 0usize..3) {
+        let grid = lines_for(&sys, &fr);
+        // Few lines: the factors' rank is at most 2 · lines, so compression is active whenever
+        // a part has more modes than that.
+        let modes: Vec<usize> = full_modes(&sys).iter().map(|&m| m - truncate.min(m.saturating_sub(1))).collect();
+        let residual = truncate > 0;
+        let plain = fbs(&sys, &modes, residual, &grid).receptance;
+        let (models, pairs) = component_models(&sys, &modes, residual);
+        let sets: Vec<&DofSet> = models.iter().map(|m| m.dofs()).collect();
+        let outputs: Vec<OutputRef> = sys.outputs.iter().map(|&(c, dof)| OutputRef { component: c, dof }).collect();
+        let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
+        let lanes = batch_lu::LANES;
+        let nb = grid.len().div_ceil(lanes);
+        // Each component's receptances on every line, lane-minor, from compressed factors.
+        let mut buffers = Vec::new();
+        for (c, model) in models.iter().enumerate() {
+            let sub = model.restricted(plan.required_dofs(c)).unwrap();
+            let factors = ModalFactors::compressed(&sub, &grid, 1e-12).unwrap();
+            let mut ws = SynthesisWorkspace::default();
+            factors.load_shapes(sub.shapes(), sub.residual(), &mut ws);
+            let n2 = sub.dofs().len().pow(2);
+            let mut re = vec![[0.0; batch_lu::LANES]; nb * n2];
+            let mut im = re.clone();
+            factors.synthesize_lanes(&mut ws, 0, grid.len(), &mut re, &mut im);
+            buffers.push((re, im, n2));
+        }
+        let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
+        let no = plan.output_labels().len();
+        let mut fast = FrfArray::zeros(grid.clone(), plan.output_labels().clone(), plan.output_labels().clone());
+        let mut rcond = vec![0.0; grid.len()];
+        let mut cws = plan.workspace();
+        for b in 0..nb {
+            let (f0, nl) = (b * lanes, lanes.min(grid.len() - b * lanes));
+            let blocks: Vec<LaneBlock<'_>> = buffers
+                .iter()
+                .map(|(re, im, n2)| LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2] })
+                .collect();
+            plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
+        }
+        let err = rel_error(&fast, &plain);
+        prop_assert!(err <= 1e-9, "lane path vs plain path {err:e}");
+    }
 }

@@ -377,8 +377,19 @@ pub fn component_frfs(
     residual: bool,
     grid: &FrequencyGrid,
 ) -> (Vec<FrfArray>, Vec<ContactPair>) {
+    let (models, pairs) = component_models(sys, modes, residual);
+    let frfs = models
+        .iter()
+        .map(|model| model.receptance(grid, model.dofs().as_slice()).unwrap())
+        .collect();
+    (frfs, pairs)
+}
+
+/// Each part's modal model projected to its virtual points and kept DOFs (truncated to
+/// `modes`, optionally with residual flexibility), and the contact pairs.
+pub fn component_models(sys: &ToySystem, modes: &[usize], residual: bool) -> (Vec<ModalModel>, Vec<ContactPair>) {
     let (vps, keep, pairs) = fbs_setup(sys);
-    let frfs = (0..sys.parts.len())
+    let models = (0..sys.parts.len())
         .map(|p| {
             let refs: Vec<&VirtualPoint> = vps[p].iter().collect();
             let full = sys.modal[p].project(&refs, &keep[p]).unwrap();
@@ -387,10 +398,10 @@ pub fn component_frfs(
                 let r = residual_flexibility(&full, modes[p], full.dofs().as_slice()).unwrap();
                 model = model.with_residual(r).unwrap();
             }
-            model.receptance(grid, model.dofs().as_slice()).unwrap()
+            model
         })
         .collect();
-    (frfs, pairs)
+    (models, pairs)
 }
 
 /// One-shot FBS of the system at its outputs.

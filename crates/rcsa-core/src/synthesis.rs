@@ -129,7 +129,10 @@ impl ModalFactors {
         let qr = scaled.col_piv_qr();
         let r_diag = qr.thin_R().diagonal().column_vector().to_owned();
         let q = qr.compute_thin_Q();
-        let mut rank = (0..m).take_while(|&k| r_diag[k].abs() > tolerance).count();
+        // With fewer factor columns (2 · lines) than modes, Q has only that many columns, and
+        // they span every row exactly.
+        let most = m.min(cols);
+        let mut rank = (0..most).take_while(|&k| r_diag[k].abs() > tolerance).count();
         // The bound holds up to rounding: check the error actually attained and add terms
         // until it meets the tolerance (or compression stops paying).
         let (weights, basis) = loop {
@@ -146,7 +149,10 @@ impl ModalFactors {
                 let weights = Mat::from_fn(m, rank, |r, k| peak[r] * coef[(r, k)]);
                 break (weights, basis.transpose().to_owned());
             }
-            rank += 1 + rank / 8;
+            if rank == most {
+                return Ok(exact);
+            }
+            rank = most.min(rank + 1 + rank / 8);
         };
         Ok(Self {
             h: basis,
@@ -418,6 +424,19 @@ mod tests {
         let (err, rank) = worst_scaled_error(&m, &grid, 1e-12);
         assert!(err <= 1e-12, "scaled error {err:.2e}");
         assert!(rank >= 10, "resonant modes each need a term, got rank {rank} of 12");
+    }
+
+    /// Found by the lane-path property test: more modes than factor columns (2 · lines) made
+    /// the rank search index past the QR's diagonal.
+    #[test]
+    fn more_modes_than_factor_columns() {
+        let grid = FrequencyGrid::linear(10.0, 900.0, 3).unwrap();
+        let hz: Vec<f64> = (0..20).map(|r| 40.0 + 110.0 * r as f64).collect();
+        let m = model(&hz, 2);
+        let (err, rank) = worst_scaled_error(&m, &grid, 1e-12);
+        assert!(rank <= 6, "rank {rank} above 2 · lines");
+        assert!(err <= 1e-12, "scaled error {err:.2e}");
+        assert!(worst_factor_error(&m, &grid, 1e-12) <= 1e-12);
     }
 
     #[test]
