@@ -249,6 +249,15 @@ fn bench(cr: &mut Criterion) {
             out: vec![c64::new(0.0, 0.0); LINES * 9],
             rcond: vec![0.0; LINES],
         };
+        // A benchmark of wrong work measures nothing: the result must be finite and every
+        // line's interface regular (the lane path's accuracy is tested in
+        // rcsa-core/tests/lane_pipeline.rs and property 8).
+        position(&c, 0.3, &mut b);
+        assert!(
+            b.out.iter().all(|v| v.re.is_finite() && v.im.is_finite()),
+            "{label}: non-finite result"
+        );
+        assert!(b.rcond.iter().all(|&r| r > 1e-13), "{label}: singular interface line");
         let mut z = 0.1;
         cr.bench_function(
             &format!("per-position pipeline, {label}, 4 pairs, 150+150 modes, 2000 lines"),
