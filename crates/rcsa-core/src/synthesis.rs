@@ -26,8 +26,16 @@ const CHUNK: usize = 512;
 /// Most lines one [`ModalFactors::synthesize_lanes`] call takes.
 pub const CHUNK_LINES: usize = CHUNK;
 
-/// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·nlines`
-/// (real and imaginary parts interleaved per line). Depends only on natural frequencies,
+/// Column of line `l`'s real part in the lane-blocked layout of the factors; its imaginary part
+/// is `LANES` columns later. Per batch of [`LANES`] lines: the lines' real parts, then their
+/// imaginary parts, so one GEMM writes whole lanes of the coupling kernel's layout.
+#[inline]
+fn re_col(l: usize) -> usize {
+    2 * LANES * (l / LANES) + l % LANES
+}
+
+/// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·LANES·batches`
+/// (lane-blocked: see [`re_col`]; a partial last batch repeats the last line). Depends only on natural frequencies,
 /// damping and modal masses, so it is reused whenever only mode shapes change (re-projected
 /// track patches at a new position).
 #[derive(Debug, Clone)]
@@ -73,11 +81,13 @@ impl ModalFactors {
         model.check_grid(grid)?;
         let (w, z, m) = (model.omega(), model.zeta(), model.modal_mass());
         let nl = grid.len();
-        let h = Mat::from_fn(w.len(), 2 * nl, |r, c| {
-            let om = grid.omega(c / 2);
+        let h = Mat::from_fn(w.len(), 2 * LANES * nl.div_ceil(LANES), |r, c| {
+            let within = c % (2 * LANES);
+            let line = (LANES * (c / (2 * LANES)) + within % LANES).min(nl - 1);
+            let om = grid.omega(line);
             let den = c64::new(w[r] * w[r] - om * om, 2.0 * z[r] * om * w[r]) * m[r];
             let hr = den.inv();
-            if c % 2 == 0 {
+            if within < LANES {
                 hr.re
             } else {
                 hr.im
@@ -197,13 +207,13 @@ impl ModalFactors {
         while start < self.nlines {
             let len = CHUNK.min(self.nlines - start);
             self.product(ws, start, len);
-            // Line by line: the result's columns are contiguous in the pairs and each line's
-            // block is written in one place (pair-major order strode across all lines' blocks).
+            // Line by line, so each line's block is written in one place (pair-major order
+            // strode across all lines' blocks); the reads share cache lines across a batch.
             for l in 0..len {
-                let (re, im) = (ws.result.col(2 * l), ws.result.col(2 * l + 1));
+                let (row_re, row_im) = (re_col(l), re_col(l) + LANES);
                 let line = &mut out[(start + l) * block..(start + l + 1) * block];
                 for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-                    let v = c64::new(re[p] + ws.residual[p], im[p]);
+                    let v = c64::new(ws.result[(row_re, p)] + ws.residual[p], ws.result[(row_im, p)]);
                     line[i * n + j] = v;
                     line[j * n + i] = v;
                 }
@@ -256,12 +266,13 @@ impl ModalFactors {
     /// Synthesises lines `start .. start + len` (at most [`CHUNK_LINES`]) at the shapes last
     /// given to [`ModalFactors::load_shapes`], lane-minor for the batched coupling kernel:
     /// line `start + l` goes to lane `l % LANES` of batch `l / LANES`, whose entry i·n + j
-    /// is `re[batch·n² + i·n + j]`, `im[…]`. Lanes past `len` in the last batch repeat its last
-    /// line, so every lane holds finite values.
+    /// is `re[batch·n² + i·n + j]`, `im[…]`. Lanes past `len` in the last batch hold the
+    /// following lines (past the grid's end, its last line), so every lane is finite.
     ///
     /// # Panics
-    /// If the range leaves the grid or exceeds [`CHUNK_LINES`], or the buffers are shorter
-    /// than `⌈len / LANES⌉ · n²` (programming errors).
+    /// If `start` is not a multiple of [`LANES`], the range leaves the grid or exceeds
+    /// [`CHUNK_LINES`], or the buffers are shorter than `⌈len / LANES⌉ · n²` (programming
+    /// errors).
     pub fn synthesize_lanes(
         &self,
         ws: &mut SynthesisWorkspace,
@@ -271,7 +282,7 @@ impl ModalFactors {
         im: &mut [[f64; LANES]],
     ) {
         assert!(
-            start + len <= self.nlines && len <= CHUNK,
+            start % LANES == 0 && start + len <= self.nlines && len <= CHUNK,
             "lines {start}..{} of {}",
             start + len,
             self.nlines
@@ -287,37 +298,43 @@ impl ModalFactors {
             return;
         }
         self.product(ws, start, len);
-        for b in 0..batches {
-            let (re, im) = (&mut re[b * block..(b + 1) * block], &mut im[b * block..(b + 1) * block]);
-            for lane in 0..LANES {
-                let l = (b * LANES + lane).min(len - 1);
-                let (yr, yi) = (ws.result.col(2 * l), ws.result.col(2 * l + 1));
-                for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-                    let (vr, vi) = (yr[p] + ws.residual[p], yi[p]);
-                    re[i * n + j][lane] = vr;
-                    im[i * n + j][lane] = vi;
-                    re[j * n + i][lane] = vr;
-                    im[j * n + i][lane] = vi;
-                }
+        // The result's column p holds pair p on every line, lane-blocked: each batch's lanes
+        // are 8 contiguous values, copied whole.
+        let lanes = |col: &[f64], at: usize| -> [f64; LANES] { std::array::from_fn(|l| col[at + l]) };
+        for (p, &(i, j)) in ws.pairs.iter().enumerate() {
+            let col = ws.result.col_as_slice(p);
+            let res = ws.residual[p];
+            for b in 0..batches {
+                let vr = lanes(col, 2 * LANES * b).map(|v| v + res);
+                let vi = lanes(col, 2 * LANES * b + LANES);
+                let base = b * block;
+                re[base + i * n + j] = vr;
+                im[base + i * n + j] = vi;
+                re[base + j * n + i] = vr;
+                im[base + j * n + i] = vi;
             }
         }
     }
 
-    /// `ws.result[:, ..2·len] = terms · H[:, lines start..start + len]`.
+    /// `ws.result[..rows, :] = (terms · H[:, batches of lines start..start + len])ᵀ`, lines ×
+    /// pairs, so each pair's values over the lines are one contiguous, lane-blocked column.
+    /// `start` is a multiple of [`LANES`].
     fn product(&self, ws: &mut SynthesisWorkspace, start: usize, len: usize) {
         let np = ws.pairs.len();
-        if ws.result.nrows() != np || ws.result.ncols() < 2 * len {
-            ws.result = Mat::zeros(np, 2 * CHUNK.min(self.nlines).max(len));
+        let rows = 2 * LANES * len.div_ceil(LANES);
+        if ws.result.ncols() != np || ws.result.nrows() < rows {
+            let most = 2 * LANES * CHUNK.min(self.nlines).div_ceil(LANES);
+            ws.result = Mat::zeros(most.max(rows), np);
         }
         let terms = match &self.weights {
             Some(_) => ws.reduced.as_ref(),
             None => ws.products.as_ref(),
         };
         matmul(
-            ws.result.as_mut().subcols_mut(0, 2 * len),
+            ws.result.as_mut().subrows_mut(0, rows),
             Accum::Replace,
-            terms,
-            self.h.as_ref().subcols(2 * start, 2 * len),
+            self.h.as_ref().subcols(2 * start, rows).transpose(),
+            terms.transpose(),
             1.0,
             Par::Seq,
         );
@@ -363,7 +380,7 @@ mod tests {
         exact.synthesize_symmetric(model.shapes(), None, &mut ws, &mut a);
         low.synthesize_symmetric(model.shapes(), None, &mut ws, &mut b);
         let peak: Vec<f64> = (0..exact.nmodes())
-            .map(|r| (0..2 * grid.len()).fold(0.0f64, |acc, c| acc.max(exact.h[(r, c)].abs())))
+            .map(|r| (0..exact.h.ncols()).fold(0.0f64, |acc, c| acc.max(exact.h[(r, c)].abs())))
             .collect();
         let phi = model.shapes();
         let mut worst = 0.0f64;
