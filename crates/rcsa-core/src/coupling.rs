@@ -838,6 +838,22 @@ impl CouplingPlan {
 /// (counted as lane operations per batch: the B Y rows, their clearing and the sums over them).
 fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, usize)]) -> Option<DirectTerms> {
     let nr = rows.len();
+    // Count before building: Z has Σ_c (entries on c over all rows)² terms, the right-hand
+    // sides Σ_outputs (entries on the output's component), so a plan that will use B Y never
+    // allocates the lists.
+    let mut on = vec![0usize; required.len()];
+    for e in rows.iter().flatten() {
+        on[e.component] += 1;
+    }
+    let direct: usize = on.iter().map(|k| k * k).sum::<usize>() + outputs.iter().map(|&(c, _)| on[c]).sum::<usize>();
+    let ng: usize = required.iter().map(Vec::len).sum();
+    let through_by: usize = rows
+        .iter()
+        .map(|r| ng + r.iter().map(|e| required[e.component].len()).sum::<usize>() + nr * r.len())
+        .sum();
+    if direct > through_by {
+        return None;
+    }
     let mut d = DirectTerms {
         z: Vec::new(),
         z_start: vec![0],
@@ -870,12 +886,8 @@ fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, u
             d.rhs_start.push(d.rhs.len());
         }
     }
-    let ng: usize = required.iter().map(Vec::len).sum();
-    let through_by: usize = rows
-        .iter()
-        .map(|r| ng + r.iter().map(|e| required[e.component].len()).sum::<usize>() + nr * r.len())
-        .sum();
-    (d.z.len() + d.rhs.len() <= through_by).then_some(d)
+    debug_assert_eq!(d.z.len() + d.rhs.len(), direct);
+    Some(d)
 }
 
 /// Options of [`CouplingPlan::couple`].
