@@ -176,14 +176,14 @@ fn project(c: &Case, z: f64) -> ModalModel {
         .unwrap()
 }
 
-/// Couples the batches of lines `f0 .. f0 + len` whose column blocks start at `column_at`
-/// (in batches) in the lane buffers.
-fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize, column_at: usize) {
+/// Couples the batches of lines `f0 .. f0 + len`, whose column blocks start at the lane
+/// buffers' beginning.
+fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize) {
     let lanes = batch_lu::LANES;
     let n2 = c.plan.required_dofs(1).len().pow(2);
     for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
         let nl = lanes.min(f0 + len - l0);
-        let at = (column_at + k) * n2..(column_at + k + 1) * n2;
+        let at = k * n2..(k + 1) * n2;
         let column = LaneBlock {
             re: &b.column_re[at.clone()],
             im: &b.column_im[at],
@@ -206,7 +206,7 @@ fn synthesize_and_couple(c: &Case, projected: &ModalModel, b: &mut Buffers) {
         let len = CHUNK.min(LINES - f0);
         c.column_factors
             .synthesize_lanes(&mut b.synth, f0, len, &mut b.column_re, &mut b.column_im);
-        couple_lines(c, b, f0, len, 0);
+        couple_lines(c, b, f0, len);
     }
 }
 
@@ -224,7 +224,7 @@ fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
 
 /// Stage 3 alone, on the receptances [`synthesize`] left in the buffers.
 fn couple(c: &Case, b: &mut Buffers) {
-    couple_lines(c, b, 0, LINES, 0);
+    couple_lines(c, b, 0, LINES);
 }
 
 fn position(c: &Case, z: f64, b: &mut Buffers) {

@@ -20,11 +20,9 @@ use crate::error::{CoreError, Result};
 use crate::grid::FrequencyGrid;
 use crate::modal::ModalModel;
 
-/// Frequency lines per GEMM chunk: bounds the workspace at `pairs × 2·CHUNK` doubles.
-const CHUNK: usize = 512;
-
-/// Most lines one [`ModalFactors::synthesize_lanes`] call takes.
-pub const CHUNK_LINES: usize = CHUNK;
+/// Frequency lines per GEMM chunk, and the most one [`ModalFactors::synthesize_lanes`] call
+/// takes: bounds the workspace at `pairs × 2·CHUNK_LINES` doubles.
+pub const CHUNK_LINES: usize = 512;
 
 /// Column of line `l`'s real part in the lane-blocked layout of the factors; its imaginary part
 /// is `LANES` columns later. Per batch of [`LANES`] lines: the lines' real parts, then their
@@ -35,7 +33,8 @@ fn re_col(l: usize) -> usize {
 }
 
 /// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·LANES·batches`
-/// (lane-blocked: see [`re_col`]; a partial last batch repeats the last line). Depends only on natural frequencies,
+/// (lane-blocked: per batch of [`LANES`] lines their real parts, then their imaginary parts; a
+/// partial last batch repeats the last line). Depends only on natural frequencies,
 /// damping and modal masses, so it is reused whenever only mode shapes change (re-projected
 /// track patches at a new position).
 #[derive(Debug, Clone)]
@@ -205,7 +204,7 @@ impl ModalFactors {
         let block = n * n;
         let mut start = 0;
         while start < self.nlines {
-            let len = CHUNK.min(self.nlines - start);
+            let len = CHUNK_LINES.min(self.nlines - start);
             self.product(ws, start, len);
             // Line by line, so each line's block is written in one place (pair-major order
             // strode across all lines' blocks); the reads share cache lines across a batch.
@@ -282,7 +281,7 @@ impl ModalFactors {
         im: &mut [[f64; LANES]],
     ) {
         assert!(
-            start % LANES == 0 && start + len <= self.nlines && len <= CHUNK,
+            start % LANES == 0 && start + len <= self.nlines && len <= CHUNK_LINES,
             "lines {start}..{} of {}",
             start + len,
             self.nlines
@@ -323,7 +322,7 @@ impl ModalFactors {
         let np = ws.pairs.len();
         let rows = 2 * LANES * len.div_ceil(LANES);
         if ws.result.ncols() != np || ws.result.nrows() < rows {
-            let most = 2 * LANES * CHUNK.min(self.nlines).div_ceil(LANES);
+            let most = 2 * LANES * CHUNK_LINES.min(self.nlines).div_ceil(LANES);
             ws.result = Mat::zeros(most.max(rows), np);
         }
         let terms = match &self.weights {
