@@ -90,17 +90,20 @@ impl BatchLu {
         if n == 0 {
             return [1.0; LANES];
         }
-        let mut norm_a = ZERO;
-        for j in 0..n {
-            let mut col = ZERO;
-            for i in 0..n {
-                let (r, m) = (&self.re[i * n + j], &self.im[i * n + j]);
+        // Column sums accumulated row by row (contiguous reads; same order of additions).
+        let col = &mut self.t_re;
+        col.fill(ZERO);
+        for (row_re, row_im) in self.re.chunks_exact(n).zip(self.im.chunks_exact(n)) {
+            for ((c, r), m) in col.iter_mut().zip(row_re).zip(row_im) {
                 for l in 0..LANES {
-                    col[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
+                    c[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
                 }
             }
+        }
+        let mut norm_a = ZERO;
+        for c in col.iter() {
             for l in 0..LANES {
-                norm_a[l] = norm_a[l].max(col[l]);
+                norm_a[l] = norm_a[l].max(c[l]);
             }
         }
         for (i, p) in self.perm.iter_mut().enumerate() {
@@ -309,6 +312,11 @@ impl BatchLu {
                         estimate[l] = y_norm[l];
                     }
                 }
+            }
+            // The adjoint step only steers lanes that are still improving: when none is, it
+            // would be a wasted solve (it is the last one in most batches).
+            if !active.iter().any(|&a| a) {
+                break;
             }
             for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
                 for l in 0..LANES {

@@ -114,6 +114,23 @@ fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, La
     )
 }
 
+/// Adds `law`'s compliance at each of `omegas` (one per lane) to z. Spare lanes of a partial
+/// batch get the static compliance; callers replace them by an identity system.
+fn add_compliance_lanes(law: JointDirection, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
+    // Rigid rows add nothing and free directions have no row.
+    if let JointDirection::Flexible { stiffness, damping } = law {
+        let mut omega = ZERO;
+        omega[..omegas.len()].copy_from_slice(omegas);
+        // c64::inv's arithmetic, written across lanes so it vectorises.
+        for l in 0..LANES {
+            let wc = omega[l] * damping;
+            let d = stiffness * stiffness + wc * wc;
+            zr[l] += stiffness / d;
+            zi[l] += 0.0 - wc / d;
+        }
+    }
+}
+
 /// Precomputed structure of one coupling problem: which DOFs of each component enter, the
 /// sparse gap rows, their joint laws and the output indices.
 #[derive(Debug, Clone)]
@@ -673,11 +690,7 @@ impl CouplingPlan {
 
     /// Adds row r's joint compliance on every lane to a diagonal entry of Z.
     fn add_compliance(&self, r: usize, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
-        for (lane, &omega) in omegas.iter().enumerate() {
-            let k = self.laws[r].compliance(omega).unwrap_or_default();
-            zr[lane] += k.re;
-            zi[lane] += k.im;
-        }
+        add_compliance_lanes(self.laws[r], omegas, zr, zi);
     }
 
     /// Z and the right-hand sides through B Y over all required DOFs (only same-component
@@ -1139,5 +1152,25 @@ mod tests {
         }
         assert_eq!(coupled.receptance.data(), &out[..]);
         assert_eq!(coupled.rcond, rc);
+    }
+
+    #[test]
+    fn lane_compliance_is_the_scalar_compliance() {
+        let omegas = [0.0, 3.0, 125.6, 1.2e4, 9.9e4];
+        for law in [
+            JointDirection::with_damping_ratio(187e6, 0.1, 1.0),
+            JointDirection::Flexible {
+                stiffness: 2.5e3,
+                damping: 0.0,
+            },
+            JointDirection::Rigid,
+        ] {
+            let (mut zr, mut zi) = ([1.5; LANES], [-0.25; LANES]);
+            add_compliance_lanes(law, &omegas, &mut zr, &mut zi);
+            for (l, &omega) in omegas.iter().enumerate() {
+                let k = law.compliance(omega).unwrap();
+                assert_eq!((zr[l], zi[l]), (1.5 + k.re, -0.25 + k.im), "{law:?} at {omega}");
+            }
+        }
     }
 }
