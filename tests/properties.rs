@@ -161,6 +161,55 @@ proptest! {
         }
     }
 
+    /// Property 4, channel form: random subsets of each node's translations, along random
+    /// directions (uniaxial sensors, turned bodies), recover a rigid motion as exactly, whenever
+    /// together they observe it.
+    #[test]
+    fn channel_patch_recovers_rigid_motion(
+        pts in proptest::collection::vec(proptest::array::uniform3(-0.2f64..0.2), 2..10),
+        dirs in proptest::collection::vec(proptest::array::uniform3(-1.0f64..1.0), 30),
+        keep in proptest::collection::vec(proptest::bool::weighted(0.6), 30),
+        centre in proptest::array::uniform3(-0.1f64..0.1),
+        q in proptest::array::uniform6(-1e-3f64..1e-3),
+        rigid in proptest::bool::ANY,
+    ) {
+        let mut channels = Vec::new();
+        for (p, &x) in pts.iter().enumerate() {
+            for (a, dir) in Direction::TRANSLATIONS.iter().enumerate() {
+                let d = dirs[3 * p + a];
+                // Near-zero directions are a different (rejected) input, tested elsewhere.
+                if keep[3 * p + a] && d.iter().map(|v| v * v).sum::<f64>() > 1e-2 {
+                    channels.push(Channel { dof: Dof::new(p as u64, *dir), position: x, direction: d });
+                }
+            }
+        }
+        prop_assume!(!channels.is_empty());
+        let kind = if rigid { PointKind::Rigid } else { PointKind::Translational };
+        let vp = match VirtualPoint::from_channels("p", 99, centre, kind, &channels, None) {
+            Ok(vp) => vp,
+            Err(CoreError::RankDeficientPatch { .. }) => return Ok(()),
+            Err(e) => return Err(TestCaseError::fail(e.to_string())),
+        };
+        // A translational point fits the patch's mean translation: exact only for translations.
+        let q = if rigid { q } else { [q[0], q[1], q[2], 0.0, 0.0, 0.0] };
+        let t = vp.transform();
+        let u: Vec<f64> = channels
+            .iter()
+            .map(|ch| {
+                let x = ch.position;
+                let r = rcsa::core::vpt::rigid_body_rows([x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]]);
+                let n = ch.direction.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (0..3).map(|a| ch.direction[a] / n * (0..6).map(|b| r[a][b] * q[b]).sum::<f64>()).sum()
+            })
+            .collect();
+        let scale = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for i in 0..kind.ndofs() {
+            let qi: f64 = (0..u.len()).map(|j| t[(i, j)] * u[j]).sum();
+            // As for node patches: round-off grows with the patch's condition.
+            prop_assert!((qi - q[i]).abs() <= 1e-9 * scale, "dof {i}: {qi} vs {}", q[i]);
+        }
+    }
+
     /// Property 5: passivity — Im of every driving-point receptance ≤ 0 with positive damping.
     #[test]
     fn driving_points_are_passive(sys in toy_system(), fr in fractions()) {

@@ -75,16 +75,20 @@ pub enum CoreError {
         /// Where it was found.
         context: String,
     },
-    /// A virtual-point patch cannot observe some rigid-body DOFs (too few or collinear nodes).
+    /// A virtual-point patch cannot observe some rigid-body DOFs (too few or collinear nodes,
+    /// or channels that all miss a motion).
     #[error(
-        "virtual point `{point}`: patch of {nodes} node(s) cannot observe {unobservable}; \
-         use at least three non-collinear nodes or a 3-DOF (translational) point"
+        "virtual point `{point}`: patch of {nodes} node(s) with {channels} channel(s) cannot observe \
+         {unobservable}; use at least three non-collinear nodes, channels along every direction, or a \
+         3-DOF (translational) point"
     )]
     RankDeficientPatch {
         /// Virtual point name.
         point: String,
         /// Number of patch nodes.
         nodes: usize,
+        /// Number of channels (translations) the patch measures.
+        channels: usize,
         /// Human-readable description of the unobservable motion(s).
         unobservable: String,
     },

@@ -32,4 +32,4 @@ pub use grid::FrequencyGrid;
 pub use joint::{Joint, JointDirection};
 pub use modal::ModalModel;
 pub use synthesis::{ModalFactors, SynthesisWorkspace, CHUNK_LINES};
-pub use vpt::{rigid_transfer, PointKind, Projection, VirtualPoint};
+pub use vpt::{rigid_transfer, Channel, PointKind, Projection, VirtualPoint};

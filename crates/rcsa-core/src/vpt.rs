@@ -61,7 +61,36 @@ pub fn rigid_transfer(from: [f64; 3], to: [f64; 3]) -> [[f64; 6]; 6] {
 /// 1e-9 accepts any physical patch down to nanometre size while collinear nodes give ~1e-16.
 const RANK_TOLERANCE: f64 = 1e-9;
 
-/// A virtual point: an interface patch of nodes with 3 translational DOFs each, represented by a
+/// One measured or modelled translation of a patch node: the DOF its data are labelled with,
+/// the node's position and the unit direction of the measured motion, both in the virtual
+/// point's frame. A triaxial node gives three channels; a uniaxial accelerometer, or a body whose
+/// frame is turned against the point's, gives channels along other directions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Channel {
+    /// The label of the data (`ux`, `uy` or `uz` of the node, in the data's own frame).
+    pub dof: Dof,
+    /// Node coordinates.
+    pub position: [f64; 3],
+    /// Direction of the measured translation (normalised on use; must not be zero).
+    pub direction: [f64; 3],
+}
+
+impl Channel {
+    /// The node's translation along its own axis `dof.dir`, the usual case.
+    pub fn along_axis(dof: Dof, position: [f64; 3]) -> Self {
+        let mut direction = [0.0; 3];
+        if let Some(a) = Direction::TRANSLATIONS.iter().position(|&d| d == dof.dir) {
+            direction[a] = 1.0;
+        }
+        Self {
+            dof,
+            position,
+            direction,
+        }
+    }
+}
+
+/// A virtual point: an interface patch of channels (translations of nodes), represented by a
 /// reference point `centre` with [`PointKind`] DOFs.
 #[derive(Debug, Clone)]
 pub struct VirtualPoint {
@@ -69,13 +98,16 @@ pub struct VirtualPoint {
     id: u64,
     centre: [f64; 3],
     kind: PointKind,
+    /// Node ids in order of first appearance among the channels.
     nodes: Vec<u64>,
-    /// T, `kind.ndofs() × 3·nodes`.
+    channels: Vec<Channel>,
+    /// T, `kind.ndofs() × channels`.
     transform: Mat<f64>,
 }
 
 impl VirtualPoint {
-    /// Builds the transformation for the patch `nodes` (id, coordinates) about `centre`.
+    /// Builds the transformation for the patch `nodes` (id, coordinates) about `centre`, each node
+    /// with its three translations `ux uy uz`.
     ///
     /// `id` is the point id its DOF labels carry. `weights` (one per node, positive) default to 1.
     /// Fails, naming the point, on an empty patch, bad weights, non-finite coordinates or a
@@ -88,16 +120,65 @@ impl VirtualPoint {
         nodes: &[(u64, [f64; 3])],
         weights: Option<&[f64]>,
     ) -> Result<Self> {
+        if let Some(w) = weights {
+            let reason = if w.len() != nodes.len() {
+                Some(format!("{} weights for {} nodes", w.len(), nodes.len()))
+            } else {
+                w.iter()
+                    .position(|&x| !(x.is_finite() && x > 0.0))
+                    .map(|i| format!("weight {i} ({}) must be positive and finite", w[i]))
+            };
+            if let Some(reason) = reason {
+                return Err(CoreError::InvalidPatch {
+                    point: name.to_string(),
+                    reason,
+                });
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        if let Some((dup, _)) = nodes.iter().find(|(id, _)| !seen.insert(*id)) {
+            return Err(CoreError::InvalidPatch {
+                point: name.to_string(),
+                reason: format!("node {dup} appears twice in the patch"),
+            });
+        }
+        let channels: Vec<Channel> = nodes
+            .iter()
+            .flat_map(|&(n, x)| {
+                Dof::of_point(n, &Direction::TRANSLATIONS)
+                    .into_iter()
+                    .map(move |d| Channel::along_axis(d, x))
+            })
+            .collect();
+        let channel_weights: Option<Vec<f64>> = weights.map(|w| w.iter().flat_map(|&v| [v; 3]).collect());
+        Self::from_channels(name, id, centre, kind, &channels, channel_weights.as_deref())
+    }
+
+    /// Builds the transformation for a patch of `channels` about `centre`: any translations of
+    /// any nodes, as long as together they observe every DOF of `kind`.
+    ///
+    /// `weights` (one per channel, positive) default to 1. Fails, naming the point, on an empty
+    /// patch, bad weights, a channel that is not a translation, appears twice, or has a
+    /// non-finite position or a zero direction, or a patch that cannot observe all requested
+    /// DOFs (the error names the unobservable motions).
+    pub fn from_channels(
+        name: &str,
+        id: u64,
+        centre: [f64; 3],
+        kind: PointKind,
+        channels: &[Channel],
+        weights: Option<&[f64]>,
+    ) -> Result<Self> {
         let err = |reason: String| CoreError::InvalidPatch {
             point: name.to_string(),
             reason,
         };
-        if nodes.is_empty() {
+        if channels.is_empty() {
             return Err(err("the patch has no nodes".into()));
         }
         if let Some(w) = weights {
-            if w.len() != nodes.len() {
-                return Err(err(format!("{} weights for {} nodes", w.len(), nodes.len())));
+            if w.len() != channels.len() {
+                return Err(err(format!("{} weights for {} channels", w.len(), channels.len())));
             }
             if let Some(i) = w.iter().position(|&x| !(x.is_finite() && x > 0.0)) {
                 return Err(err(format!("weight {i} ({}) must be positive and finite", w[i])));
@@ -107,25 +188,41 @@ impl VirtualPoint {
             return Err(err("centre is not finite".into()));
         }
         let mut seen = std::collections::HashSet::new();
-        for (id, x) in nodes {
-            if x.iter().any(|c| !c.is_finite()) {
-                return Err(err(format!("node {id} has non-finite coordinates")));
+        let mut nodes = Vec::new();
+        let mut directions = Vec::with_capacity(channels.len());
+        for ch in channels {
+            let node = ch.dof.point;
+            if !Direction::TRANSLATIONS.contains(&ch.dof.dir) {
+                return Err(err(format!("channel {} is not a translation", ch.dof)));
             }
-            if !seen.insert(*id) {
-                return Err(err(format!("node {id} appears twice in the patch")));
+            if ch.position.iter().any(|c| !c.is_finite()) {
+                return Err(err(format!("node {node} has non-finite coordinates")));
             }
+            let length = ch.direction.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(length.is_finite() && length > 0.0) {
+                return Err(err(format!("channel {} has no direction", ch.dof)));
+            }
+            if !seen.insert(ch.dof) {
+                return Err(err(format!("channel {} appears twice in the patch", ch.dof)));
+            }
+            if !nodes.contains(&node) {
+                nodes.push(node);
+            }
+            // Unit axes stay exact, so triaxial patches get the plain R rows bit for bit.
+            directions.push(ch.direction.map(|v| if length == 1.0 { v } else { v / length }));
         }
         let nd = kind.ndofs();
-        let n3 = 3 * nodes.len();
-        // sqrt(W) R, so that the least-squares fit is an ordinary one on a stable SVD.
-        let sqrt_w = |p: usize| weights.map_or(1.0, |w| w[p].sqrt());
-        let rw = Mat::<f64>::from_fn(n3, nd, |r, c| {
-            let p = r / 3;
-            let x = nodes[p].1;
+        let nc = channels.len();
+        // sqrt(W) R, so that the least-squares fit is an ordinary one on a stable SVD. Row c is
+        // the channel's direction times the rigid-body map of its node.
+        let sqrt_w = |c: usize| weights.map_or(1.0, |w| w[c].sqrt());
+        let rw = Mat::<f64>::from_fn(nc, nd, |r, c| {
+            let x = channels[r].position;
             let rows = rigid_body_rows([x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]]);
-            sqrt_w(p) * rows[r % 3][c]
+            let d = directions[r];
+            sqrt_w(r) * (d[0] * rows[0][c] + d[1] * rows[1][c] + d[2] * rows[2][c])
         });
-        // Full SVD: with fewer nodal DOFs than point DOFs (one node, rigid point) there are fewer
+        // Full SVD: with fewer channels than point DOFs (one node, rigid point) there are fewer
         // singular values than columns, and the missing ones are zeros whose V columns name the
         // unobservable motions.
         let svd = rw.svd().map_err(|e| err(format!("SVD did not converge: {e:?}")))?;
@@ -149,24 +246,26 @@ impl VirtualPoint {
             return Err(CoreError::RankDeficientPatch {
                 point: name.to_string(),
                 nodes: nodes.len(),
+                channels: nc,
                 unobservable: format!("the motion(s) [{}]", descr.join("], [")),
             });
         }
         // T = V Σ⁻¹ Uᵀ sqrt(W): the pseudo-inverse of a tall full-rank matrix, i.e. (RᵀWR)⁻¹RᵀW.
         let (u, v) = (svd.U(), svd.V());
-        let transform = Mat::<f64>::from_fn(nd, n3, |i, j| {
+        let transform = Mat::<f64>::from_fn(nd, nc, |i, j| {
             let mut acc = 0.0;
             for k in 0..nd {
                 acc += v[(i, k)] * u[(j, k)] / s[k];
             }
-            acc * sqrt_w(j / 3)
+            acc * sqrt_w(j)
         });
         Ok(Self {
             name: name.to_string(),
             id,
             centre,
             kind,
-            nodes: nodes.iter().map(|n| n.0).collect(),
+            nodes,
+            channels: channels.to_vec(),
             transform,
         })
     }
@@ -191,12 +290,17 @@ impl VirtualPoint {
         self.kind
     }
 
-    /// Patch node ids, in the column order of T.
+    /// Patch node ids, in order of first appearance among the channels.
     pub fn nodes(&self) -> &[u64] {
         &self.nodes
     }
 
-    /// T, `ndofs × 3·nodes`.
+    /// The patch's channels, T's column order.
+    pub fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+
+    /// T, `ndofs × channels`.
     pub fn transform(&self) -> MatRef<'_, f64> {
         self.transform.as_ref()
     }
@@ -206,12 +310,10 @@ impl VirtualPoint {
         Dof::of_point(self.id, self.kind.directions())
     }
 
-    /// The patch's nodal DOF labels (`ux uy uz` of each node), T's column order.
+    /// The channels' DOF labels, T's column order (`ux uy uz` of each node for
+    /// [`VirtualPoint::new`]).
     pub fn nodal_dofs(&self) -> Vec<Dof> {
-        self.nodes
-            .iter()
-            .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
-            .collect()
+        self.channels.iter().map(|c| c.dof).collect()
     }
 }
 
@@ -390,6 +492,135 @@ mod tests {
             let qi: f64 = (0..12).map(|j| t[(i, j)] * u[j]).sum();
             assert!((qi - q[i]).abs() < 1e-14, "{i}: {qi} vs {}", q[i]);
         }
+    }
+
+    /// The reading of each channel under the rigid motion q about c.
+    fn readings(channels: &[Channel], c: [f64; 3], q: &[f64; 6]) -> Vec<f64> {
+        channels
+            .iter()
+            .map(|ch| {
+                let x = ch.position;
+                let r = rigid_body_rows([x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
+                let norm = ch.direction.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (0..3)
+                    .map(|a| ch.direction[a] / norm * (0..6).map(|b| r[a][b] * q[b]).sum::<f64>())
+                    .sum()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn triaxial_channels_are_the_node_patch() {
+        let w = [1.0, 2.0, 3.0, 4.0];
+        let a = VirtualPoint::new("p", 9, [0.3, 0.6, 0.1], PointKind::Rigid, &square_patch(), Some(&w)).unwrap();
+        let channels: Vec<Channel> = square_patch()
+            .iter()
+            .flat_map(|&(n, x)| {
+                Dof::of_point(n, &Direction::TRANSLATIONS)
+                    .into_iter()
+                    .map(move |d| Channel::along_axis(d, x))
+            })
+            .collect();
+        let cw: Vec<f64> = w.iter().flat_map(|&v| [v; 3]).collect();
+        let b = VirtualPoint::from_channels("p", 9, [0.3, 0.6, 0.1], PointKind::Rigid, &channels, Some(&cw)).unwrap();
+        assert_eq!(a.transform(), b.transform());
+        assert_eq!(a.nodal_dofs(), b.nodal_dofs());
+        assert_eq!(a.nodes(), &[1, 2, 3, 4]);
+    }
+
+    /// Uniaxial and biaxial sensors, some along skew directions (a turned body), still recover
+    /// a rigid motion exactly when together they see all six motions.
+    #[test]
+    fn partial_and_skew_channels_recover_rigid_motion() {
+        let p = square_patch();
+        let s = 0.5f64.sqrt();
+        let ch = |n: usize, dir: Direction, d: [f64; 3]| Channel {
+            dof: Dof::new(p[n].0, dir),
+            position: p[n].1,
+            direction: d,
+        };
+        let channels = [
+            ch(0, Direction::Uz, [0.0, 0.0, 1.0]),
+            ch(1, Direction::Uz, [0.0, 0.0, 2.0]), // not unit: normalised
+            ch(2, Direction::Uz, [0.0, 0.0, 1.0]),
+            ch(0, Direction::Ux, [s, s, 0.0]),
+            ch(1, Direction::Uy, [-s, s, 0.0]),
+            ch(3, Direction::Ux, [1.0, 0.0, 0.0]),
+        ];
+        let c = [0.4, 0.5, 0.2];
+        let vp = VirtualPoint::from_channels("uniaxial", 100, c, PointKind::Rigid, &channels, None).unwrap();
+        assert_eq!(vp.nodes(), &[1, 2, 3, 4]);
+        assert_eq!(vp.transform().ncols(), 6);
+        let q = [1e-3, -2e-3, 0.5e-3, 0.01, -0.02, 0.03];
+        let u = readings(&channels, c, &q);
+        let t = vp.transform();
+        for i in 0..6 {
+            let qi: f64 = (0..6).map(|j| t[(i, j)] * u[j]).sum();
+            assert!((qi - q[i]).abs() < 1e-14, "{i}: {qi} vs {}", q[i]);
+        }
+    }
+
+    #[test]
+    fn channels_that_miss_a_motion_are_named() {
+        // Only normal (uz) sensors on a flat patch: in-plane translations and the drilling
+        // rotation are unobservable.
+        let channels: Vec<Channel> = square_patch()
+            .iter()
+            .map(|&(n, x)| Channel::along_axis(Dof::new(n, Direction::Uz), x))
+            .collect();
+        let e = VirtualPoint::from_channels("normal only", 1, [0.5, 0.5, 0.0], PointKind::Rigid, &channels, None)
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                CoreError::RankDeficientPatch {
+                    nodes: 4,
+                    channels: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let text = e.to_string();
+        assert!(text.contains("normal only") && text.contains("rz"), "{text}");
+        // A translational point needs in-plane channels too.
+        assert!(
+            VirtualPoint::from_channels("n", 1, [0.5, 0.5, 0.0], PointKind::Translational, &channels, None).is_err()
+        );
+    }
+
+    #[test]
+    fn bad_channels_are_errors() {
+        let x = [0.0; 3];
+        let good = Channel::along_axis(Dof::new(1, Direction::Ux), x);
+        let cases: [(Vec<Channel>, &str); 4] = [
+            (
+                vec![Channel::along_axis(Dof::new(1, Direction::Rx), x)],
+                "not a translation",
+            ),
+            (
+                vec![Channel {
+                    direction: [0.0; 3],
+                    ..good
+                }],
+                "no direction",
+            ),
+            (
+                vec![Channel {
+                    position: [f64::NAN, 0.0, 0.0],
+                    ..good
+                }],
+                "non-finite",
+            ),
+            (vec![good, good], "twice"),
+        ];
+        for (channels, what) in cases {
+            let e = VirtualPoint::from_channels("bad", 1, x, PointKind::Translational, &channels, None).unwrap_err();
+            assert!(e.to_string().contains(what), "{e}");
+        }
+        let e =
+            VirtualPoint::from_channels("w", 1, x, PointKind::Translational, &[good], Some(&[1.0, 2.0])).unwrap_err();
+        assert!(e.to_string().contains("2 weights for 1 channels"), "{e}");
     }
 
     #[test]
