@@ -341,6 +341,14 @@ const DROP_BELOW: f64 = 1e-13;
 impl Projection {
     /// Builds the map from `old` to `points`' DOFs followed by `keep`.
     pub fn new(old: &DofSet, points: &[&VirtualPoint], keep: &[Dof]) -> Result<Self> {
+        Self::turned(old, points, keep, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    }
+
+    /// [`Projection::new`] for data whose axes are turned against the points' frame: a kept
+    /// DOF is row i of `rotation` (new = R · old) times its node's translations or rotations in
+    /// `old`, so turned kept DOFs need all three of their kind in `old`. The points' channels
+    /// already carry their directions. With the identity, kept rows are plain copies.
+    pub fn turned(old: &DofSet, points: &[&VirtualPoint], keep: &[Dof], rotation: &[[f64; 3]; 3]) -> Result<Self> {
         let mut labels = Vec::new();
         let mut rows = Vec::new();
         for vp in points {
@@ -361,7 +369,24 @@ impl Projection {
             }
         }
         for d in keep {
-            rows.push(vec![(old.require(d, "kept DOFs")?, 1.0)]);
+            let triple = if Direction::TRANSLATIONS.contains(&d.dir) {
+                &Direction::ALL[..3]
+            } else {
+                &Direction::ALL[3..]
+            };
+            let i = triple
+                .iter()
+                .position(|&t| t == d.dir)
+                .expect("a direction is in its triple");
+            let mut row = Vec::with_capacity(3);
+            for (k, &dir) in triple.iter().enumerate() {
+                // Exact zeros of an axis-aligned rotation are left out, so the identity (and
+                // quarter turns) give single-entry rows that need only that DOF.
+                if rotation[i][k] != 0.0 {
+                    row.push((old.require(&Dof::new(d.point, dir), "kept DOFs")?, rotation[i][k]));
+                }
+            }
+            rows.push(row);
             labels.push(*d);
         }
         Ok(Self {
@@ -621,6 +646,77 @@ mod tests {
         let e =
             VirtualPoint::from_channels("w", 1, x, PointKind::Translational, &[good], Some(&[1.0, 2.0])).unwrap_err();
         assert!(e.to_string().contains("2 weights for 1 channels"), "{e}");
+    }
+
+    /// Turning the data and projecting equals projecting unturned data with turned channel
+    /// directions and turned kept rows: what a substructure measured in its own axes needs.
+    #[test]
+    fn turned_projection_equals_projecting_turned_data() {
+        use crate::grid::FrequencyGrid;
+        let (c, sn) = (0.6f64.cos(), 0.6f64.sin());
+        // A turn about an oblique axis, so no entry is zero.
+        let rz = [[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]];
+        let rx = [[1.0, 0.0, 0.0], [0.0, c, -sn], [0.0, sn, c]];
+        let r: [[f64; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| rz[i][k] * rx[k][j]).sum()));
+        let patch = square_patch();
+        let mut labels: Vec<Dof> = patch
+            .iter()
+            .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
+            .collect();
+        labels.extend(Dof::of_point(9, &Direction::ALL));
+        let old = DofSet::new(labels.clone(), "data").unwrap();
+        let n = labels.len();
+        let grid = FrequencyGrid::from_hz(vec![5.0, 50.0]).unwrap();
+        let data: Vec<c64> = (0..2 * n * n)
+            .map(|k| c64::new((k as f64 * 0.37).sin(), (k as f64 * 0.11).cos()))
+            .collect();
+        let frf = FrfArray::from_data(grid, old.clone(), old.clone(), data).unwrap();
+        let turned_positions: Vec<(u64, [f64; 3])> = patch
+            .iter()
+            .map(|&(id, x)| (id, std::array::from_fn(|i| (0..3).map(|k| r[i][k] * x[k]).sum())))
+            .collect();
+        let centre = [0.2, 0.9, -0.1];
+        let keep = Dof::of_point(9, &Direction::ALL);
+        // Reference: turn the data, then an ordinary node patch.
+        let vp = VirtualPoint::new("p", 100, centre, PointKind::Rigid, &turned_positions, None).unwrap();
+        let reference = Projection::new(frf.outputs(), &[&vp], &keep)
+            .unwrap()
+            .apply_frf(&frf.rotated(&r).unwrap())
+            .unwrap();
+        // Channels along the turned axes, on the data as measured.
+        let channels: Vec<Channel> = turned_positions
+            .iter()
+            .flat_map(|&(id, x)| {
+                Direction::TRANSLATIONS
+                    .iter()
+                    .enumerate()
+                    .map(move |(a, &dir)| Channel {
+                        dof: Dof::new(id, dir),
+                        position: x,
+                        direction: [r[0][a], r[1][a], r[2][a]],
+                    })
+            })
+            .collect();
+        let cvp = VirtualPoint::from_channels("p", 100, centre, PointKind::Rigid, &channels, None).unwrap();
+        let turned = Projection::turned(frf.outputs(), &[&cvp], &keep, &r)
+            .unwrap()
+            .apply_frf(&frf)
+            .unwrap();
+        assert_eq!(turned.outputs(), reference.outputs());
+        for f in 0..2 {
+            let scale = reference.at(f).norm_max();
+            for i in 0..12 {
+                for j in 0..12 {
+                    let (a, b) = (turned.get(f, i, j), reference.get(f, i, j));
+                    assert!((a - b).norm() <= 1e-13 * scale, "line {f} ({i}, {j}): {a} vs {b}");
+                }
+            }
+        }
+        // Turned kept DOFs need the whole triple; the identity does not.
+        let partial = DofSet::new(vec![Dof::new(9, Direction::Ux)], "one").unwrap();
+        assert!(Projection::turned(&partial, &[], &[Dof::new(9, Direction::Ux)], &r).is_err());
+        assert!(Projection::new(&partial, &[], &[Dof::new(9, Direction::Ux)]).is_ok());
     }
 
     #[test]
