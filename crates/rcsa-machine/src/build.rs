@@ -35,12 +35,16 @@ pub struct Substructure {
     pub frf: Option<MeasuredFrf>,
 }
 
-/// The receptance matrix of an FRF-only substructure, in its body frame, every entry present
+/// The receptance matrix of an FRF-only substructure, in the file's axes, every entry present
 /// (measured, reciprocal, or estimated when asked).
 #[derive(Debug, Clone)]
 pub struct MeasuredFrf {
-    /// Receptances on the file's grid (or as measured).
+    /// Receptances on the file's grid (or as measured), node ids as placed in the body.
     pub receptance: rcsa_core::FrfArray,
+    /// The file's axes in the body frame (x_body = axes · x_file): the data stay in the file's
+    /// axes, so a node may have any of its translations; each channel's direction is turned
+    /// when the points are fitted.
+    pub axes: [[f64; 3]; 3],
     /// Which entries are usable (row-major): given by the file or as a reciprocal; every entry
     /// once the estimate has filled the rest.
     pub measured: Vec<bool>,
@@ -427,8 +431,9 @@ fn from_frf_file(
         frf = est.receptance;
         estimated = true;
     }
-    // file_frame: node ids offset, coordinates R x + t, receptances R Y Rᵀ (only when a
-    // rotation is given: it needs all three translations of every node).
+    // file_frame: node ids offset and coordinates R x + t; the receptances keep the file's
+    // axes (R is applied to each channel's direction instead, see `MeasuredFrf::axes`).
+    let mut axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     if let Some(ff) = &spec.file_frame {
         let shifted = |id| offset_id(id, ff.node_offset.unwrap_or(0), path, file);
         let r = ff
@@ -446,11 +451,7 @@ fn from_frf_file(
             .collect::<Result<_>>()?;
         let set = rcsa_core::DofSet::new(labels, &spec.name)?;
         frf = rcsa_core::FrfArray::from_data(frf.grid().clone(), set.clone(), set, frf.data().to_vec())?;
-        if ff.rotation.is_some() {
-            frf = frf
-                .rotated(&r)
-                .map_err(|e| problem(file, format!("{path}.file_frame.rotation"), e.to_string()))?;
-        }
+        axes = r;
     }
     if estimated {
         measured.iter_mut().for_each(|m| *m = true);
@@ -472,6 +473,7 @@ fn from_frf_file(
         modal,
         frf: Some(MeasuredFrf {
             receptance: frf,
+            axes,
             measured,
             estimated,
             interpolate: fr.interpolate,

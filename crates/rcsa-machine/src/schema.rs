@@ -143,9 +143,11 @@ pub struct ModalSourceSpec {
 pub struct FrfSpec {
     /// UFF (`.uff`/`.unv`: datasets 58/58b with function type 4, nodes from 15/2411, units from
     /// 164) or CSV (`frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im`,
-    /// receptance in m/N). Displacement, velocity or acceleration over force; every node used by
-    /// a point or contact needs its ux, uy, uz FRFs with every other such DOF (one of each
-    /// reciprocal pair), unless `cross_estimate` fills the cross terms.
+    /// receptance in m/N). Displacement, velocity or acceleration over force. A contact or patch
+    /// point uses whichever of ux, uy, uz the file has at each of its nodes (at least one per
+    /// node, together seeing every motion of the point); a node point needs all three. Each used
+    /// DOF needs its FRF with every other (one of each reciprocal pair), unless `cross_estimate`
+    /// fills the cross terms.
     pub file: String,
     /// CSV `node,x,y,z` of node coordinates (m) in this substructure's frame; needed when the
     /// FRF file holds no nodes (CSV, or UFF without 15/2411).

@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
-    rigid_transfer, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray,
-    ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
+    rigid_transfer, Channel, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid,
+    FrfArray, ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
 };
 
 use crate::build::{in_region, MeasuredFrf, Substructure};
@@ -410,10 +410,10 @@ impl Ctx<'_> {
             .iter()
             .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
             .collect();
-        let refs: Vec<&VirtualPoint> = vps.iter().collect();
         if let Some(measured) = &self.subs[s].frf {
-            return self.raw_from_frf(s, measured, &dofs, &refs, &kept);
+            return self.raw_from_frf(s, measured, &vps, &kept);
         }
+        let refs: Vec<&VirtualPoint> = vps.iter().collect();
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
         let p = model.project(&refs, &keep_nodes)?;
@@ -429,32 +429,88 @@ impl Ctx<'_> {
     }
 
     /// [`Ctx::raw`] for a substructure known by FRFs: the needed nodal block of its matrix on
-    /// the run's grid, turned into the machine frame and projected two-sided.
+    /// the run's grid, projected two-sided. The data keep the file's axes: each point is fitted
+    /// to the translations the file has at its nodes (any of ux, uy, uz), along their
+    /// machine-frame directions, and kept node DOFs are turned row by row.
     fn raw_from_frf(
         &self,
         s: usize,
         data: &MeasuredFrf,
-        dofs: &[Dof],
-        refs: &[&VirtualPoint],
+        vps: &[VirtualPoint],
         kept: &[(Dof, Dof)],
     ) -> Result<FrfArray> {
         let name = &self.subs[s].name;
         let at = format!("substructures[{s}].frf");
         let set = data.receptance.outputs();
-        let mut index = Vec::with_capacity(dofs.len());
-        for d in dofs {
-            index.push(set.position(d).ok_or_else(|| {
-                problem(
-                    self.file,
-                    at.clone(),
-                    format!(
-                        "substructure `{name}`: {} has no FRF at {d}; every node of a point or contact needs \
-                         its ux, uy and uz",
-                        data.source
-                    ),
-                )
-            })?);
+        let body = self.frames[s].r;
+        // Machine axes ← file axes.
+        let r: [[f64; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| body[i][k] * data.axes[k][j]).sum()));
+        let no_frf = |what: String| {
+            problem(
+                self.file,
+                at.clone(),
+                format!("substructure `{name}`: {} has no FRF at {what}", data.source),
+            )
+        };
+        let mut dofs: Vec<Dof> = Vec::new();
+        let mut fitted = Vec::with_capacity(vps.len());
+        for vp in vps {
+            let mut channels = Vec::new();
+            for &node in vp.nodes() {
+                let position = vp
+                    .channels()
+                    .iter()
+                    .find(|c| c.dof.point == node)
+                    .expect("every patch node has channels")
+                    .position;
+                let before = channels.len();
+                for (a, &dir) in Direction::TRANSLATIONS.iter().enumerate() {
+                    let dof = Dof::new(node, dir);
+                    if set.position(&dof).is_some() {
+                        channels.push(Channel {
+                            dof,
+                            position,
+                            direction: [r[0][a], r[1][a], r[2][a]],
+                        });
+                    }
+                }
+                if channels.len() == before {
+                    return Err(no_frf(format!(
+                        "node {node} (none of ux, uy, uz), which `{}` uses",
+                        vp.name()
+                    )));
+                }
+            }
+            let fit = VirtualPoint::from_channels(vp.name(), vp.id(), vp.centre(), vp.kind(), &channels, None)
+                .map_err(|e| problem(self.file, at.clone(), format!("substructure `{name}`: {e}")))?;
+            for c in &channels {
+                if !dofs.contains(&c.dof) {
+                    dofs.push(c.dof);
+                }
+            }
+            fitted.push(fit);
         }
+        // A kept DOF in turned axes combines its node's three translations.
+        let identity = r == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        for (d, _) in kept {
+            let needed = if identity {
+                vec![*d]
+            } else {
+                Dof::of_point(d.point, &Direction::TRANSLATIONS)
+            };
+            for n in needed {
+                if set.position(&n).is_none() {
+                    return Err(no_frf(format!(
+                        "{n}; a node point or nodal track needs its ux, uy and uz"
+                    )));
+                }
+                if !dofs.contains(&n) {
+                    dofs.push(n);
+                }
+            }
+        }
+        let index: Vec<usize> = dofs.iter().map(|d| set.position(d).expect("checked above")).collect();
         let n = set.len();
         for (a, &i) in index.iter().enumerate() {
             for (b, &j) in index.iter().enumerate() {
@@ -471,7 +527,7 @@ impl Ctx<'_> {
                 }
             }
         }
-        let block = data.receptance.select(dofs, dofs)?;
+        let block = data.receptance.select(&dofs, &dofs)?;
         // UFF 58 writes abscissae with 6 significant digits (E13.5), so a file made on the run's
         // grid reads back within 1e-5 of it: that is the same grid, and the data are used as is.
         let same_grid = block.grid().len() == self.grid.len()
@@ -514,10 +570,10 @@ impl Ctx<'_> {
                 ),
             ));
         };
-        let turned = on_grid.rotated(&self.frames[s].r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
-        let p = Projection::new(turned.outputs(), refs, &keep_nodes)?;
-        let projected = p.apply_frf(&turned)?;
+        let refs: Vec<&VirtualPoint> = fitted.iter().collect();
+        let p = Projection::turned(on_grid.outputs(), &refs, &keep_nodes, &r)?;
+        let projected = p.apply_frf(&on_grid)?;
         let labels = kept_labels(p.dofs(), kept, name)?;
         Ok(FrfArray::from_data(
             projected.grid().clone(),

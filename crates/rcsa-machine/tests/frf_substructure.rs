@@ -1,7 +1,8 @@
 //! A substructure known by FRFs only: the example's spindle head replaced by its receptances
 //! at the nodes its points and contacts use (written as UFF 58 plus a node CSV, as a modal
 //! test would give them) couples to the same machine response as the FE-sourced head; grid
-//! mismatches, missing FRFs and bad estimate settings are reported by name.
+//! mismatches, missing FRFs and bad estimate settings are reported by name; patches use whichever
+//! translations the file has, in its own axes.
 
 mod common;
 
@@ -336,4 +337,139 @@ fn file_frame_places_frf_data_written_in_another_frame() {
         e.contains("substructures[2].file_frame.node_offset") && e.contains("overflows"),
         "{e}"
     );
+}
+
+/// Writes `full` (machine axes) turned into file axes by `rt` (x_file = rt · x), keeping only
+/// the file DOFs `keep` accepts, as `head.uff`.
+fn write_channels(dir: &Path, full: &rcsa_core::FrfArray, rt: &[[f64; 3]; 3], keep: &dyn Fn(Dof) -> bool) {
+    let turned = full.rotated(rt).unwrap();
+    let dofs: Vec<Dof> = turned.outputs().iter().copied().filter(|d| keep(*d)).collect();
+    let subset = turned.select(&dofs, &dofs).unwrap();
+    rcsa_io::write_uff58(&dir.join("head.uff"), &subset, ("Displacement", "m")).unwrap();
+}
+
+#[test]
+fn patches_use_whichever_translations_the_file_has() {
+    let dir = scratch("channels");
+    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
+    let tool = export_head(&dir, &fe, None, &grid());
+    let full = rcsa_io::read_frf_matrix(&dir.join("head.uff")).unwrap().frf;
+    // Uniaxial and biaxial sensors on the guide-block patches: uy missing at every other node,
+    // ux at every third; the tool node keeps all three.
+    let mut patch_nodes: Vec<u64> = full.outputs().iter().map(|d| d.point).filter(|&n| n != tool).collect();
+    patch_nodes.dedup();
+    let rank = |n: u64| patch_nodes.iter().position(|&p| p == n);
+    let missing = |n: u64, machine_dir: Direction| match rank(n) {
+        Some(i) => (machine_dir == Direction::Uy && i % 2 == 0) || (machine_dir == Direction::Ux && i % 3 == 0),
+        None => false,
+    };
+    let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    write_channels(&dir, &full, &identity, &|d| !missing(d.point, d.dir));
+    let partial = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let head = &partial.subs[2].frf.as_ref().unwrap().receptance;
+    assert!(head.outputs().len() < full.outputs().len());
+    // The same sensors, recorded in axes turned a quarter about z (file x = machine y, file
+    // y = −machine x) and placed back by `file_frame`: the fit must see the same directions.
+    let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let rt = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let dir2 = scratch("channels-turned");
+    let machine_dir = |d: Direction| match d {
+        Direction::Ux => Direction::Uy,
+        Direction::Uy => Direction::Ux,
+        other => other,
+    };
+    write_channels(&dir2, &full, &rt, &|d| !missing(d.point, machine_dir(d.dir)));
+    let nodes = std::fs::read_to_string(dir.join("head_nodes.csv")).unwrap();
+    let mut csv = String::from("node,x,y,z\n");
+    for line in nodes.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let _ = writeln!(csv, "{},{:e},{:e},{:e}", v[0] as u64, v[2], -v[1], v[3]);
+    }
+    std::fs::write(dir2.join("head_nodes.csv"), csv).unwrap();
+    let turned = build_at(
+        &dir2,
+        "frf.yaml",
+        &with_head(&format!("{HEAD_FRF}\n    file_frame: {{ rotation: {r:?} }}")),
+    )
+    .unwrap();
+    for t in [0.0, 1.0] {
+        // UFF keeps 13 digits; the coupling loses about two of them.
+        let d = worst_difference(&partial, &turned, t);
+        assert!(d < 1e-9, "pose fraction {t}: turned file axes differ by {d:e}");
+    }
+    // Fewer channels fit a flexible patch differently (0.29 of the largest entry at pose 0), so
+    // the FE head is no reference; the fit itself is checked exactly in rcsa-core (channel
+    // tests in vpt.rs, property 4's channel form).
+    assert!(
+        worst_difference(&fe, &partial, 0.5) > 1e-6,
+        "the dropped channels were not dropped"
+    );
+    // A patch node with no translation at all, and a patch whose channels all point one way,
+    // are reported by substructure, node, contact and motion.
+    let first = patch_nodes[0];
+    write_channels(&dir, &full, &identity, &|d| d.point != first);
+    let e = build_at(&dir, "none.yaml", &with_head(HEAD_FRF))
+        .and_then(|x| couple(&x, 0.5, &grid()))
+        .unwrap_err();
+    assert!(
+        e.contains("substructures[2].frf")
+            && e.contains(&format!("node {first} (none of ux, uy, uz)"))
+            && e.contains("(carriage)"),
+        "{e}"
+    );
+    write_channels(&dir, &full, &identity, &|d| d.point == tool || d.dir == Direction::Uz);
+    let e = build_at(&dir, "normal.yaml", &with_head(HEAD_FRF))
+        .and_then(|x| couple(&x, 0.5, &grid()))
+        .unwrap_err();
+    assert!(
+        e.contains("substructures[2].frf") && e.contains("cannot observe") && e.contains("ux"),
+        "{e}"
+    );
+}
+
+/// A rotary table known by FRFs on the five-axis machine: its receptances are in its body axes,
+/// which the A and C axes turn, so each channel's direction and the workpiece node's kept DOFs
+/// are turned per pose; the coupled response equals the FE table's.
+#[test]
+fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
+    let dir = scratch("table");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let fe = build_at(&dir, "fe.yaml", &text).unwrap();
+    let table = fe.subs.iter().find(|s| s.name == "rotary_table").unwrap();
+    let bearing = fe.m.file.contacts.iter().find(|c| c.name == "c_bearing").unwrap();
+    let mut nodes: Vec<(u64, [f64; 3])> = table
+        .solid_nodes
+        .iter()
+        .copied()
+        .filter(|n| in_region(&bearing.carriage.region, n.1))
+        .collect();
+    let work = [0.0, 0.0, 0.43];
+    let d2 = |x: [f64; 3]| (0..3).map(|a| (x[a] - work[a]).powi(2)).sum::<f64>();
+    nodes.push(*table.nodes.iter().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).unwrap());
+    let dofs: Vec<Dof> = nodes
+        .iter()
+        .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
+        .collect();
+    let y = table.modal.receptance(&grid(), &dofs).unwrap();
+    rcsa_io::write_uff58(&dir.join("table.uff"), &y, ("Displacement", "m")).unwrap();
+    let mut csv = String::from("node,x,y,z\n");
+    for (id, x) in &nodes {
+        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
+    }
+    std::fs::write(dir.join("table_nodes.csv"), csv).unwrap();
+    let start = text.find("  - name: rotary_table\n").unwrap() + "  - name: rotary_table\n".len();
+    let end = text[start..].find("\naxes:").unwrap() + start;
+    let with_frf = format!(
+        "{}    frf: {{ file: table.uff, nodes: table_nodes.csv }}\n{}",
+        &text[..start],
+        &text[end..]
+    );
+    let frf = build_at(&dir, "frf.yaml", &with_frf).unwrap();
+    assert!(frf.subs.iter().any(|s| s.name == "rotary_table" && s.frf.is_some()));
+    // A at −15° and C at −90°, then A at +18° and C at +108°: general turns of the table.
+    for t in [0.25, 0.8] {
+        let d = worst_difference(&fe, &frf, t);
+        assert!(d < 1e-9, "pose fraction {t}: FRF-only table differs by {d:e}");
+    }
 }
