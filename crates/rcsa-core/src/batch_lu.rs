@@ -313,11 +313,6 @@ impl BatchLu {
                     }
                 }
             }
-            // The adjoint step only steers lanes that are still improving: when none is, it
-            // would be a wasted solve (it is the last one in most batches).
-            if !active.iter().any(|&a| a) {
-                break;
-            }
             for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
                 for l in 0..LANES {
                     let a = (r[l] * r[l] + m[l] * m[l]).sqrt();

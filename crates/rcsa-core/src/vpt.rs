@@ -189,6 +189,7 @@ impl VirtualPoint {
         }
         let mut seen = std::collections::HashSet::new();
         let mut nodes = Vec::new();
+        let mut positions = std::collections::HashMap::new();
         let mut directions = Vec::with_capacity(channels.len());
         for ch in channels {
             let node = ch.dof.point;
@@ -205,8 +206,19 @@ impl VirtualPoint {
             if !seen.insert(ch.dof) {
                 return Err(err(format!("channel {} appears twice in the patch", ch.dof)));
             }
-            if !nodes.contains(&node) {
-                nodes.push(node);
+            match positions.entry(node) {
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert(ch.position);
+                    nodes.push(node);
+                }
+                std::collections::hash_map::Entry::Occupied(o) if *o.get() != ch.position => {
+                    return Err(err(format!(
+                        "node {node} has channels at two positions, {:?} and {:?}",
+                        o.get(),
+                        ch.position
+                    )));
+                }
+                std::collections::hash_map::Entry::Occupied(_) => {}
             }
             // Unit axes stay exact, so triaxial patches get the plain R rows bit for bit.
             directions.push(ch.direction.map(|v| if length == 1.0 { v } else { v / length }));
@@ -618,7 +630,7 @@ mod tests {
     fn bad_channels_are_errors() {
         let x = [0.0; 3];
         let good = Channel::along_axis(Dof::new(1, Direction::Ux), x);
-        let cases: [(Vec<Channel>, &str); 4] = [
+        let cases: [(Vec<Channel>, &str); 5] = [
             (
                 vec![Channel::along_axis(Dof::new(1, Direction::Rx), x)],
                 "not a translation",
@@ -638,6 +650,17 @@ mod tests {
                 "non-finite",
             ),
             (vec![good, good], "twice"),
+            (
+                vec![
+                    good,
+                    Channel {
+                        dof: Dof::new(1, Direction::Uy),
+                        position: [0.0, 0.0, 1.0],
+                        direction: [0.0, 1.0, 0.0],
+                    },
+                ],
+                "two positions",
+            ),
         ];
         for (channels, what) in cases {
             let e = VirtualPoint::from_channels("bad", 1, x, PointKind::Translational, &channels, None).unwrap_err();

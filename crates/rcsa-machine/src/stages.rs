@@ -406,13 +406,13 @@ impl Ctx<'_> {
                 }
             }
         }
+        if let Some(measured) = &self.subs[s].frf {
+            return self.raw_from_frf(s, measured, &vps, &kept);
+        }
         let dofs: Vec<Dof> = nodes
             .iter()
             .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
             .collect();
-        if let Some(measured) = &self.subs[s].frf {
-            return self.raw_from_frf(s, measured, &vps, &kept);
-        }
         let refs: Vec<&VirtualPoint> = vps.iter().collect();
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
