@@ -76,6 +76,12 @@ pub struct Channel {
 }
 
 impl Channel {
+    /// The three translations `ux uy uz` of node `node` along the axes: a triaxial sensor, or
+    /// an FE node.
+    pub fn triaxial(node: u64, position: [f64; 3]) -> [Self; 3] {
+        Direction::TRANSLATIONS.map(|d| Self::along_axis(Dof::new(node, d), position))
+    }
+
     /// The node's translation along its own axis `dof.dir`, the usual case.
     pub fn along_axis(dof: Dof, position: [f64; 3]) -> Self {
         let mut direction = [0.0; 3];
@@ -142,14 +148,7 @@ impl VirtualPoint {
                 reason: format!("node {dup} appears twice in the patch"),
             });
         }
-        let channels: Vec<Channel> = nodes
-            .iter()
-            .flat_map(|&(n, x)| {
-                Dof::of_point(n, &Direction::TRANSLATIONS)
-                    .into_iter()
-                    .map(move |d| Channel::along_axis(d, x))
-            })
-            .collect();
+        let channels: Vec<Channel> = nodes.iter().flat_map(|&(n, x)| Channel::triaxial(n, x)).collect();
         let channel_weights: Option<Vec<f64>> = weights.map(|w| w.iter().flat_map(|&v| [v; 3]).collect());
         Self::from_channels(name, id, centre, kind, &channels, channel_weights.as_deref())
     }
@@ -552,12 +551,10 @@ mod tests {
         let a = VirtualPoint::new("p", 9, [0.3, 0.6, 0.1], PointKind::Rigid, &square_patch(), Some(&w)).unwrap();
         let channels: Vec<Channel> = square_patch()
             .iter()
-            .flat_map(|&(n, x)| {
-                Dof::of_point(n, &Direction::TRANSLATIONS)
-                    .into_iter()
-                    .map(move |d| Channel::along_axis(d, x))
-            })
+            .flat_map(|&(n, x)| Channel::triaxial(n, x))
             .collect();
+        assert_eq!(channels[4].direction, [0.0, 1.0, 0.0]);
+        assert_eq!(channels[4].dof, Dof::new(2, Direction::Uy));
         let cw: Vec<f64> = w.iter().flat_map(|&v| [v; 3]).collect();
         let b = VirtualPoint::from_channels("p", 9, [0.3, 0.6, 0.1], PointKind::Rigid, &channels, Some(&cw)).unwrap();
         assert_eq!(a.transform(), b.transform());
