@@ -162,8 +162,8 @@ proptest! {
     }
 
     /// Property 4, channel form: random subsets of each node's translations, along random
-    /// directions (uniaxial sensors, turned bodies), recover a rigid motion as exactly, whenever
-    /// together they observe it.
+    /// directions (uniaxial sensors, turned bodies), recover a rigid motion as exactly as node
+    /// patches do, whenever together they observe it.
     #[test]
     fn channel_patch_recovers_rigid_motion(
         pts in proptest::collection::vec(proptest::array::uniform3(-0.2f64..0.2), 2..10),

@@ -472,4 +472,21 @@ fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
         let d = worst_difference(&fe, &frf, t);
         assert!(d < 1e-9, "pose fraction {t}: FRF-only table differs by {d:e}");
     }
+    // The turned workpiece node combines its three translations, so each is needed.
+    let work_node = nodes.last().unwrap().0;
+    let gap = Dof::new(work_node, Direction::Ux);
+    let rest: Vec<Dof> = dofs.iter().copied().filter(|&d| d != gap).collect();
+    rcsa_io::write_uff58(
+        &dir.join("table.uff"),
+        &y.select(&rest, &rest).unwrap(),
+        ("Displacement", "m"),
+    )
+    .unwrap();
+    let e = build_at(&dir, "gap.yaml", &with_frf)
+        .and_then(|x| couple(&x, 0.25, &grid()))
+        .unwrap_err();
+    assert!(
+        e.contains("has no FRF at") && e.contains(&gap.to_string()) && e.contains("needs its ux, uy and uz"),
+        "{e}"
+    );
 }
