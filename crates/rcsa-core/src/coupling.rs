@@ -676,7 +676,7 @@ impl CouplingPlan {
             for s in 0..nr {
                 let (mut zr, mut zi) = sum(&d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
                 if r == s {
-                    self.add_compliance(r, omegas, &mut zr, &mut zi);
+                    add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
                 ws.lu.set_lanes(r, s, zr, zi);
             }
@@ -686,11 +686,6 @@ impl CouplingPlan {
                 ws.rhs_im[r * no + k] = neg(bi);
             }
         }
-    }
-
-    /// Adds row r's joint compliance on every lane to a diagonal entry of Z.
-    fn add_compliance(&self, r: usize, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
-        add_compliance_lanes(self.laws[r], omegas, zr, zi);
     }
 
     /// Z and the right-hand sides through B Y over all required DOFs (only same-component
@@ -728,7 +723,7 @@ impl CouplingPlan {
                     zi = axpy(zi, by_im[e.global], e.coef);
                 }
                 if r == s {
-                    self.add_compliance(r, omegas, &mut zr, &mut zi);
+                    add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
                 ws.lu.set_lanes(r, s, zr, zi);
             }

@@ -14,7 +14,7 @@
 //! centroid of the window nodes and each pose's joints see it at their own window centre
 //! through a [`PointMap`] of the coupling.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -454,16 +454,17 @@ impl Ctx<'_> {
             )
         };
         let mut dofs: Vec<Dof> = Vec::new();
+        let mut listed = HashSet::new();
         let mut fitted = Vec::with_capacity(vps.len());
         for vp in vps {
             let mut channels = Vec::new();
-            for &node in vp.nodes() {
-                let position = vp
-                    .channels()
-                    .iter()
-                    .find(|c| c.dof.point == node)
-                    .expect("every patch node has channels")
-                    .position;
+            // Each node once, at its first channel (the order of `vp.nodes()`).
+            let mut seen = HashSet::new();
+            for c in vp.channels() {
+                let (node, position) = (c.dof.point, c.position);
+                if !seen.insert(node) {
+                    continue;
+                }
                 let before = channels.len();
                 for (a, &dir) in Direction::TRANSLATIONS.iter().enumerate() {
                     let dof = Dof::new(node, dir);
@@ -484,11 +485,7 @@ impl Ctx<'_> {
             }
             let fit = VirtualPoint::from_channels(vp.name(), vp.id(), vp.centre(), vp.kind(), &channels, None)
                 .map_err(|e| problem(self.file, at.clone(), format!("substructure `{name}`: {e}")))?;
-            for c in &channels {
-                if !dofs.contains(&c.dof) {
-                    dofs.push(c.dof);
-                }
-            }
+            dofs.extend(channels.iter().map(|c| c.dof).filter(|&d| listed.insert(d)));
             fitted.push(fit);
         }
         // A kept DOF in turned axes combines its node's three translations.
@@ -505,7 +502,7 @@ impl Ctx<'_> {
                         "{n}; a node point or nodal track needs its ux, uy and uz"
                     )));
                 }
-                if !dofs.contains(&n) {
+                if listed.insert(n) {
                     dofs.push(n);
                 }
             }
