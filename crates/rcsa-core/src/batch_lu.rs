@@ -86,6 +86,15 @@ impl BatchLu {
     /// Factors every lane in place and returns each lane's reciprocal condition estimate
     /// 1 / (‖A‖₁ ‖A⁻¹‖₁): 0 when singular or not finite, 1 for n = 0.
     pub fn factor(&mut self) -> [f64; LANES] {
+        crate::simd::dispatch(
+            #[inline(always)]
+            || self.factor_inline(),
+        )
+    }
+
+    /// [`BatchLu::factor`]'s body, inlined into callers' dispatched kernels.
+    #[inline(always)]
+    pub(crate) fn factor_inline(&mut self) -> [f64; LANES] {
         let n = self.n;
         if n == 0 {
             return [1.0; LANES];
@@ -133,19 +142,21 @@ impl BatchLu {
                 let (lr, li) = cmul(ar, ai, ir, ii);
                 row_re[k] = lr;
                 row_im[k] = li;
-                for j in k + 1..n {
-                    let (zr, zi) = cmul_sub(row_re[j], row_im[j], lr, li, prow_re[j], prow_im[j]);
-                    row_re[j] = zr;
-                    row_im[j] = zi;
+                let tail = row_re[k + 1..].iter_mut().zip(&mut row_im[k + 1..]);
+                for ((zr, zi), (ur, ui)) in tail.zip(prow_re[k + 1..n].iter().zip(&prow_im[k + 1..n])) {
+                    (*zr, *zi) = cmul_sub(*zr, *zi, lr, li, *ur, *ui);
                 }
             }
         }
-        let mut finite = [true; LANES];
+        // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so one sum flags a lane (vectorises,
+        // unlike `is_finite` per entry).
+        let mut spread = ZERO;
         for (r, m) in self.re.iter().zip(&self.im) {
             for l in 0..LANES {
-                finite[l] &= r[l].is_finite() && m[l].is_finite();
+                spread[l] += 0.0 * r[l] + 0.0 * m[l];
             }
         }
+        let finite = spread.map(|v| v == 0.0);
         let inv_norm = self.inverse_norm1_estimate();
         let mut rcond = [0.0; LANES];
         for l in 0..LANES {
@@ -157,29 +168,48 @@ impl BatchLu {
         rcond
     }
 
-    /// Per lane: moves the largest remaining entry of column k onto the diagonal.
+    /// Per lane: moves the largest remaining entry of column k onto the diagonal (the first
+    /// largest, as a scalar search would pick).
+    #[inline(always)]
     fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
         let n = self.n;
-        for l in 0..LANES {
-            let mag = |i: usize| {
-                let (r, m) = (self.re[i * n + k][l], self.im[i * n + k][l]);
-                r * r + m * m
-            };
-            let (mut piv, mut best) = (k, mag(k));
-            for i in k + 1..n {
-                let v = mag(i);
-                if v > best {
-                    piv = i;
-                    best = v;
+        let mag = |i: usize| -> Lanes {
+            let (r, m) = (&self.re[i * n + k], &self.im[i * n + k]);
+            std::array::from_fn(|l| r[l] * r[l] + m[l] * m[l])
+        };
+        let mut best = mag(k);
+        let mut piv = [k; LANES];
+        for i in k + 1..n {
+            let v = mag(i);
+            for l in 0..LANES {
+                if v[l] > best[l] {
+                    best[l] = v[l];
+                    piv[l] = i;
                 }
             }
+        }
+        for l in 0..LANES {
             // `!(best > 0)` also catches NaN.
-            if !(best > 0.0) {
+            if !(best[l] > 0.0) {
                 singular[l] = true;
             }
-            if piv != k {
+        }
+        let p = piv[0];
+        if piv.iter().all(|&q| q == p) {
+            // Neighbouring lines nearly always pivot alike: swap whole rows of lanes.
+            if p != k {
+                let (top_re, rest_re) = self.re.split_at_mut(p * n);
+                top_re[k * n..(k + 1) * n].swap_with_slice(&mut rest_re[..n]);
+                let (top_im, rest_im) = self.im.split_at_mut(p * n);
+                top_im[k * n..(k + 1) * n].swap_with_slice(&mut rest_im[..n]);
+                self.perm.swap(k, p);
+            }
+            return;
+        }
+        for (l, &p) in piv.iter().enumerate() {
+            if p != k {
                 for j in 0..n {
-                    let (a, b) = (k * n + j, piv * n + j);
+                    let (a, b) = (k * n + j, p * n + j);
                     let t = self.re[a][l];
                     self.re[a][l] = self.re[b][l];
                     self.re[b][l] = t;
@@ -188,8 +218,8 @@ impl BatchLu {
                     self.im[b][l] = t;
                 }
                 let t = self.perm[k][l];
-                self.perm[k][l] = self.perm[piv][l];
-                self.perm[piv][l] = t;
+                self.perm[k][l] = self.perm[p][l];
+                self.perm[p][l] = t;
             }
         }
     }
@@ -197,6 +227,15 @@ impl BatchLu {
     /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
     /// split into real and imaginary parts.
     pub fn solve_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
+        crate::simd::dispatch(
+            #[inline(always)]
+            || self.solve_in_place_inline(rhs_re, rhs_im, k),
+        )
+    }
+
+    /// [`BatchLu::solve_in_place`]'s body, inlined into callers' dispatched kernels.
+    #[inline(always)]
+    pub(crate) fn solve_in_place_inline(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
         let n = self.n;
         debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
         for c in 0..k {
@@ -216,27 +255,33 @@ impl BatchLu {
     }
 
     /// x ← U⁻¹ L⁻¹ x for an already permuted x.
+    #[inline(always)]
     fn substitute(&mut self) {
         let n = self.n;
-        let (xr, xi) = (&mut self.x_re, &mut self.x_im);
-        for i in 0..n {
+        let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
+        let rows = self.re.chunks_exact(n).zip(self.im.chunks_exact(n));
+        for (i, (row_re, row_im)) in rows.clone().enumerate() {
             let (mut sr, mut si) = (xr[i], xi[i]);
-            for j in 0..i {
-                (sr, si) = cmul_sub(sr, si, self.re[i * n + j], self.im[i * n + j], xr[j], xi[j]);
+            let l = row_re[..i].iter().zip(&row_im[..i]);
+            for ((ar, ai), (x_r, x_i)) in l.zip(xr[..i].iter().zip(&xi[..i])) {
+                (sr, si) = cmul_sub(sr, si, *ar, *ai, *x_r, *x_i);
             }
             xr[i] = sr;
             xi[i] = si;
         }
-        for i in (0..n).rev() {
+        let inv = self.inv_re.iter().zip(&self.inv_im);
+        for (i, ((row_re, row_im), (dr, di))) in rows.zip(inv).enumerate().rev() {
             let (mut sr, mut si) = (xr[i], xi[i]);
-            for j in i + 1..n {
-                (sr, si) = cmul_sub(sr, si, self.re[i * n + j], self.im[i * n + j], xr[j], xi[j]);
+            let u = row_re[i + 1..].iter().zip(&row_im[i + 1..]);
+            for ((ar, ai), (x_r, x_i)) in u.zip(xr[i + 1..].iter().zip(&xi[i + 1..])) {
+                (sr, si) = cmul_sub(sr, si, *ar, *ai, *x_r, *x_i);
             }
-            (xr[i], xi[i]) = cmul(sr, si, self.inv_re[i], self.inv_im[i]);
+            (xr[i], xi[i]) = cmul(sr, si, *dr, *di);
         }
     }
 
     /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
+    #[inline(always)]
     fn solve_adjoint(&mut self) {
         let n = self.n;
         let (xr, xi) = (&mut self.x_re, &mut self.x_im);
@@ -269,6 +314,7 @@ impl BatchLu {
     }
 
     /// x ← A⁻¹ x.
+    #[inline(always)]
     fn solve_probe(&mut self) {
         for i in 0..self.n {
             for l in 0..LANES {
@@ -284,6 +330,7 @@ impl BatchLu {
 
     /// Hager (1984) / Higham (1988) 1-norm estimator of A⁻¹ using solves with A and Aᴴ, run on
     /// all lanes at once; a lane that has converged keeps its estimate while the others go on.
+    #[inline(always)]
     fn inverse_norm1_estimate(&mut self) -> Lanes {
         let n = self.n;
         for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
@@ -456,6 +503,71 @@ mod tests {
                     "n={n} lane {l}: {} vs {exact}",
                     rcond[l]
                 );
+            }
+        }
+    }
+
+    /// Bits of a lane's results, with every NaN alike (its payload is not a result).
+    fn bits(v: f64) -> u64 {
+        if v.is_nan() {
+            f64::NAN.to_bits()
+        } else {
+            v.to_bits()
+        }
+    }
+
+    #[test]
+    fn each_lane_gets_what_it_would_get_alone() {
+        // Random dense matrices pivot differently per lane (the per-lane row swaps); each one
+        // factored alone in all lanes pivots alike (the whole-row swaps). Both must give the
+        // same bits, also for a singular lane and a NaN lane.
+        let n = 7;
+        let mut seed = 0x5eed_u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut mats: Vec<Mat<c64>> = (0..LANES)
+            .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
+            .collect();
+        for i in 0..n {
+            mats[3][(i, 2)] = c64::new(0.0, 0.0);
+        }
+        mats[5][(4, 6)] = c64::new(f64::NAN, 0.0);
+        let rhs = Mat::<c64>::from_fn(n, 2, |i, j| c64::new(1.0 + i as f64, j as f64 - 0.5));
+        let run = |lanes: &[&Mat<c64>]| {
+            let mut lu = BatchLu::new(n);
+            for (l, a) in lanes.iter().enumerate() {
+                load(&mut lu, l, a);
+            }
+            let rcond = lu.factor();
+            let (mut br, mut bi) = (vec![ZERO; n * 2], vec![ZERO; n * 2]);
+            for i in 0..n {
+                for c in 0..2 {
+                    br[i * 2 + c] = [rhs[(i, c)].re; LANES];
+                    bi[i * 2 + c] = [rhs[(i, c)].im; LANES];
+                }
+            }
+            lu.solve_in_place(&mut br, &mut bi, 2);
+            let uniform = lu.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
+            (rcond, br, bi, uniform)
+        };
+        let (rcond, br, bi, uniform) = run(&mats.iter().collect::<Vec<_>>());
+        assert!(!uniform, "the batch should pivot differently per lane");
+        assert_eq!(rcond[3], 0.0);
+        assert_eq!(rcond[5], 0.0);
+        for (l, a) in mats.iter().enumerate() {
+            let (rc_alone, br_alone, bi_alone, uniform) = run(&[a; LANES]);
+            assert!(uniform);
+            assert_eq!(bits(rcond[l]), bits(rc_alone[0]), "rcond of lane {l}");
+            if rcond[l] == 0.0 {
+                // A singular lane's solution is undefined: whether NaN from its zero pivot
+                // spreads depends on the other lanes (rows zero in every lane are skipped).
+                continue;
+            }
+            for e in 0..n * 2 {
+                assert_eq!(bits(br[e][l]), bits(br_alone[e][0]), "lane {l}, entry {e} (re)");
+                assert_eq!(bits(bi[e][l]), bits(bi_alone[e][0]), "lane {l}, entry {e} (im)");
             }
         }
     }

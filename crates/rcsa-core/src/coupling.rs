@@ -116,6 +116,7 @@ fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, La
 
 /// Adds `law`'s compliance at each of `omegas` (one per lane) to z. Spare lanes of a partial
 /// batch get the static compliance; callers replace them by an identity system.
+#[inline(always)]
 fn add_compliance_lanes(law: JointDirection, omegas: &[f64], zr: &mut Lanes, zi: &mut Lanes) {
     // Rigid rows add nothing and free directions have no row.
     if let JointDirection::Flexible { stiffness, damping } = law {
@@ -587,6 +588,22 @@ impl CouplingPlan {
         out: &mut [c64],
         rcond: &mut [f64],
     ) {
+        crate::simd::dispatch(
+            #[inline(always)]
+            || self.solve_gathered_inline(omegas, blocks, ws, out, rcond),
+        )
+    }
+
+    /// [`CouplingPlan::solve_gathered`]'s body, compiled inside its vector dispatch.
+    #[inline(always)]
+    fn solve_gathered_inline(
+        &self,
+        omegas: &[f64],
+        blocks: &[LaneBlock<'_>],
+        ws: &mut CouplingWorkspace,
+        out: &mut [c64],
+        rcond: &mut [f64],
+    ) {
         let nl = omegas.len();
         let nr = self.rows.len();
         let no = self.outputs.len();
@@ -606,9 +623,9 @@ impl CouplingPlan {
             }
         }
         // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
-        let rc = ws.lu.factor();
+        let rc = ws.lu.factor_inline();
         if nr > 0 {
-            ws.lu.solve_in_place(&mut ws.rhs_re, &mut ws.rhs_im, no);
+            ws.lu.solve_in_place_inline(&mut ws.rhs_re, &mut ws.rhs_im, no);
         }
         // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
         for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
@@ -660,6 +677,7 @@ impl CouplingPlan {
     }
 
     /// Z and the right-hand sides as direct sums over receptance entries.
+    #[inline(always)]
     fn form_direct(&self, d: &DirectTerms, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
@@ -691,6 +709,7 @@ impl CouplingPlan {
     /// Z and the right-hand sides through B Y over all required DOFs (only same-component
     /// entries are non-zero): cheaper than direct sums when gap rows have many entries (mapped
     /// points, rotated frames).
+    #[inline(always)]
     fn form_through_by(&self, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();

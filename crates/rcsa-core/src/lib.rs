@@ -14,6 +14,7 @@ pub mod frf;
 pub mod grid;
 pub mod joint;
 pub mod modal;
+mod simd;
 pub mod synthesis;
 pub mod vpt;
 
