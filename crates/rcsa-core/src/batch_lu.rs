@@ -27,6 +27,8 @@ pub struct BatchLu {
     im: Vec<Lanes>,
     /// Row permutation per lane: row i of lane l's factors is row `perm[i][l]` of its matrix.
     perm: Vec<[usize; LANES]>,
+    /// Whether every lane has the same permutation (then gathers move whole lanes).
+    perm_uniform: bool,
     /// Reciprocals of U's diagonal: divisions dominate tiny solves otherwise.
     inv_re: Vec<Lanes>,
     inv_im: Vec<Lanes>,
@@ -46,6 +48,7 @@ impl BatchLu {
             re: vec![ZERO; n * n],
             im: vec![ZERO; n * n],
             perm: vec![[0; LANES]; n],
+            perm_uniform: true,
             inv_re: v(),
             inv_im: v(),
             x_re: v(),
@@ -157,6 +160,7 @@ impl BatchLu {
             }
         }
         let finite = spread.map(|v| v == 0.0);
+        self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
         let inv_norm = self.inverse_norm1_estimate();
         let mut rcond = [0.0; LANES];
         for l in 0..LANES {
@@ -240,6 +244,12 @@ impl BatchLu {
         debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
         for c in 0..k {
             for i in 0..n {
+                if self.perm_uniform {
+                    let src = self.perm[i][0] * k + c;
+                    self.x_re[i] = rhs_re[src];
+                    self.x_im[i] = rhs_im[src];
+                    continue;
+                }
                 for l in 0..LANES {
                     let src = self.perm[i][l] * k + c;
                     self.x_re[i][l] = rhs_re[src][l];
@@ -284,7 +294,7 @@ impl BatchLu {
     #[inline(always)]
     fn solve_adjoint(&mut self) {
         let n = self.n;
-        let (xr, xi) = (&mut self.x_re, &mut self.x_im);
+        let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
         for i in 0..n {
             let (mut sr, mut si) = (xr[i], xi[i]);
             for k in 0..i {
@@ -305,6 +315,12 @@ impl BatchLu {
         self.t_re.copy_from_slice(xr);
         self.t_im.copy_from_slice(xi);
         for i in 0..n {
+            if self.perm_uniform {
+                let dst = self.perm[i][0];
+                xr[dst] = self.t_re[i];
+                xi[dst] = self.t_im[i];
+                continue;
+            }
             for l in 0..LANES {
                 let dst = self.perm[i][l];
                 xr[dst][l] = self.t_re[i][l];
@@ -317,6 +333,12 @@ impl BatchLu {
     #[inline(always)]
     fn solve_probe(&mut self) {
         for i in 0..self.n {
+            if self.perm_uniform {
+                let src = self.perm[i][0];
+                self.t_re[i] = self.x_re[src];
+                self.t_im[i] = self.x_im[src];
+                continue;
+            }
             for l in 0..LANES {
                 let src = self.perm[i][l];
                 self.t_re[i][l] = self.x_re[src][l];
@@ -338,7 +360,7 @@ impl BatchLu {
             *m = ZERO;
         }
         let mut estimate = ZERO;
-        let mut last_j = [usize::MAX; LANES];
+        let mut last_j = [-1.0; LANES];
         let mut active = [true; LANES];
         for _ in 0..5 {
             if !active.iter().any(|&a| a) {
@@ -373,23 +395,29 @@ impl BatchLu {
                 }
             }
             self.solve_adjoint();
-            for l in 0..LANES {
-                let (mut j, mut zmax) = (0, -1.0);
-                for i in 0..n {
-                    let v = self.x_re[i][l] * self.x_re[i][l] + self.x_im[i][l] * self.x_im[i][l];
-                    if v > zmax {
-                        zmax = v;
-                        j = i;
+            // Per lane: the first entry of largest modulus, as a scalar search would pick. The
+            // index is kept as f64 so that the selects vectorise like the moduli.
+            let (mut j, mut zmax) = (ZERO, [-1.0; LANES]);
+            for (i, (r, m)) in self.x_re.iter().zip(&self.x_im).enumerate() {
+                let at = i as f64;
+                for l in 0..LANES {
+                    let v = r[l] * r[l] + m[l] * m[l];
+                    if v > zmax[l] {
+                        zmax[l] = v;
+                        j[l] = at;
                     }
                 }
-                if active[l] && j == last_j[l] {
+            }
+            for l in 0..LANES {
+                if active[l] && j[l] == last_j[l] {
                     active[l] = false;
                 }
-                last_j[l] = j;
-                for i in 0..n {
-                    self.x_re[i][l] = if i == j { 1.0 } else { 0.0 };
-                    self.x_im[i][l] = 0.0;
-                }
+                last_j[l] = j[l];
+            }
+            for (i, (r, m)) in self.x_re.iter_mut().zip(self.x_im.iter_mut()).enumerate() {
+                let at = i as f64;
+                *r = std::array::from_fn(|l| if j[l] == at { 1.0 } else { 0.0 });
+                *m = ZERO;
             }
         }
         estimate
@@ -568,6 +596,41 @@ mod tests {
             for e in 0..n * 2 {
                 assert_eq!(bits(br[e][l]), bits(br_alone[e][0]), "lane {l}, entry {e} (re)");
                 assert_eq!(bits(bi[e][l]), bits(bi_alone[e][0]), "lane {l}, entry {e} (im)");
+            }
+        }
+    }
+
+    #[test]
+    fn adjoint_solve_inverts_the_conjugate_transpose() {
+        use faer::linalg::solvers::Solve;
+        let n = 6;
+        let mut seed = 11_u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mats: Vec<Mat<c64>> = (0..LANES)
+            .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
+            .collect();
+        let b = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(i as f64 - 2.0, 0.5 * i as f64));
+        // Uniform and per-lane permutations both: all lanes alike, then all different.
+        for lanes in [vec![&mats[0]; LANES], mats.iter().collect()] {
+            let mut lu = BatchLu::new(n);
+            for (l, a) in lanes.iter().enumerate() {
+                load(&mut lu, l, a);
+            }
+            lu.factor();
+            for i in 0..n {
+                lu.x_re[i] = [b[(i, 0)].re; LANES];
+                lu.x_im[i] = [b[(i, 0)].im; LANES];
+            }
+            lu.solve_adjoint();
+            for (l, a) in lanes.iter().enumerate() {
+                let x = a.adjoint().partial_piv_lu().solve(&b);
+                for i in 0..n {
+                    let got = c64::new(lu.x_re[i][l], lu.x_im[i][l]);
+                    assert!((got - x[(i, 0)]).norm() < 1e-12 * x.norm_l2(), "lane {l}, entry {i}");
+                }
             }
         }
     }
