@@ -636,6 +636,37 @@ mod tests {
     }
 
     #[test]
+    fn dispatched_and_baseline_code_give_the_same_bits() {
+        // `factor` and `solve_in_place` run under `simd::dispatch` (AVX2 on CPUs that have it);
+        // the `_inline` bodies called from here compile for the baseline target (SSE2).
+        let n = 9;
+        let mut seed = 99_u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut lu = BatchLu::new(n);
+        for l in 0..LANES {
+            let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd()));
+            load(&mut lu, l, &a);
+        }
+        let (mut br, mut bi) = (vec![ZERO; n * 3], vec![ZERO; n * 3]);
+        for e in 0..n * 3 {
+            br[e] = std::array::from_fn(|_| rnd());
+            bi[e] = std::array::from_fn(|_| rnd());
+        }
+        let mut baseline = lu.clone();
+        let (mut cr, mut ci) = (br.clone(), bi.clone());
+        let rc = lu.factor();
+        lu.solve_in_place(&mut br, &mut bi, 3);
+        let rc_base = baseline.factor_inline();
+        baseline.solve_in_place_inline(&mut cr, &mut ci, 3);
+        assert_eq!(rc.map(f64::to_bits), rc_base.map(f64::to_bits));
+        assert!(br.iter().zip(&cr).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
+        assert!(bi.iter().zip(&ci).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
+    }
+
+    #[test]
     fn pivots_per_lane() {
         // Lane 0 needs a row swap ([0 1; 2 0]), lane 1 does not: x = [1; 1] in both.
         let mut lu = BatchLu::new(2);
