@@ -662,8 +662,8 @@ mod tests {
         let rc_base = baseline.factor_inline();
         baseline.solve_in_place_inline(&mut cr, &mut ci, 3);
         assert_eq!(rc.map(f64::to_bits), rc_base.map(f64::to_bits));
-        assert!(br.iter().zip(&cr).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
-        assert!(bi.iter().zip(&ci).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
+        let same = |x: &[Lanes], y: &[Lanes]| x.iter().zip(y).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));
+        assert!(same(&br, &cr) && same(&bi, &ci));
     }
 
     #[test]
