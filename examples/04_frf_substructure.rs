@@ -4,7 +4,9 @@
 //! the machine uses (four guide-block patches and the tool) as UFF 58 with a node CSV, as a
 //! test lab would deliver them, references them from a copy of the machine file with
 //! `frf: { file, nodes }`, and couples both machines at three z positions. With every FRF given
-//! the two agree to the 13 digits UFF carries.
+//! the two agree to the 13 digits UFF carries. A second copy of the test is written in the
+//! lab's own axes (turned a quarter about z, as an accelerometer set-up often is) and placed
+//! back by `file_frame: { rotation }`; it agrees as closely.
 //!
 //! Run: `cargo run --release --example 04_frf_substructure` (writes into `out/04_frf_head/`).
 
@@ -12,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use rcsa::core::{Direction, Dof, FrequencyGrid};
+use rcsa::core::{Direction, Dof, FrequencyGrid, FrfArray};
 use rcsa::machine::build::{build_all, in_region};
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
@@ -66,47 +68,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
         .collect();
     let y = head.modal.receptance(&grid, &dofs)?;
-    let mut uff = String::new();
-    let one = dir.join("one.uff");
-    for (i, a) in dofs.iter().enumerate() {
-        for b in &dofs[i..] {
-            rcsa::io::write_uff58(&one, &y.select(&[*a], &[*b])?, ("Displacement", "m"))?;
-            uff.push_str(&std::fs::read_to_string(&one)?);
-        }
-    }
-    std::fs::remove_file(&one)?;
-    std::fs::write(dir.join("head.uff"), &uff)?;
-    let mut csv = String::from("node,x,y,z\n");
-    for (id, x) in &nodes {
-        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
-    }
-    std::fs::write(dir.join("head_nodes.csv"), csv)?;
+    let bytes = write_test(dir, "head", &y, &nodes, &IDENTITY)?;
     println!(
         "wrote {} FRFs at {} nodes × {} lines to {} ({:.1} MB) and head_nodes.csv",
         dofs.len() * (dofs.len() + 1) / 2,
         nodes.len(),
         grid.len(),
         dir.join("head.uff").display(),
-        uff.len() as f64 / 1e6
+        bytes as f64 / 1e6
     );
+    // The lab's axes: x_lab = machine y, y_lab = −machine x (x_lab = LAB · x_machine).
+    const LAB: [[f64; 3]; 3] = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    write_test(dir, "lab", &y.rotated(&LAB)?, &nodes, &LAB)?;
+    println!("wrote the same test in the lab's axes to lab.uff and lab_nodes.csv");
 
     // The same machine with the head known by those FRFs only.
     let start = text.find("  - name: spindle_head\n").ok_or("no head entry")? + "  - name: spindle_head\n".len();
     let end = start + text[start..].find("  - name: saddle\n").ok_or("no saddle entry")?;
-    let frf_text = format!(
-        "{}    frf: {{ file: head.uff, nodes: head_nodes.csv }}\n{}",
-        &text[..start],
-        &text[end..]
-    );
-    let frf_path = dir.join("frf.yaml");
-    std::fs::write(&frf_path, &frf_text)?;
-    let frf_name = frf_path.display().to_string();
-    let frf = load_machine(&frf_text, &frf_name)?;
-    let frf_subs = build_all(&frf, &frf_name)?;
+    let with_head = |file: &str, source: &str| -> Result<_, Box<dyn std::error::Error>> {
+        let text = format!("{}{source}\n{}", &text[..start], &text[end..]);
+        let path = dir.join(file);
+        std::fs::write(&path, &text)?;
+        let name = path.display().to_string();
+        let m = load_machine(&text, &name)?;
+        let subs = build_all(&m, &name)?;
+        Ok((m, subs, name))
+    };
+    let (frf, frf_subs, frf_name) = with_head("frf.yaml", "    frf: { file: head.uff, nodes: head_nodes.csv }")?;
+    // file_frame maps file coordinates to the head's frame: the transpose of LAB.
+    let (lab, lab_subs, lab_name) = with_head(
+        "lab.yaml",
+        "    frf: { file: lab.uff, nodes: lab_nodes.csv }\n    \
+         file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]] }",
+    )?;
 
     println!(
-        "\n{:>6} {:>24} {:>14} {:>14}",
-        "z (m)", "worst difference", "FE head (ms)", "FRF head (ms)"
+        "\n{:>6} {:>18} {:>18} {:>14} {:>14}",
+        "z (m)", "FRF head", "lab axes", "FE head (ms)", "FRF head (ms)"
     );
     for z in [0.1, 0.35, 0.6] {
         let pose = Pose::from([("x".into(), 0.0), ("y".into(), 0.0), ("z".into(), z)]);
@@ -117,18 +115,55 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let (a, named, ta) = run(&fe, &fe_subs, &fe_name)?;
         let (b, _, tb) = run(&frf, &frf_subs, &frf_name)?;
+        let (c, _, _) = run(&lab, &lab_subs, &lab_name)?;
         let labels: Vec<Dof> = named.iter().flat_map(|n| n.labels).collect();
-        let mut worst = 0.0f64;
-        for f in 0..grid.len() {
-            let scale = a.at(f).norm_max();
-            for p in &labels {
-                for q in &labels {
-                    worst = worst.max((a.get_by_label(f, p, q)? - b.get_by_label(f, p, q)?).norm() / scale);
+        let worst = |b: &FrfArray| -> Result<f64, Box<dyn std::error::Error>> {
+            let mut worst = 0.0f64;
+            for f in 0..grid.len() {
+                let scale = a.at(f).norm_max();
+                for p in &labels {
+                    for q in &labels {
+                        worst = worst.max((a.get_by_label(f, p, q)? - b.get_by_label(f, p, q)?).norm() / scale);
+                    }
                 }
             }
-        }
-        println!("{z:>6.2} {worst:>24.2e} {ta:>14.1} {tb:>14.1}");
+            Ok(worst)
+        };
+        let (wb, wc) = (worst(&b)?, worst(&c)?);
+        println!("{z:>6.2} {wb:>18.2e} {wc:>18.2e} {ta:>14.1} {tb:>14.1}");
     }
-    println!("\n(difference relative to each line's largest tool/workpiece receptance)");
+    println!("\n(worst difference to the FE head, relative to each line's largest tool/workpiece receptance)");
     Ok(())
+}
+
+const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// Writes a "modal test" as a lab delivers it: `{name}.uff` with the upper triangle of `y` (the
+/// reader fills reciprocals) and `{name}_nodes.csv` with the nodes at `axes · x`. Returns the
+/// UFF file's size in bytes.
+fn write_test(
+    dir: &Path,
+    name: &str,
+    y: &FrfArray,
+    nodes: &[(u64, [f64; 3])],
+    axes: &[[f64; 3]; 3],
+) -> Result<usize, Box<dyn std::error::Error>> {
+    let dofs = y.outputs().as_slice();
+    let mut uff = String::new();
+    let one = dir.join("one.uff");
+    for (i, a) in dofs.iter().enumerate() {
+        for b in &dofs[i..] {
+            rcsa::io::write_uff58(&one, &y.select(&[*a], &[*b])?, ("Displacement", "m"))?;
+            uff.push_str(&std::fs::read_to_string(&one)?);
+        }
+    }
+    std::fs::remove_file(&one)?;
+    std::fs::write(dir.join(format!("{name}.uff")), &uff)?;
+    let mut csv = String::from("node,x,y,z\n");
+    for (id, x) in nodes {
+        let t: Vec<f64> = axes.iter().map(|r| (0..3).map(|k| r[k] * x[k]).sum()).collect();
+        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", t[0], t[1], t[2]);
+    }
+    std::fs::write(dir.join(format!("{name}_nodes.csv")), csv)?;
+    Ok(uff.len())
 }
