@@ -6,9 +6,10 @@
 //! complex arithmetic (about 2 µs per 8 × 8 line with the condition estimate). Here [`LANES`]
 //! lines of the same size are stored split into real and imaginary parts, lane-minor, so every
 //! step of the elimination, the substitutions and the estimator is a vector operation across
-//! lines. Pivoting stays per lane: the pivot search and row swaps are scalar, O(n²) per line,
-//! against the O(n³) vectorised elimination; each lane gets exactly the factors and estimate the
-//! one-line algorithm would give it.
+//! lines. Pivoting stays per lane: the pivot search compares all lanes at once, and rows swap
+//! whole when every lane picks the same pivot (neighbouring lines nearly always do), lane by
+//! lane otherwise. Each lane gets exactly the factors and estimate the one-line algorithm would
+//! give it. The public entry points run under run-time dispatch (AVX2 where the CPU has it).
 
 /// Number of systems factored together: one AVX-512 register of f64 (two AVX2 registers).
 pub const LANES: usize = 8;
