@@ -481,6 +481,12 @@ mod tests {
         })
     }
 
+    /// Deterministic pseudo-random numbers in [−0.5, 0.5).
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
     fn load(lu: &mut BatchLu, lane: usize, a: &Mat<c64>) {
         for i in 0..a.nrows() {
             for j in 0..a.ncols() {
@@ -552,10 +558,7 @@ mod tests {
         // same bits, also for a singular lane and a NaN lane.
         let n = 7;
         let mut seed = 0x5eed_u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = || uniform(&mut seed);
         let mut mats: Vec<Mat<c64>> = (0..LANES)
             .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
             .collect();
@@ -606,10 +609,7 @@ mod tests {
         use faer::linalg::solvers::Solve;
         let n = 6;
         let mut seed = 11_u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = || uniform(&mut seed);
         let mats: Vec<Mat<c64>> = (0..LANES)
             .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
             .collect();
@@ -642,10 +642,7 @@ mod tests {
         // the `_inline` bodies called from here compile for the baseline target (SSE2).
         let n = 9;
         let mut seed = 99_u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = || uniform(&mut seed);
         let mut lu = BatchLu::new(n);
         for l in 0..LANES {
             let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd()));
