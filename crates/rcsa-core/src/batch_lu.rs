@@ -665,6 +665,26 @@ mod tests {
     }
 
     #[test]
+    fn factors_that_overflow_give_zero_rcond() {
+        // Wilkinson's growth matrix scaled so that ‖A‖₁ is finite (3s) but U's last entry,
+        // 4s, overflows to inf: that lane is flagged, the identity lanes are not.
+        let s = 5e307;
+        let w = [[1.0, 0.0, 1.0], [-1.0, 1.0, 1.0], [-1.0, -1.0, 1.0]];
+        let mut lu = BatchLu::new(3);
+        for l in 0..LANES {
+            lu.set_identity(l);
+        }
+        for (i, row) in w.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                lu.set(2, i, j, c64::new(s * v, 0.0));
+            }
+        }
+        let rcond = lu.factor();
+        assert_eq!(rcond[2], 0.0);
+        assert!(rcond.iter().enumerate().all(|(l, &r)| l == 2 || r == 1.0), "{rcond:?}");
+    }
+
+    #[test]
     fn pivots_per_lane() {
         // Lane 0 needs a row swap ([0 1; 2 0]), lane 1 does not: x = [1; 1] in both.
         let mut lu = BatchLu::new(2);
