@@ -357,8 +357,9 @@ impl Projection {
 
     /// [`Projection::new`] for data whose axes are turned against the points' frame: a kept
     /// DOF is row i of `rotation` (new = R · old) times its node's translations or rotations in
-    /// `old`, so turned kept DOFs need all three of their kind in `old`. The points' channels
-    /// already carry their directions. With the identity, kept rows are plain copies.
+    /// `old` ([`Projection::turned_sources`]), so it needs those of them with a non-zero
+    /// coefficient. The points' channels already carry their directions. With the identity,
+    /// kept rows are plain copies.
     pub fn turned(old: &DofSet, points: &[&VirtualPoint], keep: &[Dof], rotation: &[[f64; 3]; 3]) -> Result<Self> {
         let mut labels = Vec::new();
         let mut rows = Vec::new();
@@ -380,23 +381,10 @@ impl Projection {
             }
         }
         for d in keep {
-            let triple = if Direction::TRANSLATIONS.contains(&d.dir) {
-                &Direction::ALL[..3]
-            } else {
-                &Direction::ALL[3..]
-            };
-            let i = triple
-                .iter()
-                .position(|&t| t == d.dir)
-                .expect("a direction is in its triple");
-            let mut row = Vec::with_capacity(3);
-            for (k, &dir) in triple.iter().enumerate() {
-                // Exact zeros of an axis-aligned rotation are left out, so the identity (and
-                // quarter turns) give single-entry rows that need only that DOF.
-                if rotation[i][k] != 0.0 {
-                    row.push((old.require(&Dof::new(d.point, dir), "kept DOFs")?, rotation[i][k]));
-                }
-            }
+            let row = Self::turned_sources(*d, rotation)
+                .into_iter()
+                .map(|(src, t)| Ok((old.require(&src, "kept DOFs")?, t)))
+                .collect::<Result<_>>()?;
             rows.push(row);
             labels.push(*d);
         }
@@ -404,6 +392,27 @@ impl Projection {
             new_dofs: DofSet::new(labels, "projected DOFs")?,
             rows,
         })
+    }
+
+    /// What kept DOF `dof` is made of in data turned by `rotation` (new = R · old): its row of
+    /// R over the node's translations (or rotations), as (old DOF, coefficient). Exact zeros of
+    /// an axis-aligned rotation are left out, so the identity and quarter turns need one DOF.
+    pub fn turned_sources(dof: Dof, rotation: &[[f64; 3]; 3]) -> Vec<(Dof, f64)> {
+        let triple = if Direction::TRANSLATIONS.contains(&dof.dir) {
+            &Direction::ALL[..3]
+        } else {
+            &Direction::ALL[3..]
+        };
+        let i = triple
+            .iter()
+            .position(|&t| t == dof.dir)
+            .expect("a direction is in its triple");
+        triple
+            .iter()
+            .zip(rotation[i])
+            .filter(|&(_, t)| t != 0.0)
+            .map(|(&dir, t)| (Dof::new(dof.point, dir), t))
+            .collect()
     }
 
     /// The new DOF labels.

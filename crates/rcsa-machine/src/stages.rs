@@ -488,15 +488,9 @@ impl Ctx<'_> {
             dofs.extend(channels.iter().map(|c| c.dof).filter(|&d| listed.insert(d)));
             fitted.push(fit);
         }
-        // A kept DOF in turned axes combines its node's three translations.
-        let identity = r == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        // A kept DOF in turned axes combines its node's translations along its row of r.
         for (d, _) in kept {
-            let needed = if identity {
-                vec![*d]
-            } else {
-                Dof::of_point(d.point, &Direction::TRANSLATIONS)
-            };
-            for n in needed {
+            for (n, _) in Projection::turned_sources(*d, &r) {
                 if set.position(&n).is_none() {
                     return Err(no_frf(format!(
                         "{n}; a node point or nodal track needs its ux, uy and uz"

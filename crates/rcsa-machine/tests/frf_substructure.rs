@@ -118,12 +118,17 @@ fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>, 
     } else {
         rcsa_io::write_uff58(&dir.join("head.uff"), &y, ("Displacement", "m")).unwrap();
     }
+    write_nodes(&dir.join("head_nodes.csv"), nodes);
+    tip.0
+}
+
+/// Writes a `node,x,y,z` CSV.
+fn write_nodes(path: &Path, nodes: impl IntoIterator<Item = (u64, [f64; 3])>) {
     let mut csv = String::from("node,x,y,z\n");
-    for (id, x) in &nodes {
+    for (id, x) in nodes {
         let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
     }
-    std::fs::write(dir.join("head_nodes.csv"), csv).unwrap();
-    tip.0
+    std::fs::write(path, csv).unwrap();
 }
 
 const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
@@ -298,13 +303,13 @@ fn file_frame_places_frf_data_written_in_another_frame() {
     )
     .unwrap();
     let nodes = rcsa_io::read_nodes_csv(&dir.join("head_nodes.csv")).unwrap();
-    let mut csv = String::from("node,x,y,z\n");
-    for (id, x) in nodes {
-        let d = [x[0] - t[0], x[1] - t[1], x[2] - t[2]];
-        let xf: Vec<f64> = (0..3).map(|i| (0..3).map(|k| rt[i][k] * d[k]).sum()).collect();
-        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", xf[0], xf[1], xf[2]);
-    }
-    std::fs::write(dir.join("head_nodes.csv"), csv).unwrap();
+    write_nodes(
+        &dir.join("head_nodes.csv"),
+        nodes.into_iter().map(|(id, x)| {
+            let d = [x[0] - t[0], x[1] - t[1], x[2] - t[2]];
+            (id, std::array::from_fn(|i| (0..3).map(|k| rt[i][k] * d[k]).sum()))
+        }),
+    );
     let frame = |extra: &str| format!("{HEAD_FRF}\n    file_frame: {{ rotation: {r:?}, translation: {t:?}{extra} }}");
     let placed = build_at(&dir, "frf.yaml", &with_head(&frame(", node_offset: 5000"))).unwrap();
     assert!(placed.subs[2].solid_nodes.iter().all(|n| n.0 > 5000));
@@ -379,13 +384,11 @@ fn patches_use_whichever_translations_the_file_has() {
         other => other,
     };
     write_channels(&dir2, &full, &rt, &|d| !missing(d.point, machine_dir(d.dir)));
-    let nodes = std::fs::read_to_string(dir.join("head_nodes.csv")).unwrap();
-    let mut csv = String::from("node,x,y,z\n");
-    for line in nodes.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let _ = writeln!(csv, "{},{:e},{:e},{:e}", v[0] as u64, v[2], -v[1], v[3]);
-    }
-    std::fs::write(dir2.join("head_nodes.csv"), csv).unwrap();
+    let nodes = rcsa_io::read_nodes_csv(&dir.join("head_nodes.csv")).unwrap();
+    write_nodes(
+        &dir2.join("head_nodes.csv"),
+        nodes.into_iter().map(|(id, x)| (id, [x[1], -x[0], x[2]])),
+    );
     let turned = build_at(
         &dir2,
         "frf.yaml",
@@ -453,11 +456,7 @@ fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
         .collect();
     let y = table.modal.receptance(&grid(), &dofs).unwrap();
     rcsa_io::write_uff58(&dir.join("table.uff"), &y, ("Displacement", "m")).unwrap();
-    let mut csv = String::from("node,x,y,z\n");
-    for (id, x) in &nodes {
-        let _ = writeln!(csv, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
-    }
-    std::fs::write(dir.join("table_nodes.csv"), csv).unwrap();
+    write_nodes(&dir.join("table_nodes.csv"), nodes.iter().copied());
     let start = text.find("  - name: rotary_table\n").unwrap() + "  - name: rotary_table\n".len();
     let end = text[start..].find("\naxes:").unwrap() + start;
     let with_frf = format!(
