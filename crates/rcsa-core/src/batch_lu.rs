@@ -108,9 +108,7 @@ impl BatchLu {
         col.fill(ZERO);
         for (row_re, row_im) in self.re.chunks_exact(n).zip(self.im.chunks_exact(n)) {
             for ((c, r), m) in col.iter_mut().zip(row_re).zip(row_im) {
-                for l in 0..LANES {
-                    c[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
-                }
+                *c = add(*c, modulus(*r, *m));
             }
         }
         let mut norm_a = ZERO;
@@ -182,17 +180,16 @@ impl BatchLu {
             let (r, m) = (&self.re[i * n + k], &self.im[i * n + k]);
             std::array::from_fn(|l| r[l] * r[l] + m[l] * m[l])
         };
+        // Selects by value, with the row index as f64, so the search vectorises.
         let mut best = mag(k);
-        let mut piv = [k; LANES];
+        let mut row = [k as f64; LANES];
         for i in k + 1..n {
             let v = mag(i);
-            for l in 0..LANES {
-                if v[l] > best[l] {
-                    best[l] = v[l];
-                    piv[l] = i;
-                }
-            }
+            let at = i as f64;
+            row = std::array::from_fn(|l| if v[l] > best[l] { at } else { row[l] });
+            best = std::array::from_fn(|l| if v[l] > best[l] { v[l] } else { best[l] });
         }
+        let piv: [usize; LANES] = row.map(|r| r as usize);
         for l in 0..LANES {
             // `!(best > 0)` also catches NaN.
             if !(best[l] > 0.0) {
@@ -370,9 +367,7 @@ impl BatchLu {
             self.solve_probe();
             let mut y_norm = ZERO;
             for (r, m) in self.x_re.iter().zip(&self.x_im) {
-                for l in 0..LANES {
-                    y_norm[l] += (r[l] * r[l] + m[l] * m[l]).sqrt();
-                }
+                y_norm = add(y_norm, modulus(*r, *m));
             }
             for l in 0..LANES {
                 if active[l] {
@@ -384,16 +379,7 @@ impl BatchLu {
                 }
             }
             for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
-                for l in 0..LANES {
-                    let a = (r[l] * r[l] + m[l] * m[l]).sqrt();
-                    if a > 0.0 {
-                        r[l] /= a;
-                        m[l] /= a;
-                    } else {
-                        r[l] = 1.0;
-                        m[l] = 0.0;
-                    }
-                }
+                (*r, *m) = sign(*r, *m);
             }
             self.solve_adjoint();
             // Per lane: the first entry of largest modulus, as a scalar search would pick. The
@@ -427,6 +413,28 @@ impl BatchLu {
 
 // Lane-wise kernels take and return arrays by value: LLVM vectorises these reliably, whereas
 // `+=` through two `&mut` lanes of split slices stayed scalar (it cannot prove they do not alias).
+
+/// a + b per lane.
+#[inline(always)]
+fn add(a: Lanes, b: Lanes) -> Lanes {
+    std::array::from_fn(|l| a[l] + b[l])
+}
+
+/// |z| per lane.
+#[inline(always)]
+fn modulus(zr: Lanes, zi: Lanes) -> Lanes {
+    std::array::from_fn(|l| (zr[l] * zr[l] + zi[l] * zi[l]).sqrt())
+}
+
+/// z / |z| per lane, and 1 where z = 0 (the estimator's sign vector).
+#[inline(always)]
+fn sign(zr: Lanes, zi: Lanes) -> (Lanes, Lanes) {
+    let a = modulus(zr, zi);
+    (
+        std::array::from_fn(|l| if a[l] > 0.0 { zr[l] / a[l] } else { 1.0 }),
+        std::array::from_fn(|l| if a[l] > 0.0 { zi[l] / a[l] } else { 0.0 }),
+    )
+}
 
 /// z − a · x per lane, complex.
 #[inline(always)]

@@ -122,13 +122,11 @@ fn add_compliance_lanes(law: JointDirection, omegas: &[f64], zr: &mut Lanes, zi:
     if let JointDirection::Flexible { stiffness, damping } = law {
         let mut omega = ZERO;
         omega[..omegas.len()].copy_from_slice(omegas);
-        // c64::inv's arithmetic, written across lanes so it vectorises.
-        for l in 0..LANES {
-            let wc = omega[l] * damping;
-            let d = stiffness * stiffness + wc * wc;
-            zr[l] += stiffness / d;
-            zi[l] += 0.0 - wc / d;
-        }
+        // c64::inv's arithmetic, by value across lanes so it vectorises.
+        let wc: Lanes = std::array::from_fn(|l| omega[l] * damping);
+        let d: Lanes = std::array::from_fn(|l| stiffness * stiffness + wc[l] * wc[l]);
+        *zr = std::array::from_fn(|l| zr[l] + stiffness / d[l]);
+        *zi = std::array::from_fn(|l| zi[l] + (0.0 - wc[l] / d[l]));
     }
 }
 
