@@ -126,7 +126,8 @@ mod x86 {
         }
     }
 
-    /// The library's right-looking elimination (row-major lanes, split parts), without pivoting.
+    /// The library's right-looking elimination (row-major lanes, split parts), without its
+    /// pivoting and without its skip of rows that are zero in every lane.
     #[inline(always)]
     fn eliminate<const FUSED: bool>(re: &mut [Lanes], im: &mut [Lanes], n: usize) {
         for k in 0..n {
