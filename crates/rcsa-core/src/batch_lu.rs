@@ -176,18 +176,10 @@ impl BatchLu {
     #[inline(always)]
     fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
         let n = self.n;
-        let mag = |i: usize| -> Lanes {
-            let (r, m) = (&self.re[i * n + k], &self.im[i * n + k]);
-            std::array::from_fn(|l| r[l] * r[l] + m[l] * m[l])
-        };
-        // Selects by value, with the row index as f64, so the search vectorises.
-        let mut best = mag(k);
-        let mut row = [k as f64; LANES];
+        let mag = |i: usize| norm_sqr(self.re[i * n + k], self.im[i * n + k]);
+        let (mut best, mut row) = (mag(k), [k as f64; LANES]);
         for i in k + 1..n {
-            let v = mag(i);
-            let at = i as f64;
-            row = std::array::from_fn(|l| if v[l] > best[l] { at } else { row[l] });
-            best = std::array::from_fn(|l| if v[l] > best[l] { v[l] } else { best[l] });
+            (best, row) = first_max(best, row, mag(i), i as f64);
         }
         let piv: [usize; LANES] = row.map(|r| r as usize);
         for l in 0..LANES {
@@ -382,18 +374,10 @@ impl BatchLu {
                 (*r, *m) = sign(*r, *m);
             }
             self.solve_adjoint();
-            // Per lane: the first entry of largest modulus, as a scalar search would pick. The
-            // index is kept as f64 so that the selects vectorise like the moduli.
-            let (mut j, mut zmax) = (ZERO, [-1.0; LANES]);
+            // Per lane: the first entry of largest modulus, as a scalar search would pick.
+            let (mut zmax, mut j) = ([-1.0; LANES], ZERO);
             for (i, (r, m)) in self.x_re.iter().zip(&self.x_im).enumerate() {
-                let at = i as f64;
-                for l in 0..LANES {
-                    let v = r[l] * r[l] + m[l] * m[l];
-                    if v > zmax[l] {
-                        zmax[l] = v;
-                        j[l] = at;
-                    }
-                }
+                (zmax, j) = first_max(zmax, j, norm_sqr(*r, *m), i as f64);
             }
             for l in 0..LANES {
                 if active[l] && j[l] == last_j[l] {
@@ -420,10 +404,26 @@ fn add(a: Lanes, b: Lanes) -> Lanes {
     std::array::from_fn(|l| a[l] + b[l])
 }
 
+/// |z|² per lane.
+#[inline(always)]
+fn norm_sqr(zr: Lanes, zi: Lanes) -> Lanes {
+    std::array::from_fn(|l| zr[l] * zr[l] + zi[l] * zi[l])
+}
+
 /// |z| per lane.
 #[inline(always)]
 fn modulus(zr: Lanes, zi: Lanes) -> Lanes {
-    std::array::from_fn(|l| (zr[l] * zr[l] + zi[l] * zi[l]).sqrt())
+    norm_sqr(zr, zi).map(f64::sqrt)
+}
+
+/// One step of a per-lane search for the first largest value: the running maximum and its
+/// index (kept as f64 so that the selects vectorise) after looking at `v`, found at `at`.
+#[inline(always)]
+fn first_max(best: Lanes, best_at: Lanes, v: Lanes, at: f64) -> (Lanes, Lanes) {
+    (
+        std::array::from_fn(|l| if v[l] > best[l] { v[l] } else { best[l] }),
+        std::array::from_fn(|l| if v[l] > best[l] { at } else { best_at[l] }),
+    )
 }
 
 /// z / |z| per lane, and 1 where z = 0 (the estimator's sign vector).
