@@ -1,5 +1,5 @@
 //! Batched small dense complex LU (partial pivoting) with a Hager–Higham estimate of each
-//! system's reciprocal 1-norm condition number: the per-frequency interface solve.
+//! system's reciprocal condition number: the per-frequency interface solve.
 //!
 //! Interface systems are tiny (3–6 DOFs per pair, a few pairs) and solved once per frequency
 //! line, thousands of times per position. Solved one at a time they are latency-bound scalar
@@ -9,45 +9,65 @@
 //! lines. Pivoting stays per lane: the pivot search compares all lanes at once, and rows swap
 //! whole when every lane picks the same pivot (neighbouring lines nearly always do), lane by
 //! lane otherwise. Each lane gets exactly the factors and estimate the one-line algorithm would
-//! give it. The public entry points run under run-time dispatch (AVX2 where the CPU has it).
+//! give it.
+//!
+//! The elimination runs in Crout order (column k of L, then row k of U, each entry one dot
+//! product over the finished factors), four entries at a time with their partial sums in
+//! registers: the right-looking order loads and stores every trailing entry at every step, which
+//! bound the kernel at two to three times its arithmetic. The substitutions work the same way,
+//! four rows at a time. Every entry's lanes sit on a cache line of their own, so 512-bit
+//! accesses never split a line. The public entry points run under run-time dispatch: AVX-512 or
+//! AVX2 with fused multiply–add where the CPU has them, the baseline without FMA elsewhere (see
+//! the `simd` module). Results are bit-identical across vector widths within the fused build
+//! and within the unfused one.
+
+use crate::simd::{dispatch_fused, lanewise, lanewise2, lanewise3, mul_add, mul_sub, Lanes};
 
 /// Number of systems factored together: one AVX-512 register of f64 (two AVX2 registers).
 pub const LANES: usize = 8;
 
-/// One value per lane.
-type Lanes = [f64; LANES];
+/// Entries whose dot products run together: 4 × 4 partial sums of 8 lanes fill 16 of
+/// AVX-512's 32 registers and keep both FMA units busy through the 4-cycle FMA latency.
+const TILE: usize = 4;
 
 const ZERO: Lanes = [0.0; LANES];
+
+/// One entry's lanes, on a 64-byte boundary (one cache line).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+struct Line(Lanes);
+
+const ZERO_LINE: Line = Line(ZERO);
 
 /// Factorisation buffers for [`LANES`] systems of one size, allocated once, reused per batch.
 #[derive(Debug, Clone)]
 pub struct BatchLu {
     n: usize,
     /// Row-major matrices (entry i·n + j), overwritten by L (unit lower) and U.
-    re: Vec<Lanes>,
-    im: Vec<Lanes>,
+    re: Vec<Line>,
+    im: Vec<Line>,
     /// Row permutation per lane: row i of lane l's factors is row `perm[i][l]` of its matrix.
     perm: Vec<[usize; LANES]>,
     /// Whether every lane has the same permutation (then gathers move whole lanes).
     perm_uniform: bool,
     /// Reciprocals of U's diagonal: divisions dominate tiny solves otherwise.
-    inv_re: Vec<Lanes>,
-    inv_im: Vec<Lanes>,
+    inv_re: Vec<Line>,
+    inv_im: Vec<Line>,
     /// Estimator probe and scratch vectors.
-    x_re: Vec<Lanes>,
-    x_im: Vec<Lanes>,
-    t_re: Vec<Lanes>,
-    t_im: Vec<Lanes>,
+    x_re: Vec<Line>,
+    x_im: Vec<Line>,
+    t_re: Vec<Line>,
+    t_im: Vec<Line>,
 }
 
 impl BatchLu {
     /// Buffers for `n × n` systems.
     pub fn new(n: usize) -> Self {
-        let v = || vec![ZERO; n];
+        let v = || vec![ZERO_LINE; n];
         Self {
             n,
-            re: vec![ZERO; n * n],
-            im: vec![ZERO; n * n],
+            re: vec![ZERO_LINE; n * n],
+            im: vec![ZERO_LINE; n * n],
             perm: vec![[0; LANES]; n],
             perm_uniform: true,
             inv_re: v(),
@@ -67,54 +87,63 @@ impl BatchLu {
     /// Sets entry (i, j) of lane `lane`'s matrix (before [`BatchLu::factor`]).
     #[inline]
     pub fn set(&mut self, lane: usize, i: usize, j: usize, z: crate::c64) {
-        self.re[i * self.n + j][lane] = z.re;
-        self.im[i * self.n + j][lane] = z.im;
+        self.re[i * self.n + j].0[lane] = z.re;
+        self.im[i * self.n + j].0[lane] = z.im;
     }
 
     /// Sets entry (i, j) of every lane at once.
     pub fn set_lanes(&mut self, i: usize, j: usize, re: [f64; LANES], im: [f64; LANES]) {
-        self.re[i * self.n + j] = re;
-        self.im[i * self.n + j] = im;
+        self.re[i * self.n + j] = Line(re);
+        self.im[i * self.n + j] = Line(im);
     }
 
     /// Makes lane `lane` the identity: unused lanes of a partial batch stay finite and cheap.
     pub fn set_identity(&mut self, lane: usize) {
         for i in 0..self.n {
             for j in 0..self.n {
-                self.re[i * self.n + j][lane] = if i == j { 1.0 } else { 0.0 };
-                self.im[i * self.n + j][lane] = 0.0;
+                self.re[i * self.n + j].0[lane] = if i == j { 1.0 } else { 0.0 };
+                self.im[i * self.n + j].0[lane] = 0.0;
             }
         }
     }
 
     /// Factors every lane in place and returns each lane's reciprocal condition estimate
-    /// 1 / (‖A‖₁ ‖A⁻¹‖₁): 0 when singular or not finite, 1 for n = 0.
+    /// 1 / (‖A‖ ‖A⁻¹‖): 0 when singular or not finite, 1 for n = 0.
+    ///
+    /// The norm is the 1-norm of A as a real 2n × 2n operator, ‖A‖ = max_j Σ_i |Re a_ij| +
+    /// |Im a_ij|, which is within a factor √2 of the complex 1-norm either way (so the
+    /// condition numbers agree within a factor 2). It needs neither square roots nor divisions:
+    /// with complex moduli these were a fifth of a 20 × 20 batch's time (AVX-512 square roots
+    /// issue one per 24 cycles here).
     pub fn factor(&mut self) -> [f64; LANES] {
-        crate::simd::dispatch(
+        dispatch_fused(
+            self,
             #[inline(always)]
-            || self.factor_inline(),
+            |lu| lu.factor_inline::<true>(),
+            #[inline(always)]
+            |lu| lu.factor_inline::<false>(),
         )
     }
 
     /// [`BatchLu::factor`]'s body, inlined into callers' dispatched kernels.
     #[inline(always)]
-    pub(crate) fn factor_inline(&mut self) -> [f64; LANES] {
+    pub(crate) fn factor_inline<const FUSED: bool>(&mut self) -> [f64; LANES] {
         let n = self.n;
         if n == 0 {
             return [1.0; LANES];
         }
         // Column sums accumulated row by row (contiguous reads; same order of additions).
         let col = &mut self.t_re;
-        col.fill(ZERO);
+        col.fill(ZERO_LINE);
         for (row_re, row_im) in self.re.chunks_exact(n).zip(self.im.chunks_exact(n)) {
             for ((c, r), m) in col.iter_mut().zip(row_re).zip(row_im) {
-                *c = add(*c, modulus(*r, *m));
+                c.0 = add(c.0, abs_sum(r.0, m.0));
             }
         }
         let mut norm_a = ZERO;
         for c in col.iter() {
             for l in 0..LANES {
-                norm_a[l] = norm_a[l].max(c[l]);
+                norm_a[l] = norm_a[l].max(c.0[l]);
             }
         }
         for (i, p) in self.perm.iter_mut().enumerate() {
@@ -122,32 +151,42 @@ impl BatchLu {
         }
         let mut singular = [false; LANES];
         for k in 0..n {
+            // Column k of the reduced matrix from the diagonal down, then its pivot.
+            let mut i = k;
+            while k > 0 && i + TILE <= n {
+                self.column_tile::<TILE, FUSED>(i, k);
+                i += TILE;
+            }
+            while k > 0 && i < n {
+                self.column_tile::<1, FUSED>(i, k);
+                i += 1;
+            }
             self.pivot(k, &mut singular);
-            let (pr, pi) = (self.re[k * n + k], self.im[k * n + k]);
+            let (pr, pi) = (self.re[k * n + k].0, self.im[k * n + k].0);
             let (mut ir, mut ii) = (ZERO, ZERO);
             for l in 0..LANES {
                 // A zero pivot gives inf/NaN confined to its own lane, which is flagged singular.
-                let d = pr[l] * pr[l] + pi[l] * pi[l];
-                ir[l] = pr[l] / d;
-                ii[l] = -pi[l] / d;
+                let d = 1.0 / (pr[l] * pr[l] + pi[l] * pi[l]);
+                ir[l] = pr[l] * d;
+                ii[l] = -pi[l] * d;
             }
-            self.inv_re[k] = ir;
-            self.inv_im[k] = ii;
-            let (top_re, rest_re) = self.re.split_at_mut((k + 1) * n);
-            let (top_im, rest_im) = self.im.split_at_mut((k + 1) * n);
-            let (prow_re, prow_im) = (&top_re[k * n..], &top_im[k * n..]);
-            for (row_re, row_im) in rest_re.chunks_exact_mut(n).zip(rest_im.chunks_exact_mut(n)) {
-                let (ar, ai) = (row_re[k], row_im[k]);
-                if ar == ZERO && ai == ZERO {
-                    continue; // structurally zero in every lane: keeps block-sparse Z cheap
-                }
-                let (lr, li) = cmul(ar, ai, ir, ii);
-                row_re[k] = lr;
-                row_im[k] = li;
-                let tail = row_re[k + 1..].iter_mut().zip(&mut row_im[k + 1..]);
-                for ((zr, zi), (ur, ui)) in tail.zip(prow_re[k + 1..n].iter().zip(&prow_im[k + 1..n])) {
-                    (*zr, *zi) = cmul_sub(*zr, *zi, lr, li, *ur, *ui);
-                }
+            self.inv_re[k] = Line(ir);
+            self.inv_im[k] = Line(ii);
+            // Row k of U right of the diagonal.
+            let mut j = k + 1;
+            while k > 0 && j + TILE <= n {
+                self.row_tile::<TILE, FUSED>(k, j);
+                j += TILE;
+            }
+            while k > 0 && j < n {
+                self.row_tile::<1, FUSED>(k, j);
+                j += 1;
+            }
+            // Column k of L: the reduced column over the pivot.
+            for i in k + 1..n {
+                let (lr, li) = cmul::<FUSED>(self.re[i * n + k].0, self.im[i * n + k].0, ir, ii);
+                self.re[i * n + k] = Line(lr);
+                self.im[i * n + k] = Line(li);
             }
         }
         // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so one sum flags a lane (vectorises,
@@ -155,12 +194,12 @@ impl BatchLu {
         let mut spread = ZERO;
         for (r, m) in self.re.iter().zip(&self.im) {
             for l in 0..LANES {
-                spread[l] += 0.0 * r[l] + 0.0 * m[l];
+                spread[l] += 0.0 * r.0[l] + 0.0 * m.0[l];
             }
         }
         let finite = spread.map(|v| v == 0.0);
         self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
-        let inv_norm = self.inverse_norm1_estimate();
+        let inv_norm = self.inverse_norm_estimate::<FUSED>();
         let mut rcond = [0.0; LANES];
         for l in 0..LANES {
             let ok = !singular[l] && finite[l] && norm_a[l].is_finite() && norm_a[l] > 0.0;
@@ -171,12 +210,48 @@ impl BatchLu {
         rcond
     }
 
+    /// Entries (i0 .. i0 + T, k) of the reduced matrix: a_ik − Σ_{p<k} l_ip u_pk.
+    #[inline(always)]
+    fn column_tile<const T: usize, const FUSED: bool>(&mut self, i0: usize, k: usize) {
+        let n = self.n;
+        let (re, im) = (&self.re, &self.im);
+        let (mut zr, mut zi) = ([ZERO; T], [ZERO; T]);
+        for t in 0..T {
+            (zr[t], zi[t]) = (re[(i0 + t) * n + k].0, im[(i0 + t) * n + k].0);
+        }
+        let lower = |t: usize, p: usize| (re[(i0 + t) * n + p].0, im[(i0 + t) * n + p].0);
+        let upper = |_: usize, p: usize| (re[p * n + k].0, im[p * n + k].0);
+        let (zr, zi) = dot_tile::<T, FUSED>(zr, zi, 0..k, lower, upper);
+        for t in 0..T {
+            self.re[(i0 + t) * n + k] = Line(zr[t]);
+            self.im[(i0 + t) * n + k] = Line(zi[t]);
+        }
+    }
+
+    /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj.
+    #[inline(always)]
+    fn row_tile<const T: usize, const FUSED: bool>(&mut self, k: usize, j0: usize) {
+        let n = self.n;
+        let (re, im) = (&self.re, &self.im);
+        let (mut zr, mut zi) = ([ZERO; T], [ZERO; T]);
+        for t in 0..T {
+            (zr[t], zi[t]) = (re[k * n + j0 + t].0, im[k * n + j0 + t].0);
+        }
+        let lower = |_: usize, p: usize| (re[k * n + p].0, im[k * n + p].0);
+        let upper = |t: usize, p: usize| (re[p * n + j0 + t].0, im[p * n + j0 + t].0);
+        let (zr, zi) = dot_tile::<T, FUSED>(zr, zi, 0..k, lower, upper);
+        for t in 0..T {
+            self.re[k * n + j0 + t] = Line(zr[t]);
+            self.im[k * n + j0 + t] = Line(zi[t]);
+        }
+    }
+
     /// Per lane: moves the largest remaining entry of column k onto the diagonal (the first
     /// largest, as a scalar search would pick).
     #[inline(always)]
     fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
         let n = self.n;
-        let mag = |i: usize| norm_sqr(self.re[i * n + k], self.im[i * n + k]);
+        let mag = |i: usize| norm_sqr(self.re[i * n + k].0, self.im[i * n + k].0);
         let (mut best, mut row) = (mag(k), [k as f64; LANES]);
         for i in k + 1..n {
             (best, row) = first_max(best, row, mag(i), i as f64);
@@ -204,12 +279,12 @@ impl BatchLu {
             if p != k {
                 for j in 0..n {
                     let (a, b) = (k * n + j, p * n + j);
-                    let t = self.re[a][l];
-                    self.re[a][l] = self.re[b][l];
-                    self.re[b][l] = t;
-                    let t = self.im[a][l];
-                    self.im[a][l] = self.im[b][l];
-                    self.im[b][l] = t;
+                    let t = self.re[a].0[l];
+                    self.re[a].0[l] = self.re[b].0[l];
+                    self.re[b].0[l] = t;
+                    let t = self.im[a].0[l];
+                    self.im[a].0[l] = self.im[b].0[l];
+                    self.im[b].0[l] = t;
                 }
                 let t = self.perm[k][l];
                 self.perm[k][l] = self.perm[p][l];
@@ -221,87 +296,78 @@ impl BatchLu {
     /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
     /// split into real and imaginary parts.
     pub fn solve_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
-        crate::simd::dispatch(
+        dispatch_fused(
+            (self, rhs_re, rhs_im),
             #[inline(always)]
-            || self.solve_in_place_inline(rhs_re, rhs_im, k),
+            |(lu, re, im)| lu.solve_in_place_inline::<true>(re, im, k),
+            #[inline(always)]
+            |(lu, re, im)| lu.solve_in_place_inline::<false>(re, im, k),
         )
     }
 
     /// [`BatchLu::solve_in_place`]'s body, inlined into callers' dispatched kernels.
     #[inline(always)]
-    pub(crate) fn solve_in_place_inline(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
+    pub(crate) fn solve_in_place_inline<const FUSED: bool>(
+        &mut self,
+        rhs_re: &mut [Lanes],
+        rhs_im: &mut [Lanes],
+        k: usize,
+    ) {
         let n = self.n;
         debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
         for c in 0..k {
             for i in 0..n {
                 if self.perm_uniform {
                     let src = self.perm[i][0] * k + c;
-                    self.x_re[i] = rhs_re[src];
-                    self.x_im[i] = rhs_im[src];
+                    self.x_re[i] = Line(rhs_re[src]);
+                    self.x_im[i] = Line(rhs_im[src]);
                     continue;
                 }
                 for l in 0..LANES {
                     let src = self.perm[i][l] * k + c;
-                    self.x_re[i][l] = rhs_re[src][l];
-                    self.x_im[i][l] = rhs_im[src][l];
+                    self.x_re[i].0[l] = rhs_re[src][l];
+                    self.x_im[i].0[l] = rhs_im[src][l];
                 }
             }
-            self.substitute();
+            self.substitute::<FUSED>();
             for i in 0..n {
-                rhs_re[i * k + c] = self.x_re[i];
-                rhs_im[i * k + c] = self.x_im[i];
+                rhs_re[i * k + c] = self.x_re[i].0;
+                rhs_im[i * k + c] = self.x_im[i].0;
             }
         }
     }
 
     /// x ← U⁻¹ L⁻¹ x for an already permuted x.
     #[inline(always)]
-    fn substitute(&mut self) {
+    fn substitute<const FUSED: bool>(&mut self) {
         let n = self.n;
-        let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
-        let rows = self.re.chunks_exact(n).zip(self.im.chunks_exact(n));
-        for (i, (row_re, row_im)) in rows.clone().enumerate() {
-            let (mut sr, mut si) = (xr[i], xi[i]);
-            let l = row_re[..i].iter().zip(&row_im[..i]);
-            for ((ar, ai), (x_r, x_i)) in l.zip(xr[..i].iter().zip(&xi[..i])) {
-                (sr, si) = cmul_sub(sr, si, *ar, *ai, *x_r, *x_i);
-            }
-            xr[i] = sr;
-            xi[i] = si;
-        }
-        let inv = self.inv_re.iter().zip(&self.inv_im);
-        for (i, ((row_re, row_im), (dr, di))) in rows.zip(inv).enumerate().rev() {
-            let (mut sr, mut si) = (xr[i], xi[i]);
-            let u = row_re[i + 1..].iter().zip(&row_im[i + 1..]);
-            for ((ar, ai), (x_r, x_i)) in u.zip(xr[i + 1..].iter().zip(&xi[i + 1..])) {
-                (sr, si) = cmul_sub(sr, si, *ar, *ai, *x_r, *x_i);
-            }
-            (xr[i], xi[i]) = cmul(sr, si, *dr, *di);
-        }
+        let (re, im) = (&self.re, &self.im);
+        let (inv_re, inv_im) = (&self.inv_re, &self.inv_im);
+        // L x' = x: row i of L left of its unit diagonal.
+        let lower = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
+        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, lower, |_, s| s);
+        // U x = x': row i of U right of the diagonal, then the reciprocal pivot.
+        let upper = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
+        let pivot = |i: usize, (sr, si): (Lanes, Lanes)| cmul::<FUSED>(sr, si, inv_re[i].0, inv_im[i].0);
+        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, upper, pivot);
     }
 
     /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
     #[inline(always)]
-    fn solve_adjoint(&mut self) {
+    fn solve_adjoint<const FUSED: bool>(&mut self) {
         let n = self.n;
-        let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
-        for i in 0..n {
-            let (mut sr, mut si) = (xr[i], xi[i]);
-            for k in 0..i {
-                (sr, si) = cconj_mul_sub(sr, si, self.re[k * n + i], self.im[k * n + i], xr[k], xi[k]);
-            }
-            let (ir, ii) = (self.inv_re[i], self.inv_im[i]);
-            (xr[i], xi[i]) = cmul(sr, si, ir, ii.map(|v| -v));
-        }
-        for i in (0..n).rev() {
-            let (mut sr, mut si) = (xr[i], xi[i]);
-            for k in i + 1..n {
-                (sr, si) = cconj_mul_sub(sr, si, self.re[k * n + i], self.im[k * n + i], xr[k], xi[k]);
-            }
-            xr[i] = sr;
-            xi[i] = si;
+        {
+            let (re, im) = (&self.re, &self.im);
+            let (inv_re, inv_im) = (&self.inv_re, &self.inv_im);
+            // Uᴴ and Lᴴ: row i of the adjoint is the conjugated column i of the factors.
+            let adjoint = |i: usize, p: usize| (re[p * n + i].0, im[p * n + i].0.map(|v| -v));
+            let pivot =
+                |i: usize, (sr, si): (Lanes, Lanes)| cmul::<FUSED>(sr, si, inv_re[i].0, inv_im[i].0.map(|v| -v));
+            triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, adjoint, pivot);
+            triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, adjoint, |_, s| s);
         }
         // Undo the row permutation: A⁻ᴴ x = Pᵀ z, i.e. entry perm[i] takes z_i.
+        let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
         self.t_re.copy_from_slice(xr);
         self.t_im.copy_from_slice(xi);
         for i in 0..n {
@@ -313,15 +379,15 @@ impl BatchLu {
             }
             for l in 0..LANES {
                 let dst = self.perm[i][l];
-                xr[dst][l] = self.t_re[i][l];
-                xi[dst][l] = self.t_im[i][l];
+                xr[dst].0[l] = self.t_re[i].0[l];
+                xi[dst].0[l] = self.t_im[i].0[l];
             }
         }
     }
 
     /// x ← A⁻¹ x.
     #[inline(always)]
-    fn solve_probe(&mut self) {
+    fn solve_probe<const FUSED: bool>(&mut self) {
         for i in 0..self.n {
             if self.perm_uniform {
                 let src = self.perm[i][0];
@@ -331,23 +397,25 @@ impl BatchLu {
             }
             for l in 0..LANES {
                 let src = self.perm[i][l];
-                self.t_re[i][l] = self.x_re[src][l];
-                self.t_im[i][l] = self.x_im[src][l];
+                self.t_re[i].0[l] = self.x_re[src].0[l];
+                self.t_im[i].0[l] = self.x_im[src].0[l];
             }
         }
         self.x_re.copy_from_slice(&self.t_re);
         self.x_im.copy_from_slice(&self.t_im);
-        self.substitute();
+        self.substitute::<FUSED>();
     }
 
-    /// Hager (1984) / Higham (1988) 1-norm estimator of A⁻¹ using solves with A and Aᴴ, run on
-    /// all lanes at once; a lane that has converged keeps its estimate while the others go on.
+    /// Hager (1984) / Higham (1988) estimator of ‖A⁻¹‖ in the norm of [`BatchLu::factor`]
+    /// (LAPACK's real `dlacn2` on A as a real 2n × 2n operator), using solves with A and Aᴴ
+    /// (whose real form is the transpose), run on all lanes at once; a lane that has converged
+    /// keeps its estimate while the others go on.
     #[inline(always)]
-    fn inverse_norm1_estimate(&mut self) -> Lanes {
+    fn inverse_norm_estimate<const FUSED: bool>(&mut self) -> Lanes {
         let n = self.n;
+        let start = [1.0 / (2 * n) as f64; LANES];
         for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
-            *r = [1.0 / n as f64; LANES];
-            *m = ZERO;
+            (r.0, m.0) = (start, start);
         }
         let mut estimate = ZERO;
         let mut last_j = [-1.0; LANES];
@@ -356,10 +424,10 @@ impl BatchLu {
             if !active.iter().any(|&a| a) {
                 break;
             }
-            self.solve_probe();
+            self.solve_probe::<FUSED>();
             let mut y_norm = ZERO;
             for (r, m) in self.x_re.iter().zip(&self.x_im) {
-                y_norm = add(y_norm, modulus(*r, *m));
+                y_norm = add(y_norm, abs_sum(r.0, m.0));
             }
             for l in 0..LANES {
                 if active[l] {
@@ -371,13 +439,15 @@ impl BatchLu {
                 }
             }
             for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
-                (*r, *m) = sign(*r, *m);
+                (r.0, m.0) = (lanewise(r.0, sign), lanewise(m.0, sign));
             }
-            self.solve_adjoint();
-            // Per lane: the first entry of largest modulus, as a scalar search would pick.
+            self.solve_adjoint::<FUSED>();
+            // Per lane: the first of the 2n real components (Re z₀, Im z₀, Re z₁, …) of largest
+            // magnitude, as a scalar search would pick.
             let (mut zmax, mut j) = ([-1.0; LANES], ZERO);
             for (i, (r, m)) in self.x_re.iter().zip(&self.x_im).enumerate() {
-                (zmax, j) = first_max(zmax, j, norm_sqr(*r, *m), i as f64);
+                (zmax, j) = first_max(zmax, j, lanewise(r.0, f64::abs), (2 * i) as f64);
+                (zmax, j) = first_max(zmax, j, lanewise(m.0, f64::abs), (2 * i + 1) as f64);
             }
             for l in 0..LANES {
                 if active[l] && j[l] == last_j[l] {
@@ -386,12 +456,95 @@ impl BatchLu {
                 last_j[l] = j[l];
             }
             for (i, (r, m)) in self.x_re.iter_mut().zip(self.x_im.iter_mut()).enumerate() {
-                let at = i as f64;
-                *r = std::array::from_fn(|l| if j[l] == at { 1.0 } else { 0.0 });
-                *m = ZERO;
+                let (at_re, at_im) = ((2 * i) as f64, (2 * i + 1) as f64);
+                r.0 = lanewise(j, |j| if j == at_re { 1.0 } else { 0.0 });
+                m.0 = lanewise(j, |j| if j == at_im { 1.0 } else { 0.0 });
             }
         }
         estimate
+    }
+}
+
+/// The partial sums z_t − Σ_p a(t, p) · b(t, p) of `T` entries at once. Each complex product's
+/// four real products go to four separate sums, so no sum waits on the latency of another: 4T
+/// independent chains.
+#[inline(always)]
+fn dot_tile<const T: usize, const FUSED: bool>(
+    zr: [Lanes; T],
+    zi: [Lanes; T],
+    range: std::ops::Range<usize>,
+    a: impl Fn(usize, usize) -> (Lanes, Lanes),
+    b: impl Fn(usize, usize) -> (Lanes, Lanes),
+) -> ([Lanes; T], [Lanes; T]) {
+    let mut rr = zr; // z_re − Σ a_re b_re
+    let mut ri = [ZERO; T]; // + Σ a_im b_im
+    let mut ir = zi; // z_im − Σ a_re b_im
+    let mut ii = [ZERO; T]; // − Σ a_im b_re
+    for p in range {
+        for t in 0..T {
+            let ((ar, ai), (br, bi)) = (a(t, p), b(t, p));
+            rr[t] = mul_sub::<FUSED>(ar, br, rr[t]);
+            ri[t] = mul_add::<FUSED>(ai, bi, ri[t]);
+            ir[t] = mul_sub::<FUSED>(ar, bi, ir[t]);
+            ii[t] = mul_sub::<FUSED>(ai, br, ii[t]);
+        }
+    }
+    for t in 0..T {
+        rr[t] = add(rr[t], ri[t]);
+        ir[t] = add(ir[t], ii[t]);
+    }
+    (rr, ir)
+}
+
+/// Solves a triangular system in place, [`TILE`] rows at a time: `coef(i, p)` is entry (i, p)
+/// of the triangle below (`forward`) or above the diagonal, and `finish(i, s)` turns row i's
+/// reduced right-hand side s into x_i (the identity for a unit diagonal).
+#[inline(always)]
+fn triangular<const FUSED: bool>(
+    xr: &mut [Line],
+    xi: &mut [Line],
+    forward: bool,
+    coef: impl Fn(usize, usize) -> (Lanes, Lanes),
+    finish: impl Fn(usize, (Lanes, Lanes)) -> (Lanes, Lanes),
+) {
+    let n = xr.len();
+    let mut done = 0;
+    while done < n {
+        let rows = TILE.min(n - done);
+        // The tile's rows i0 .. i0 + rows, and the finished unknowns outside it.
+        let (i0, finished) = if forward {
+            (done, 0..done)
+        } else {
+            (n - done - rows, n - done..n)
+        };
+        let (mut sr, mut si) = ([ZERO; TILE], [ZERO; TILE]);
+        for t in 0..rows {
+            (sr[t], si[t]) = (xr[i0 + t].0, xi[i0 + t].0);
+        }
+        let x = |_: usize, p: usize| (xr[p].0, xi[p].0);
+        if rows == TILE {
+            (sr, si) = dot_tile::<TILE, FUSED>(sr, si, finished, |t, p| coef(i0 + t, p), x);
+        } else {
+            for t in 0..rows {
+                let ([r], [i]) = dot_tile::<1, FUSED>([sr[t]], [si[t]], finished.clone(), |_, p| coef(i0 + t, p), x);
+                (sr[t], si[t]) = (r, i);
+            }
+        }
+        // Within the tile, in order of dependence.
+        for step in 0..rows {
+            let t = if forward { step } else { rows - 1 - step };
+            let i = i0 + t;
+            let (mut zr, mut zi) = (sr[t], si[t]);
+            let inner = if forward { i0..i } else { i + 1..i0 + rows };
+            for p in inner {
+                let (ar, ai) = coef(i, p);
+                (zr, zi) = cmul_sub::<FUSED>(zr, zi, ar, ai, xr[p].0, xi[p].0);
+            }
+            let (zr, zi) = finish(i, (zr, zi));
+            xr[i] = Line(zr);
+            xi[i] = Line(zi);
+        }
+        done += rows;
     }
 }
 
@@ -401,19 +554,19 @@ impl BatchLu {
 /// a + b per lane.
 #[inline(always)]
 fn add(a: Lanes, b: Lanes) -> Lanes {
-    std::array::from_fn(|l| a[l] + b[l])
+    lanewise2(a, b, |a, b| a + b)
 }
 
 /// |z|² per lane.
 #[inline(always)]
 fn norm_sqr(zr: Lanes, zi: Lanes) -> Lanes {
-    std::array::from_fn(|l| zr[l] * zr[l] + zi[l] * zi[l])
+    lanewise2(zr, zi, |r, i| r * r + i * i)
 }
 
-/// |z| per lane.
+/// |Re z| + |Im z| per lane: the norm of z as a real 2-vector in the real 1-norm.
 #[inline(always)]
-fn modulus(zr: Lanes, zi: Lanes) -> Lanes {
-    norm_sqr(zr, zi).map(f64::sqrt)
+fn abs_sum(zr: Lanes, zi: Lanes) -> Lanes {
+    lanewise2(zr, zi, |r, i| r.abs() + i.abs())
 }
 
 /// One step of a per-lane search for the first largest value: the running maximum and its
@@ -421,52 +574,35 @@ fn modulus(zr: Lanes, zi: Lanes) -> Lanes {
 #[inline(always)]
 fn first_max(best: Lanes, best_at: Lanes, v: Lanes, at: f64) -> (Lanes, Lanes) {
     (
-        std::array::from_fn(|l| if v[l] > best[l] { v[l] } else { best[l] }),
-        std::array::from_fn(|l| if v[l] > best[l] { at } else { best_at[l] }),
+        lanewise2(v, best, |v, best| if v > best { v } else { best }),
+        lanewise3(v, best, best_at, |v, best, best_at| if v > best { at } else { best_at }),
     )
 }
 
-/// z / |z| per lane, and 1 where z = 0 (the estimator's sign vector).
+/// The estimator's sign of a real component: 1 for v ≥ 0, −1 otherwise (LAPACK's SIGN(1, v)).
 #[inline(always)]
-fn sign(zr: Lanes, zi: Lanes) -> (Lanes, Lanes) {
-    let a = modulus(zr, zi);
-    (
-        std::array::from_fn(|l| if a[l] > 0.0 { zr[l] / a[l] } else { 1.0 }),
-        std::array::from_fn(|l| if a[l] > 0.0 { zi[l] / a[l] } else { 0.0 }),
-    )
+fn sign(v: f64) -> f64 {
+    if v >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 /// z − a · x per lane, complex.
 #[inline(always)]
-fn cmul_sub(zr: Lanes, zi: Lanes, ar: Lanes, ai: Lanes, xr: Lanes, xi: Lanes) -> (Lanes, Lanes) {
-    let (mut rr, mut ri) = (ZERO, ZERO);
-    for l in 0..LANES {
-        rr[l] = zr[l] - (ar[l] * xr[l] - ai[l] * xi[l]);
-        ri[l] = zi[l] - (ar[l] * xi[l] + ai[l] * xr[l]);
-    }
-    (rr, ri)
-}
-
-/// z − conj(a) · x per lane.
-#[inline(always)]
-fn cconj_mul_sub(zr: Lanes, zi: Lanes, ar: Lanes, ai: Lanes, xr: Lanes, xi: Lanes) -> (Lanes, Lanes) {
-    let (mut rr, mut ri) = (ZERO, ZERO);
-    for l in 0..LANES {
-        rr[l] = zr[l] - (ar[l] * xr[l] + ai[l] * xi[l]);
-        ri[l] = zi[l] - (ar[l] * xi[l] - ai[l] * xr[l]);
-    }
-    (rr, ri)
+fn cmul_sub<const FUSED: bool>(zr: Lanes, zi: Lanes, ar: Lanes, ai: Lanes, xr: Lanes, xi: Lanes) -> (Lanes, Lanes) {
+    (
+        mul_add::<FUSED>(ai, xi, mul_sub::<FUSED>(ar, xr, zr)),
+        mul_sub::<FUSED>(ai, xr, mul_sub::<FUSED>(ar, xi, zi)),
+    )
 }
 
 /// a · b per lane, complex.
 #[inline(always)]
-fn cmul(ar: Lanes, ai: Lanes, br: Lanes, bi: Lanes) -> (Lanes, Lanes) {
-    let (mut rr, mut ri) = (ZERO, ZERO);
-    for l in 0..LANES {
-        rr[l] = ar[l] * br[l] - ai[l] * bi[l];
-        ri[l] = ar[l] * bi[l] + ai[l] * br[l];
-    }
-    (rr, ri)
+fn cmul<const FUSED: bool>(ar: Lanes, ai: Lanes, br: Lanes, bi: Lanes) -> (Lanes, Lanes) {
+    let (rr, ii) = (lanewise2(ar, br, |a, b| a * b), lanewise2(ai, br, |a, b| a * b));
+    (mul_sub::<FUSED>(ai, bi, rr), mul_add::<FUSED>(ar, bi, ii))
 }
 
 #[cfg(test)]
@@ -503,9 +639,14 @@ mod tests {
         }
     }
 
-    fn norm1(m: &Mat<c64>) -> f64 {
+    /// The 1-norm of m as a real 2n × 2n operator (the norm `factor` reports in).
+    fn real_norm1(m: &Mat<c64>) -> f64 {
         (0..m.ncols())
-            .map(|j| (0..m.nrows()).map(|i| m[(i, j)].norm()).sum::<f64>())
+            .map(|j| {
+                (0..m.nrows())
+                    .map(|i| m[(i, j)].re.abs() + m[(i, j)].im.abs())
+                    .sum::<f64>()
+            })
             .fold(0.0, f64::max)
     }
 
@@ -538,14 +679,79 @@ mod tests {
                         assert!((x - x_true[(i, c)]).norm() < 1e-13, "n={n} lane {l}");
                     }
                 }
-                // True 1-norm condition from an explicit inverse (test only).
-                let exact = 1.0 / (norm1(a) * norm1(&a.partial_piv_lu().inverse()));
+                // The true condition from an explicit inverse (test only).
+                let exact = 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse()));
                 // The estimator never overestimates ‖A⁻¹‖ and is rarely off by more than a few ×.
                 assert!(
                     rcond[l] >= exact * 0.999 && rcond[l] <= exact * 10.0,
                     "n={n} lane {l}: {} vs {exact}",
                     rcond[l]
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn estimate_is_close_for_random_dense_systems() {
+        // The estimate is a lower bound on ‖A⁻¹‖, so rcond never falls below the exact value;
+        // on random systems Hager's estimator is rarely off by more than 3×.
+        use faer::linalg::solvers::DenseSolveCore;
+        let n = 20;
+        let mut seed = 2024_u64;
+        let mut rnd = || uniform(&mut seed);
+        let mut worst = 1.0_f64;
+        for _ in 0..4 {
+            let mats: Vec<Mat<c64>> = (0..LANES)
+                .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
+                .collect();
+            let mut lu = BatchLu::new(n);
+            for (l, a) in mats.iter().enumerate() {
+                load(&mut lu, l, a);
+            }
+            let rcond = lu.factor();
+            for (l, a) in mats.iter().enumerate() {
+                let exact = 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse()));
+                assert!(rcond[l] >= exact * (1.0 - 1e-12), "lane {l}: {} < {exact}", rcond[l]);
+                worst = worst.max(rcond[l] / exact);
+            }
+        }
+        assert!(worst < 10.0, "worst overestimate of rcond: {worst}×");
+    }
+
+    #[test]
+    fn unfused_build_matches_the_fused_one_to_rounding() {
+        // CPUs without FMA run the `FUSED = false` build; it differs from the fused one only in
+        // rounding (the same operations, each product rounded before its sum).
+        let n = 12;
+        let mut seed = 7_u64;
+        let mut rnd = || uniform(&mut seed);
+        let mut fused = BatchLu::new(n);
+        for l in 0..LANES {
+            let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd()));
+            load(&mut fused, l, &a);
+        }
+        let mut unfused = fused.clone();
+        let (mut br, mut bi) = (vec![ZERO; n], vec![ZERO; n]);
+        for e in 0..n {
+            br[e] = std::array::from_fn(|_| rnd());
+            bi[e] = std::array::from_fn(|_| rnd());
+        }
+        let (mut cr, mut ci) = (br.clone(), bi.clone());
+        let rc_fused = fused.factor_inline::<true>();
+        fused.solve_in_place_inline::<true>(&mut br, &mut bi, 1);
+        let rc_unfused = unfused.factor_inline::<false>();
+        unfused.solve_in_place_inline::<false>(&mut cr, &mut ci, 1);
+        for l in 0..LANES {
+            assert!(
+                (rc_fused[l] - rc_unfused[l]).abs() <= 1e-10 * rc_fused[l],
+                "rcond of lane {l}"
+            );
+            let norm: f64 = (0..n).map(|e| br[e][l].hypot(bi[e][l])).fold(0.0, f64::max);
+            for e in 0..n {
+                let d = (br[e][l] - cr[e][l]).hypot(bi[e][l] - ci[e][l]);
+                // Random 12 × 12 systems have condition numbers of about 10²: 1e-12 is
+                // thousands of unit roundoffs of slack, and a wrong operation would be O(1).
+                assert!(d <= 1e-12 * norm, "lane {l}, entry {e}: {d}");
             }
         }
     }
@@ -630,14 +836,14 @@ mod tests {
             }
             lu.factor();
             for i in 0..n {
-                lu.x_re[i] = [b[(i, 0)].re; LANES];
-                lu.x_im[i] = [b[(i, 0)].im; LANES];
+                lu.x_re[i] = Line([b[(i, 0)].re; LANES]);
+                lu.x_im[i] = Line([b[(i, 0)].im; LANES]);
             }
-            lu.solve_adjoint();
+            lu.solve_adjoint::<true>();
             for (l, a) in lanes.iter().enumerate() {
                 let x = a.adjoint().partial_piv_lu().solve(&b);
                 for i in 0..n {
-                    let got = c64::new(lu.x_re[i][l], lu.x_im[i][l]);
+                    let got = c64::new(lu.x_re[i].0[l], lu.x_im[i].0[l]);
                     assert!((got - x[(i, 0)]).norm() < 1e-12 * x.norm_l2(), "lane {l}, entry {i}");
                 }
             }
@@ -646,8 +852,9 @@ mod tests {
 
     #[test]
     fn dispatched_and_baseline_code_give_the_same_bits() {
-        // `factor` and `solve_in_place` run under `simd::dispatch` (AVX2 on CPUs that have it);
-        // the `_inline` bodies called from here compile for the baseline target (SSE2).
+        // `factor` and `solve_in_place` run under `simd::dispatch_fused` (the fused build with
+        // AVX-512 or AVX2 on CPUs that have them); the fused `_inline` bodies called from here
+        // compile for the baseline target (SSE2, `mul_add` as a correctly rounded library call).
         let n = 9;
         let mut seed = 99_u64;
         let mut rnd = || uniform(&mut seed);
@@ -665,8 +872,8 @@ mod tests {
         let (mut cr, mut ci) = (br.clone(), bi.clone());
         let rc = lu.factor();
         lu.solve_in_place(&mut br, &mut bi, 3);
-        let rc_base = baseline.factor_inline();
-        baseline.solve_in_place_inline(&mut cr, &mut ci, 3);
+        let rc_base = baseline.factor_inline::<true>();
+        baseline.solve_in_place_inline::<true>(&mut cr, &mut ci, 3);
         assert_eq!(rc.map(f64::to_bits), rc_base.map(f64::to_bits));
         let same = |x: &[Lanes], y: &[Lanes]| x.iter().zip(y).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));
         assert!(same(&br, &cr) && same(&bi, &ci));

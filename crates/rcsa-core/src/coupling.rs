@@ -586,15 +586,18 @@ impl CouplingPlan {
         out: &mut [c64],
         rcond: &mut [f64],
     ) {
-        crate::simd::dispatch(
+        crate::simd::dispatch_fused(
+            (ws, out, rcond),
             #[inline(always)]
-            || self.solve_gathered_inline(omegas, blocks, ws, out, rcond),
+            |(ws, out, rcond)| self.solve_gathered_inline::<true>(omegas, blocks, ws, out, rcond),
+            #[inline(always)]
+            |(ws, out, rcond)| self.solve_gathered_inline::<false>(omegas, blocks, ws, out, rcond),
         )
     }
 
     /// [`CouplingPlan::solve_gathered`]'s body, compiled inside its vector dispatch.
     #[inline(always)]
-    fn solve_gathered_inline(
+    fn solve_gathered_inline<const FUSED: bool>(
         &self,
         omegas: &[f64],
         blocks: &[LaneBlock<'_>],
@@ -621,9 +624,9 @@ impl CouplingPlan {
             }
         }
         // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
-        let rc = ws.lu.factor_inline();
+        let rc = ws.lu.factor_inline::<FUSED>();
         if nr > 0 {
-            ws.lu.solve_in_place_inline(&mut ws.rhs_re, &mut ws.rhs_im, no);
+            ws.lu.solve_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
         }
         // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
         for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {

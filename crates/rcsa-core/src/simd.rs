@@ -2,19 +2,105 @@
 //! coupling kernel).
 //!
 //! The kernels are plain loops over `[f64; LANES]` arrays that LLVM vectorises. Compiled for the
-//! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch`] runs a closure inside pulp's
-//! `#[target_feature]` wrapper (AVX2 and FMA when the CPU has them, detected once and cached by
-//! std), so every `#[inline(always)]` function the closure reaches is compiled for 4-wide
-//! vectors as well. Results are bit-identical on either path: the same IEEE operations run in
-//! the same order, and LLVM never contracts a·b + c into an FMA unless fast-math flags allow it,
-//! which Rust does not set.
+//! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch_fused`] runs a closure inside
+//! pulp's `#[target_feature]` wrapper (AVX-512 when the CPU has it, else AVX2 and FMA, detected
+//! once and cached by std), so every `#[inline(always)]` function the closure reaches is
+//! compiled for 8- or 4-wide vectors as well.
+//!
+//! Kernels that multiply and add come in two builds selected by a `FUSED` const parameter
+//! ([`mul_sub`], [`mul_add`]). [`dispatch_fused`] runs the fused build where the CPU has FMA
+//! (x86-64-v3 and up, every aarch64) and the unfused build elsewhere, where a fused multiply–add
+//! would be a slow library call. Within one build the results are bit-identical whatever the
+//! vector width: the same IEEE operations run in the same order, `f64::mul_add` rounds once on
+//! every path, and LLVM never contracts a·b + c into an FMA unless fast-math flags allow it,
+//! which Rust does not set. The two builds differ in rounding only.
 
 use faer::traits::pulp;
 
-/// Runs `op` with the widest instruction set pulp detects (AVX2 + FMA on x86-64, else the
-/// baseline). Only what `op` inlines gets the wider instructions: mark the kernel's functions
-/// `#[inline(always)]` and the closure too.
+/// One value per line of a batch (see [`crate::batch_lu::LANES`]).
+pub(crate) type Lanes = [f64; crate::batch_lu::LANES];
+
+/// Runs `fused(state)` under the widest instruction set when the CPU has fused multiply–add, and
+/// `unfused(state)` on the baseline otherwise. The two closures are the `FUSED = true` and
+/// `FUSED = false` builds of one kernel.
 #[inline(always)]
-pub(crate) fn dispatch<R>(op: impl FnOnce() -> R) -> R {
-    pulp::Arch::new().dispatch(op)
+pub(crate) fn dispatch_fused<S, R>(state: S, fused: impl FnOnce(S) -> R, unfused: impl FnOnce(S) -> R) -> R {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    {
+        match pulp::Arch::new() {
+            pulp::Arch::V4(simd) => simd.vectorize(
+                #[inline(always)]
+                move || fused(state),
+            ),
+            pulp::Arch::V3(simd) => simd.vectorize(
+                #[inline(always)]
+                move || fused(state),
+            ),
+            _ => unfused(state),
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    {
+        let _ = unfused;
+        pulp::Arch::new().dispatch(
+            #[inline(always)]
+            move || fused(state),
+        )
+    }
+    #[cfg(not(any(target_arch = "x86", target_arch = "x86_64", target_arch = "aarch64")))]
+    {
+        let _ = fused;
+        unfused(state)
+    }
+}
+
+/// f applied lane by lane. A plain loop rather than `std::array::from_fn`: inside the large
+/// dispatched kernels LLVM stopped inlining `from_fn`'s machinery, leaving calls in the loops.
+#[inline(always)]
+pub(crate) fn lanewise(a: Lanes, f: impl Fn(f64) -> f64) -> Lanes {
+    let mut r = a;
+    for v in &mut r {
+        *v = f(*v);
+    }
+    r
+}
+
+/// f applied lane by lane to two arguments.
+#[inline(always)]
+pub(crate) fn lanewise2(a: Lanes, b: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
+    let mut r = a;
+    for l in 0..r.len() {
+        r[l] = f(a[l], b[l]);
+    }
+    r
+}
+
+/// f applied lane by lane to three arguments.
+#[inline(always)]
+pub(crate) fn lanewise3(a: Lanes, b: Lanes, c: Lanes, f: impl Fn(f64, f64, f64) -> f64) -> Lanes {
+    let mut r = a;
+    for l in 0..r.len() {
+        r[l] = f(a[l], b[l], c[l]);
+    }
+    r
+}
+
+/// c − a · b per lane: one rounding when `FUSED`, two otherwise.
+#[inline(always)]
+pub(crate) fn mul_sub<const FUSED: bool>(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+    if FUSED {
+        lanewise3(a, b, c, |a, b, c| (-a).mul_add(b, c))
+    } else {
+        lanewise3(a, b, c, |a, b, c| c - a * b)
+    }
+}
+
+/// c + a · b per lane: one rounding when `FUSED`, two otherwise.
+#[inline(always)]
+pub(crate) fn mul_add<const FUSED: bool>(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+    if FUSED {
+        lanewise3(a, b, c, |a, b, c| a.mul_add(b, c))
+    } else {
+        lanewise3(a, b, c, |a, b, c| c + a * b)
+    }
 }

@@ -281,7 +281,7 @@ impl ModalFactors {
         im: &mut [[f64; LANES]],
     ) {
         assert!(
-            start % LANES == 0 && start + len <= self.nlines && len <= CHUNK_LINES,
+            start.is_multiple_of(LANES) && start + len <= self.nlines && len <= CHUNK_LINES,
             "lines {start}..{} of {}",
             start + len,
             self.nlines

@@ -48,7 +48,7 @@ fn mutants(bytes: &[u8], seed: &mut u64) -> Vec<(String, Vec<u8>)> {
             let Some(tok) = text.split_whitespace().find(|t| t.parse::<i64>().is_ok() && *t != "-1") else {
                 continue;
             };
-            if (lcg(seed) % 4) != 0 {
+            if !lcg(seed).is_multiple_of(4) {
                 continue;
             }
             let mut m = lines.clone();
