@@ -113,8 +113,8 @@ impl BatchLu {
     /// The norm is the 1-norm of A as a real 2n × 2n operator, ‖A‖ = max_j Σ_i |Re a_ij| +
     /// |Im a_ij|, which is within a factor √2 of the complex 1-norm either way (so the
     /// condition numbers agree within a factor 2). It needs neither square roots nor divisions:
-    /// with complex moduli these were a fifth of a 20 × 20 batch's time (AVX-512 square roots
-    /// issue one per 24 cycles here).
+    /// with complex moduli these took 30 % of the 6-DOF coupling benchmark's time (AVX-512
+    /// square roots issue once per 24 cycles on the CI machine).
     pub fn factor(&mut self) -> [f64; LANES] {
         dispatch_fused(
             self,
@@ -724,18 +724,9 @@ mod tests {
         // rounding (the same operations, each product rounded before its sum).
         let n = 12;
         let mut seed = 7_u64;
-        let mut rnd = || uniform(&mut seed);
-        let mut fused = BatchLu::new(n);
-        for l in 0..LANES {
-            let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd()));
-            load(&mut fused, l, &a);
-        }
+        let mut fused = random_batch(n, &mut seed);
         let mut unfused = fused.clone();
-        let (mut br, mut bi) = (vec![ZERO; n], vec![ZERO; n]);
-        for e in 0..n {
-            br[e] = std::array::from_fn(|_| rnd());
-            bi[e] = std::array::from_fn(|_| rnd());
-        }
+        let (mut br, mut bi) = (random_lanes(n, &mut seed), random_lanes(n, &mut seed));
         let (mut cr, mut ci) = (br.clone(), bi.clone());
         let rc_fused = fused.factor_inline::<true>();
         fused.solve_in_place_inline::<true>(&mut br, &mut bi, 1);
@@ -754,6 +745,21 @@ mod tests {
                 assert!(d <= 1e-12 * norm, "lane {l}, entry {e}: {d}");
             }
         }
+    }
+
+    /// A batch of random dense n × n systems, a different one per lane.
+    fn random_batch(n: usize, seed: &mut u64) -> BatchLu {
+        let mut lu = BatchLu::new(n);
+        for l in 0..LANES {
+            let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(uniform(seed), uniform(seed)));
+            load(&mut lu, l, &a);
+        }
+        lu
+    }
+
+    /// `len` random lane vectors.
+    fn random_lanes(len: usize, seed: &mut u64) -> Vec<Lanes> {
+        (0..len).map(|_| std::array::from_fn(|_| uniform(seed))).collect()
     }
 
     /// Bits of a lane's results, with every NaN alike (its payload is not a result).
@@ -857,17 +863,8 @@ mod tests {
         // compile for the baseline target (SSE2, `mul_add` as a correctly rounded library call).
         let n = 9;
         let mut seed = 99_u64;
-        let mut rnd = || uniform(&mut seed);
-        let mut lu = BatchLu::new(n);
-        for l in 0..LANES {
-            let a = Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd()));
-            load(&mut lu, l, &a);
-        }
-        let (mut br, mut bi) = (vec![ZERO; n * 3], vec![ZERO; n * 3]);
-        for e in 0..n * 3 {
-            br[e] = std::array::from_fn(|_| rnd());
-            bi[e] = std::array::from_fn(|_| rnd());
-        }
+        let mut lu = random_batch(n, &mut seed);
+        let (mut br, mut bi) = (random_lanes(n * 3, &mut seed), random_lanes(n * 3, &mut seed));
         let mut baseline = lu.clone();
         let (mut cr, mut ci) = (br.clone(), bi.clone());
         let rc = lu.factor();
