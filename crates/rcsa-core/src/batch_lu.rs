@@ -132,19 +132,17 @@ impl BatchLu {
         if n == 0 {
             return [1.0; LANES];
         }
-        // Column sums accumulated row by row (contiguous reads; same order of additions).
-        let col = &mut self.t_re;
-        col.fill(ZERO_LINE);
-        for (row_re, row_im) in self.re.chunks_exact(n).zip(self.im.chunks_exact(n)) {
-            for ((c, r), m) in col.iter_mut().zip(row_re).zip(row_im) {
-                c.0 = add(c.0, abs_sum(r.0, m.0));
-            }
-        }
+        // ‖A‖ column by column, each sum one chain of additions in row order: LLVM then
+        // vectorises across lanes. Summed row by row into a buffer, the loop was vectorised
+        // across entries instead, with a shuffle per lane.
+        let (re, im) = (&self.re, &self.im);
         let mut norm_a = ZERO;
-        for c in col.iter() {
-            for l in 0..LANES {
-                norm_a[l] = norm_a[l].max(c.0[l]);
+        for j in 0..n {
+            let mut sum = ZERO;
+            for i in 0..n {
+                sum = add(sum, abs_sum(re[i * n + j].0, im[i * n + j].0));
             }
+            norm_a = lanewise2(norm_a, sum, f64::max);
         }
         for (i, p) in self.perm.iter_mut().enumerate() {
             *p = [i; LANES];
