@@ -149,15 +149,17 @@ impl BatchLu {
         }
         let mut singular = [false; LANES];
         for k in 0..n {
-            // Column k of the reduced matrix from the diagonal down, then its pivot.
+            // Column k of the reduced matrix from the diagonal down, then its pivot. (At k = 0
+            // nothing is finished yet: the column and row are the matrix's own.)
             let mut i = k;
-            while k > 0 && i + TILE <= n {
-                self.column_tile::<TILE, FUSED>(i, k);
-                i += TILE;
-            }
             while k > 0 && i < n {
-                self.column_tile::<1, FUSED>(i, k);
-                i += 1;
+                i += if i + TILE <= n {
+                    self.column_tile::<TILE, FUSED>(i, k);
+                    TILE
+                } else {
+                    self.column_tile::<1, FUSED>(i, k);
+                    1
+                };
             }
             self.pivot(k, &mut singular);
             let (pr, pi) = (self.re[k * n + k].0, self.im[k * n + k].0);
@@ -172,13 +174,14 @@ impl BatchLu {
             self.inv_im[k] = Line(ii);
             // Row k of U right of the diagonal.
             let mut j = k + 1;
-            while k > 0 && j + TILE <= n {
-                self.row_tile::<TILE, FUSED>(k, j);
-                j += TILE;
-            }
             while k > 0 && j < n {
-                self.row_tile::<1, FUSED>(k, j);
-                j += 1;
+                j += if j + TILE <= n {
+                    self.row_tile::<TILE, FUSED>(k, j);
+                    TILE
+                } else {
+                    self.row_tile::<1, FUSED>(k, j);
+                    1
+                };
             }
             // Column k of L: the reduced column over the pivot.
             for i in k + 1..n {
@@ -341,13 +344,12 @@ impl BatchLu {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
         let (inv_re, inv_im) = (&self.inv_re, &self.inv_im);
-        // L x' = x: row i of L left of its unit diagonal.
-        let lower = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
-        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, lower, |_, s| s);
-        // U x = x': row i of U right of the diagonal, then the reciprocal pivot.
-        let upper = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
+        // L and U share the storage: L x' = x reads row i left of L's unit diagonal, U x = x'
+        // reads it right of the diagonal and then applies the reciprocal pivot.
+        let factors = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
+        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, factors, |_, s| s);
         let pivot = |i: usize, (sr, si): (Lanes, Lanes)| cmul::<FUSED>(sr, si, inv_re[i].0, inv_im[i].0);
-        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, upper, pivot);
+        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, factors, pivot);
     }
 
     /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).

@@ -18,6 +18,7 @@ use crate::dof::{Direction, Dof, DofSet};
 use crate::error::{CoreError, Result};
 use crate::frf::FrfArray;
 use crate::joint::{Joint, JointDirection};
+use crate::simd::Lanes;
 
 /// A point of one component: the component's index and the point id of its DOF labels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,9 +81,6 @@ struct DirectTerms {
 
 /// Coefficient below which a frame entry is treated as zero (keeps axis-aligned B sparse).
 const FRAME_EPS: f64 = 1e-14;
-
-/// One value per line of a batch.
-type Lanes = [f64; LANES];
 
 const ZERO: Lanes = [0.0; LANES];
 
