@@ -46,6 +46,13 @@ pub struct BatchLu {
     /// Row-major matrices (entry i·n + j), overwritten by L (unit lower) and U.
     re: Vec<Line>,
     im: Vec<Line>,
+    /// Uᵀ (entry j·n + p = u_pj, p < j) and Lᵀ (entry j·n + i = l_ij, i > j), row-major: every
+    /// dot product of the elimination and the substitutions then runs over two contiguous
+    /// slices, which needs no index arithmetic or bounds check per term.
+    ut_re: Vec<Line>,
+    ut_im: Vec<Line>,
+    lt_re: Vec<Line>,
+    lt_im: Vec<Line>,
     /// Row permutation per lane: row i of lane l's factors is row `perm[i][l]` of its matrix.
     perm: Vec<[usize; LANES]>,
     /// Whether every lane has the same permutation (then gathers move whole lanes).
@@ -68,6 +75,10 @@ impl BatchLu {
             n,
             re: vec![ZERO_LINE; n * n],
             im: vec![ZERO_LINE; n * n],
+            ut_re: vec![ZERO_LINE; n * n],
+            ut_im: vec![ZERO_LINE; n * n],
+            lt_re: vec![ZERO_LINE; n * n],
+            lt_im: vec![ZERO_LINE; n * n],
             perm: vec![[0; LANES]; n],
             perm_uniform: true,
             inv_re: v(),
@@ -172,9 +183,9 @@ impl BatchLu {
             }
             self.inv_re[k] = Line(ir);
             self.inv_im[k] = Line(ii);
-            // Row k of U right of the diagonal.
+            // Row k of U right of the diagonal (at k = 0 a copy into Uᵀ).
             let mut j = k + 1;
-            while k > 0 && j < n {
+            while j < n {
                 j += if j + TILE <= n {
                     self.row_tile::<TILE, FUSED>(k, j);
                     TILE
@@ -188,6 +199,13 @@ impl BatchLu {
                 let (lr, li) = cmul::<FUSED>(self.re[i * n + k].0, self.im[i * n + k].0, ir, ii);
                 self.re[i * n + k] = Line(lr);
                 self.im[i * n + k] = Line(li);
+            }
+        }
+        // Lᵀ only now: later pivots swap earlier rows of L.
+        for i in 0..n {
+            for j in 0..i {
+                self.lt_re[j * n + i] = self.re[i * n + j];
+                self.lt_im[j * n + i] = self.im[i * n + j];
             }
         }
         // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so one sum flags a lane (vectorises,
@@ -216,34 +234,36 @@ impl BatchLu {
     fn column_tile<const T: usize, const FUSED: bool>(&mut self, i0: usize, k: usize) {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
-        let (mut zr, mut zi) = ([ZERO; T], [ZERO; T]);
+        let (mut z, mut lower) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
         for t in 0..T {
-            (zr[t], zi[t]) = (re[(i0 + t) * n + k].0, im[(i0 + t) * n + k].0);
+            z.0[t] = re[(i0 + t) * n + k].0;
+            z.1[t] = im[(i0 + t) * n + k].0;
+            lower[t] = span(re, im, (i0 + t) * n, k);
         }
-        let lower = |t: usize, p: usize| (re[(i0 + t) * n + p].0, im[(i0 + t) * n + p].0);
-        let upper = |_: usize, p: usize| (re[p * n + k].0, im[p * n + k].0);
-        let (zr, zi) = dot_tile::<T, FUSED>(zr, zi, 0..k, lower, upper);
+        let (zr, zi) = dot_tile::<T, FUSED, false>(z, span(&self.ut_re, &self.ut_im, k * n, k), lower);
         for t in 0..T {
             self.re[(i0 + t) * n + k] = Line(zr[t]);
             self.im[(i0 + t) * n + k] = Line(zi[t]);
         }
     }
 
-    /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj.
+    /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj, stored in both U and Uᵀ.
     #[inline(always)]
     fn row_tile<const T: usize, const FUSED: bool>(&mut self, k: usize, j0: usize) {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
-        let (mut zr, mut zi) = ([ZERO; T], [ZERO; T]);
+        let (mut z, mut upper) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
         for t in 0..T {
-            (zr[t], zi[t]) = (re[k * n + j0 + t].0, im[k * n + j0 + t].0);
+            z.0[t] = re[k * n + j0 + t].0;
+            z.1[t] = im[k * n + j0 + t].0;
+            upper[t] = span(&self.ut_re, &self.ut_im, (j0 + t) * n, k);
         }
-        let lower = |_: usize, p: usize| (re[k * n + p].0, im[k * n + p].0);
-        let upper = |t: usize, p: usize| (re[p * n + j0 + t].0, im[p * n + j0 + t].0);
-        let (zr, zi) = dot_tile::<T, FUSED>(zr, zi, 0..k, lower, upper);
+        let (zr, zi) = dot_tile::<T, FUSED, false>(z, span(re, im, k * n, k), upper);
         for t in 0..T {
             self.re[k * n + j0 + t] = Line(zr[t]);
             self.im[k * n + j0 + t] = Line(zi[t]);
+            self.ut_re[(j0 + t) * n + k] = Line(zr[t]);
+            self.ut_im[(j0 + t) * n + k] = Line(zi[t]);
         }
     }
 
@@ -252,7 +272,8 @@ impl BatchLu {
     #[inline(always)]
     fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
         let n = self.n;
-        let mag = |i: usize| norm_sqr(self.re[i * n + k].0, self.im[i * n + k].0);
+        let (re, im) = (&self.re, &self.im);
+        let mag = |i: usize| norm_sqr(re[i * n + k].0, im[i * n + k].0);
         let (mut best, mut row) = (mag(k), [k as f64; LANES]);
         for i in k + 1..n {
             (best, row) = first_max(best, row, mag(i), i as f64);
@@ -341,15 +362,12 @@ impl BatchLu {
     /// x ← U⁻¹ L⁻¹ x for an already permuted x.
     #[inline(always)]
     fn substitute<const FUSED: bool>(&mut self) {
-        let n = self.n;
-        let (re, im) = (&self.re, &self.im);
-        let (inv_re, inv_im) = (&self.inv_re, &self.inv_im);
+        let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
         // L and U share the storage: L x' = x reads row i left of L's unit diagonal, U x = x'
         // reads it right of the diagonal and then applies the reciprocal pivot.
-        let factors = |i: usize, p: usize| (re[i * n + p].0, im[i * n + p].0);
-        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, factors, |_, s| s);
-        let pivot = |i: usize, (sr, si): (Lanes, Lanes)| cmul::<FUSED>(sr, si, inv_re[i].0, inv_im[i].0);
-        triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, factors, pivot);
+        let (re, im) = (&self.re[..], &self.im[..]);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, true, (re, im), None);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, false, (re, im), pivots);
     }
 
     /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
@@ -357,14 +375,11 @@ impl BatchLu {
     fn solve_adjoint<const FUSED: bool>(&mut self) {
         let n = self.n;
         {
-            let (re, im) = (&self.re, &self.im);
-            let (inv_re, inv_im) = (&self.inv_re, &self.inv_im);
-            // Uᴴ and Lᴴ: row i of the adjoint is the conjugated column i of the factors.
-            let adjoint = |i: usize, p: usize| (re[p * n + i].0, im[p * n + i].0.map(|v| -v));
-            let pivot =
-                |i: usize, (sr, si): (Lanes, Lanes)| cmul::<FUSED>(sr, si, inv_re[i].0, inv_im[i].0.map(|v| -v));
-            triangular::<FUSED>(&mut self.x_re, &mut self.x_im, true, adjoint, pivot);
-            triangular::<FUSED>(&mut self.x_re, &mut self.x_im, false, adjoint, |_, s| s);
+            let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
+            // Row i of Uᴴ (of Lᴴ) is row i of Uᵀ (of Lᵀ), conjugated.
+            let (ut, lt) = ((&self.ut_re[..], &self.ut_im[..]), (&self.lt_re[..], &self.lt_im[..]));
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, true, ut, pivots);
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, false, lt, None);
         }
         // Undo the row permutation: A⁻ᴴ x = Pᵀ z, i.e. entry perm[i] takes z_i.
         let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
@@ -465,28 +480,46 @@ impl BatchLu {
     }
 }
 
-/// The partial sums z_t − Σ_p a(t, p) · b(t, p) of `T` entries at once. Each complex product's
-/// four real products go to four separate sums, so no sum waits on the latency of another: 4T
-/// independent chains.
+/// `len` consecutive entries from `start` of a split matrix: real and imaginary parts.
 #[inline(always)]
-fn dot_tile<const T: usize, const FUSED: bool>(
-    zr: [Lanes; T],
-    zi: [Lanes; T],
-    range: std::ops::Range<usize>,
-    a: impl Fn(usize, usize) -> (Lanes, Lanes),
-    b: impl Fn(usize, usize) -> (Lanes, Lanes),
+fn span<'a>(re: &'a [Line], im: &'a [Line], start: usize, len: usize) -> (&'a [Line], &'a [Line]) {
+    (&re[start..start + len], &im[start..start + len])
+}
+
+/// The partial sums z_t − Σ_p a_t[p] · b[p] of `T` entries at once, with a_t conjugated when
+/// `CONJ`. Each complex product's four real products go to four separate sums, so no sum waits
+/// on the latency of another: 4T independent chains. The slices are cut to one length first,
+/// so the loop indexes them without bounds checks.
+#[inline(always)]
+fn dot_tile<const T: usize, const FUSED: bool, const CONJ: bool>(
+    z: ([Lanes; T], [Lanes; T]),
+    b: (&[Line], &[Line]),
+    a: [(&[Line], &[Line]); T],
 ) -> ([Lanes; T], [Lanes; T]) {
-    let mut rr = zr; // z_re − Σ a_re b_re
-    let mut ri = [ZERO; T]; // + Σ a_im b_im
-    let mut ir = zi; // z_im − Σ a_re b_im
-    let mut ii = [ZERO; T]; // − Σ a_im b_re
-    for p in range {
+    let len = b.0.len();
+    let (br, bi) = (&b.0[..len], &b.1[..len]);
+    // Plain loops, not `std::array::from_fn`, which LLVM stops inlining in large kernels.
+    let (mut ar, mut ai): ([&[Line]; T], [&[Line]; T]) = ([&[]; T], [&[]; T]);
+    for t in 0..T {
+        (ar[t], ai[t]) = (&a[t].0[..len], &a[t].1[..len]);
+    }
+    let mut rr = z.0; // z_re − Σ a_re b_re
+    let mut ri = [ZERO; T]; // + Σ a_im b_im (− when conjugated)
+    let mut ir = z.1; // z_im − Σ a_re b_im
+    let mut ii = [ZERO; T]; // − Σ a_im b_re (+ when conjugated)
+    for p in 0..len {
+        let (br, bi) = (br[p].0, bi[p].0);
         for t in 0..T {
-            let ((ar, ai), (br, bi)) = (a(t, p), b(t, p));
+            let (ar, ai) = (ar[t][p].0, ai[t][p].0);
             rr[t] = mul_sub::<FUSED>(ar, br, rr[t]);
-            ri[t] = mul_add::<FUSED>(ai, bi, ri[t]);
             ir[t] = mul_sub::<FUSED>(ar, bi, ir[t]);
-            ii[t] = mul_sub::<FUSED>(ai, br, ii[t]);
+            if CONJ {
+                ri[t] = mul_sub::<FUSED>(ai, bi, ri[t]);
+                ii[t] = mul_add::<FUSED>(ai, br, ii[t]);
+            } else {
+                ri[t] = mul_add::<FUSED>(ai, bi, ri[t]);
+                ii[t] = mul_sub::<FUSED>(ai, br, ii[t]);
+            }
         }
     }
     for t in 0..T {
@@ -496,55 +529,71 @@ fn dot_tile<const T: usize, const FUSED: bool>(
     (rr, ir)
 }
 
-/// Solves a triangular system in place, [`TILE`] rows at a time: `coef(i, p)` is entry (i, p)
-/// of the triangle below (`forward`) or above the diagonal, and `finish(i, s)` turns row i's
-/// reduced right-hand side s into x_i (the identity for a unit diagonal).
+/// Solves a triangular system in place, [`TILE`] rows at a time. Row i of `rows` (n × n,
+/// row-major, conjugated when `CONJ`) holds the triangle's entries left of the diagonal
+/// (`forward`) or right of it. The diagonal is the unit one, or with `pivots` the reciprocals of
+/// its entries (conjugated when `CONJ`). Closures would do as well, but LLVM compiled some
+/// outside the dispatched kernel, without FMA instructions.
 #[inline(always)]
-fn triangular<const FUSED: bool>(
+fn triangular<const FUSED: bool, const CONJ: bool>(
     xr: &mut [Line],
     xi: &mut [Line],
     forward: bool,
-    coef: impl Fn(usize, usize) -> (Lanes, Lanes),
-    finish: impl Fn(usize, (Lanes, Lanes)) -> (Lanes, Lanes),
+    rows: (&[Line], &[Line]),
+    pivots: Option<(&[Line], &[Line])>,
 ) {
     let n = xr.len();
     let mut done = 0;
     while done < n {
-        let rows = TILE.min(n - done);
-        // The tile's rows i0 .. i0 + rows, and the finished unknowns outside it.
-        let (i0, finished) = if forward {
-            (done, 0..done)
+        let tile = TILE.min(n - done);
+        // The tile's rows i0 .. i0 + tile; the finished unknowns are `first` .. `first + done`.
+        let (i0, first) = if forward {
+            (done, 0)
         } else {
-            (n - done - rows, n - done..n)
+            (n - done - tile, n - done)
         };
         let (mut sr, mut si) = ([ZERO; TILE], [ZERO; TILE]);
-        for t in 0..rows {
+        for t in 0..tile {
             (sr[t], si[t]) = (xr[i0 + t].0, xi[i0 + t].0);
         }
-        let x = |_: usize, p: usize| (xr[p].0, xi[p].0);
-        if rows == TILE {
-            (sr, si) = dot_tile::<TILE, FUSED>(sr, si, finished, |t, p| coef(i0 + t, p), x);
+        let x = span(xr, xi, first, done);
+        if tile == TILE {
+            let mut a = [(&[][..], &[][..]); TILE];
+            for (t, a) in a.iter_mut().enumerate() {
+                *a = span(rows.0, rows.1, (i0 + t) * n + first, done);
+            }
+            (sr, si) = dot_tile::<TILE, FUSED, CONJ>((sr, si), x, a);
         } else {
-            for t in 0..rows {
-                let ([r], [i]) = dot_tile::<1, FUSED>([sr[t]], [si[t]], finished.clone(), |_, p| coef(i0 + t, p), x);
+            for t in 0..tile {
+                let a = [span(rows.0, rows.1, (i0 + t) * n + first, done)];
+                let ([r], [i]) = dot_tile::<1, FUSED, CONJ>(([sr[t]], [si[t]]), x, a);
                 (sr[t], si[t]) = (r, i);
             }
         }
         // Within the tile, in order of dependence.
-        for step in 0..rows {
-            let t = if forward { step } else { rows - 1 - step };
+        for step in 0..tile {
+            let t = if forward { step } else { tile - 1 - step };
             let i = i0 + t;
             let (mut zr, mut zi) = (sr[t], si[t]);
-            let inner = if forward { i0..i } else { i + 1..i0 + rows };
-            for p in inner {
-                let (ar, ai) = coef(i, p);
-                (zr, zi) = cmul_sub::<FUSED>(zr, zi, ar, ai, xr[p].0, xi[p].0);
+            let inner = if forward { 0..t } else { t + 1..tile };
+            for u in inner {
+                let (ar, ai) = (rows.0[i * n + i0 + u].0, rows.1[i * n + i0 + u].0);
+                let ai = if CONJ { ai.map(|v| -v) } else { ai };
+                (zr, zi) = cmul_sub::<FUSED>(zr, zi, ar, ai, sr[u], si[u]);
             }
-            let (zr, zi) = finish(i, (zr, zi));
-            xr[i] = Line(zr);
-            xi[i] = Line(zi);
+            (sr[t], si[t]) = match pivots {
+                Some((inv_re, inv_im)) => {
+                    let inv_im = if CONJ { inv_im[i].0.map(|v| -v) } else { inv_im[i].0 };
+                    cmul::<FUSED>(zr, zi, inv_re[i].0, inv_im)
+                }
+                None => (zr, zi),
+            };
         }
-        done += rows;
+        for t in 0..tile {
+            xr[i0 + t] = Line(sr[t]);
+            xi[i0 + t] = Line(si[t]);
+        }
+        done += tile;
     }
 }
 

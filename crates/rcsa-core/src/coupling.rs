@@ -103,6 +103,19 @@ fn neg(x: Lanes) -> Lanes {
     std::array::from_fn(|l| -x[l])
 }
 
+/// Σ coef · Y over a direct sum's terms. A function, not a closure: LLVM compiled the closure
+/// outside the dispatched kernel, with 2-wide vectors.
+#[inline(always)]
+fn sum_terms(blocks: &[LaneBlock<'_>], terms: &[Term]) -> (Lanes, Lanes) {
+    let (mut zr, mut zi) = (ZERO, ZERO);
+    for t in terms {
+        let b = &blocks[t.component];
+        zr = axpy(zr, b.re[t.at], t.coef);
+        zi = axpy(zi, b.im[t.at], t.coef);
+    }
+    (zr, zi)
+}
+
 /// acc + a · b for complex lanes split into (re, im).
 #[inline(always)]
 fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
@@ -680,25 +693,16 @@ impl CouplingPlan {
     fn form_direct(&self, d: &DirectTerms, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
-        let sum = |terms: &[Term]| {
-            let (mut zr, mut zi) = (ZERO, ZERO);
-            for t in terms {
-                let b = &blocks[t.component];
-                zr = axpy(zr, b.re[t.at], t.coef);
-                zi = axpy(zi, b.im[t.at], t.coef);
-            }
-            (zr, zi)
-        };
         for r in 0..nr {
             for s in 0..nr {
-                let (mut zr, mut zi) = sum(&d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
+                let (mut zr, mut zi) = sum_terms(blocks, &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
                 ws.lu.set_lanes(r, s, zr, zi);
             }
             for k in 0..no {
-                let (br, bi) = sum(&d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
+                let (br, bi) = sum_terms(blocks, &d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
                 ws.rhs_re[r * no + k] = neg(br);
                 ws.rhs_im[r * no + k] = neg(bi);
             }
