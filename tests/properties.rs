@@ -293,7 +293,8 @@ proptest! {
 
     /// Property 8: the per-position fast path (every component synthesised lane-minor from
     /// modal factors compressed to 1e-12, coupled batch by batch with `solve_batch`) equals the
-    /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility.
+    /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility, whether the
+    /// kernel is told the blocks are symmetric (half of Z formed) or not.
     #[test]
     fn lane_path_equals_plain_path(sys in toy_system(), fr in fractions(), truncate in 0usize..3) {
         let grid = lines_for(&sys, &fr);
@@ -323,18 +324,21 @@ proptest! {
         }
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
         let no = plan.output_labels().len();
-        let mut fast = FrfArray::zeros(grid.clone(), plan.output_labels().clone(), plan.output_labels().clone());
-        let mut rcond = vec![0.0; grid.len()];
-        let mut cws = plan.workspace();
-        for b in 0..nb {
-            let (f0, nl) = (b * lanes, lanes.min(grid.len() - b * lanes));
-            let blocks: Vec<LaneBlock<'_>> = buffers
-                .iter()
-                .map(|(re, im, n2)| LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2] })
-                .collect();
-            plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
+        // Synthesised blocks are symmetric: the kernel's half-Z path, and its full path.
+        for symmetric in [true, false] {
+            let mut fast = FrfArray::zeros(grid.clone(), plan.output_labels().clone(), plan.output_labels().clone());
+            let mut rcond = vec![0.0; grid.len()];
+            let mut cws = plan.workspace();
+            for b in 0..nb {
+                let (f0, nl) = (b * lanes, lanes.min(grid.len() - b * lanes));
+                let blocks: Vec<LaneBlock<'_>> = buffers
+                    .iter()
+                    .map(|(re, im, n2)| LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2], symmetric })
+                    .collect();
+                plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
+            }
+            let err = rel_error(&fast, &plain);
+            prop_assert!(err <= 1e-9, "lane path (symmetric: {symmetric}) vs plain path {err:e}");
         }
-        let err = rel_error(&fast, &plain);
-        prop_assert!(err <= 1e-9, "lane path vs plain path {err:e}");
     }
 }

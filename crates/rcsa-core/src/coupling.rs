@@ -66,6 +66,8 @@ struct Term {
     component: usize,
     /// Entry i·n + j of the component's required block.
     at: usize,
+    /// Entry min(i, j)·n + max(i, j): the same value in a symmetric block, in its upper triangle.
+    upper: usize,
     coef: f64,
 }
 
@@ -103,15 +105,27 @@ fn neg(x: Lanes) -> Lanes {
     std::array::from_fn(|l| -x[l])
 }
 
-/// Σ coef · Y over a direct sum's terms. A function, not a closure: LLVM compiled the closure
-/// outside the dispatched kernel, with 2-wide vectors.
+/// Σ coef · Y over a direct sum's terms, read from the blocks' upper triangles when `upper`.
+/// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
+/// 2-wide vectors.
 #[inline(always)]
-fn sum_terms(blocks: &[LaneBlock<'_>], terms: &[Term]) -> (Lanes, Lanes) {
+fn sum_terms(blocks: &[LaneBlock<'_>], upper: bool, terms: &[Term]) -> (Lanes, Lanes) {
+    if upper {
+        sum_terms_at::<true>(blocks, terms)
+    } else {
+        sum_terms_at::<false>(blocks, terms)
+    }
+}
+
+/// [`sum_terms`] for one choice of triangle.
+#[inline(always)]
+fn sum_terms_at<const UPPER: bool>(blocks: &[LaneBlock<'_>], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
     for t in terms {
         let b = &blocks[t.component];
-        zr = axpy(zr, b.re[t.at], t.coef);
-        zi = axpy(zi, b.im[t.at], t.coef);
+        let at = if UPPER { t.upper } else { t.at };
+        zr = axpy(zr, b.re[at], t.coef);
+        zi = axpy(zi, b.im[at], t.coef);
     }
     (zr, zi)
 }
@@ -173,6 +187,12 @@ pub struct LaneBlock<'a> {
     pub re: &'a [[f64; LANES]],
     /// Imaginary parts, `n²` entries.
     pub im: &'a [[f64; LANES]],
+    /// Whether entry (i, j) equals entry (j, i) bit for bit, as in the blocks
+    /// [`crate::ModalFactors::synthesize_lanes`] writes. When every block of a batch is, the
+    /// kernel reads only their upper triangles, forms half of Z and mirrors it, and takes
+    /// (Y Bᵀ)_{O,:} as the transpose of (B Y)_{:,O}: half the memory traffic. Claiming it of a
+    /// block that is not symmetric couples the mirror image of its upper triangle.
+    pub symmetric: bool,
 }
 
 /// A component's required receptances on every line, gathered once into [`LaneBlock`]s (for
@@ -183,12 +203,19 @@ pub struct LaneBlocks {
     im: Vec<[f64; LANES]>,
     block: usize,
     nlines: usize,
+    symmetric: bool,
 }
 
 impl LaneBlocks {
     /// Number of lines.
     pub fn nlines(&self) -> usize {
         self.nlines
+    }
+
+    /// Whether the receptances are symmetric bit for bit on every line (see
+    /// [`LaneBlock::symmetric`]).
+    pub fn is_symmetric(&self) -> bool {
+        self.symmetric
     }
 
     /// The block of batch `b` (lines `b·LANES ..`).
@@ -200,6 +227,7 @@ impl LaneBlocks {
         LaneBlock {
             re: &self.re[r.clone()],
             im: &self.im[r],
+            symmetric: self.symmetric,
         }
     }
 }
@@ -505,13 +533,19 @@ impl CouplingPlan {
         let nc = self.required.len();
         let block = |c: usize| {
             let r = self.block_offsets[c]..self.block_offsets[c + 1];
+            // Per-batch gathers are not checked for symmetry: that would read every entry twice.
             LaneBlock {
                 re: &re[r.clone()],
                 im: &im[r],
+                symmetric: false,
             }
         };
         if nc <= ON_STACK {
-            let empty = LaneBlock { re: &[], im: &[] };
+            let empty = LaneBlock {
+                re: &[],
+                im: &[],
+                symmetric: false,
+            };
             let blocks: [LaneBlock<'_>; ON_STACK] = std::array::from_fn(|c| if c < nc { block(c) } else { empty });
             f(&blocks[..nc])
         } else {
@@ -553,7 +587,8 @@ impl CouplingPlan {
 
     /// Gathers component `c`'s required receptances on every line of `frf` into lane-minor
     /// batches for [`CouplingPlan::solve_batch`]; the last batch's spare lanes repeat its last
-    /// line.
+    /// line. The blocks are flagged [`LaneBlock::symmetric`] when the receptances are
+    /// symmetric bit for bit on every line (synthesised ones are).
     pub fn gather_lanes(&self, c: usize, frf: &FrfArray) -> Result<LaneBlocks> {
         let req = self.required.get(c).ok_or_else(|| CoreError::InvalidCoupling {
             reason: format!("component {c} of {}", self.required.len()),
@@ -578,11 +613,17 @@ impl CouplingPlan {
                 }
             }
         }
+        let bits_equal = |a: usize, b: usize| {
+            (0..LANES).all(|l| re[a][l].to_bits() == re[b][l].to_bits() && im[a][l].to_bits() == im[b][l].to_bits())
+        };
+        let symmetric = (0..batches)
+            .all(|b| (0..n).all(|i| (0..i).all(|j| bits_equal(b * block + i * n + j, b * block + j * n + i))));
         Ok(LaneBlocks {
             re,
             im,
             block,
             nlines: nl,
+            symmetric,
         })
     }
 
@@ -634,25 +675,35 @@ impl CouplingPlan {
                 im[lane] = 0.0;
             }
         }
+        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute. With
+        // symmetric blocks it is the transpose of −(B Y)_{:,O}, already formed.
+        if blocks.iter().all(|b| b.symmetric) {
+            for k in 0..no {
+                for s in 0..nr {
+                    ws.ybt_re[k * nr + s] = neg(ws.rhs_re[s * no + k]);
+                    ws.ybt_im[k * nr + s] = neg(ws.rhs_im[s * no + k]);
+                }
+            }
+        } else {
+            for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
+                let n = self.required[oc].len();
+                let src = ol * n;
+                let blk = &blocks[oc];
+                for (s, row) in self.rows.iter().enumerate() {
+                    let (mut tr, mut ti) = (ZERO, ZERO);
+                    for e in row.iter().filter(|e| e.component == oc) {
+                        tr = axpy(tr, blk.re[src + e.local], e.coef);
+                        ti = axpy(ti, blk.im[src + e.local], e.coef);
+                    }
+                    ws.ybt_re[k * nr + s] = tr;
+                    ws.ybt_im[k * nr + s] = ti;
+                }
+            }
+        }
         // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
         let rc = ws.lu.factor_inline::<FUSED>();
         if nr > 0 {
             ws.lu.solve_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
-        }
-        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute.
-        for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
-            let n = self.required[oc].len();
-            let src = ol * n;
-            let blk = &blocks[oc];
-            for (s, row) in self.rows.iter().enumerate() {
-                let (mut tr, mut ti) = (ZERO, ZERO);
-                for e in row.iter().filter(|e| e.component == oc) {
-                    tr = axpy(tr, blk.re[src + e.local], e.coef);
-                    ti = axpy(ti, blk.im[src + e.local], e.coef);
-                }
-                ws.ybt_re[k * nr + s] = tr;
-                ws.ybt_im[k * nr + s] = ti;
-            }
         }
         // Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A.
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
@@ -693,16 +744,28 @@ impl CouplingPlan {
     fn form_direct(&self, d: &DirectTerms, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
+        let symmetric = blocks.iter().all(|b| b.symmetric);
         for r in 0..nr {
-            for s in 0..nr {
-                let (mut zr, mut zi) = sum_terms(blocks, &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
+            for s in if symmetric { r..nr } else { 0..nr } {
+                let (mut zr, mut zi) = sum_terms(
+                    blocks,
+                    symmetric,
+                    &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]],
+                );
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
                 ws.lu.set_lanes(r, s, zr, zi);
+                if symmetric {
+                    ws.lu.set_lanes(s, r, zr, zi);
+                }
             }
             for k in 0..no {
-                let (br, bi) = sum_terms(blocks, &d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
+                let (br, bi) = sum_terms(
+                    blocks,
+                    symmetric,
+                    &d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]],
+                );
                 ws.rhs_re[r * no + k] = neg(br);
                 ws.rhs_im[r * no + k] = neg(bi);
             }
@@ -898,6 +961,7 @@ fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, u
                     d.z.push(Term {
                         component: e.component,
                         at: e.local * n + f.local,
+                        upper: e.local.min(f.local) * n + e.local.max(f.local),
                         coef: e.coef * f.coef,
                     });
                 }
@@ -910,6 +974,7 @@ fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, u
                 d.rhs.push(Term {
                     component: oc,
                     at: e.local * n + ol,
+                    upper: e.local.min(ol) * n + e.local.max(ol),
                     coef: e.coef,
                 });
             }
@@ -1152,23 +1217,52 @@ mod tests {
         let refs: Vec<&FrfArray> = frfs.iter().collect();
         let coupled = plan.couple(&refs, &CouplingOptions::default()).unwrap();
         let lanes: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &frfs[c]).unwrap()).collect();
+        assert!(
+            lanes.iter().all(LaneBlocks::is_symmetric),
+            "symmetric FRFs give symmetric blocks"
+        );
         let mut ws = plan.workspace();
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
-        let mut out = vec![c64::new(0.0, 0.0); grid.len() * 4];
-        let mut rc = vec![0.0; grid.len()];
-        for f0 in (0..grid.len()).step_by(LANES) {
-            let nl = LANES.min(grid.len() - f0);
-            let blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(f0 / LANES)).collect();
-            plan.solve_batch(
-                &omegas[f0..f0 + nl],
-                &blocks,
-                &mut ws,
-                &mut out[f0 * 4..(f0 + nl) * 4],
-                &mut rc[f0..f0 + nl],
-            );
-        }
+        let mut run = |symmetric: bool| {
+            let mut out = vec![c64::new(0.0, 0.0); grid.len() * 4];
+            let mut rc = vec![0.0; grid.len()];
+            for f0 in (0..grid.len()).step_by(LANES) {
+                let nl = LANES.min(grid.len() - f0);
+                let blocks: Vec<LaneBlock<'_>> = lanes
+                    .iter()
+                    .map(|l| LaneBlock {
+                        symmetric,
+                        ..l.batch(f0 / LANES)
+                    })
+                    .collect();
+                plan.solve_batch(
+                    &omegas[f0..f0 + nl],
+                    &blocks,
+                    &mut ws,
+                    &mut out[f0 * 4..(f0 + nl) * 4],
+                    &mut rc[f0..f0 + nl],
+                );
+            }
+            (out, rc)
+        };
+        // Not told of the symmetry, the batches run the per-line path's operations exactly.
+        let (out, rc) = run(false);
         assert_eq!(coupled.receptance.data(), &out[..]);
         assert_eq!(coupled.rcond, rc);
+        // Told, they form half of Z and sum the other half's terms in another order: equal to
+        // rounding (Z's entries are sums of two to four terms).
+        let (half, rc_half) = run(true);
+        let scale = out.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        for (a, b) in half.iter().zip(&out) {
+            assert!((a - b).norm() <= 1e-13 * scale, "{a} vs {b}");
+        }
+        for (a, b) in rc_half.iter().zip(&rc) {
+            assert!((a - b).abs() <= 1e-10 * b, "rcond {a} vs {b}");
+        }
+        // One entry off its mirror on one line: not symmetric.
+        let mut skewed = frfs[2].clone();
+        skewed.at_mut(5)[(0, 3)] += c64::new(1e-15, 0.0);
+        assert!(!plan.gather_lanes(2, &skewed).unwrap().is_symmetric());
     }
 
     #[test]

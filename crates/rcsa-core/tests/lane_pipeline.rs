@@ -87,6 +87,10 @@ fn fused_lane_path_equals_plain_coupling() {
 
     // Fused path.
     let carriage_lanes = plan.gather_lanes(0, &y0).unwrap();
+    assert!(
+        carriage_lanes.is_symmetric(),
+        "synthesised receptances are symmetric bit for bit"
+    );
     let sub = track.restricted(plan.required_dofs(1)).unwrap();
     let factors = ModalFactors::compressed(&sub, &grid, 1e-12).unwrap();
     assert!(
@@ -113,6 +117,7 @@ fn fused_lane_path_equals_plain_coupling() {
             let track_block = LaneBlock {
                 re: &re[k * n2..(k + 1) * n2],
                 im: &im[k * n2..(k + 1) * n2],
+                symmetric: true,
             };
             plan.solve_batch(
                 &omegas[l0..l0 + nl],
