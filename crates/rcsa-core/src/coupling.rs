@@ -68,7 +68,27 @@ struct Term {
     at: usize,
     /// Entry min(i, j)·n + max(i, j): the same value in a symmetric block, in its upper triangle.
     upper: usize,
+    /// The same entry of the upper triangle packed row by row ([`packed_index`]).
+    packed: usize,
     coef: f64,
+}
+
+/// Index of entry (i, j), i ≤ j, of an `n × n` upper triangle stored row by row: rows
+/// 0 .. i hold n + (n − 1) + … + (n − i + 1) = i·n − i(i − 1)/2 entries.
+fn packed_index(n: usize, i: usize, j: usize) -> usize {
+    debug_assert!(i <= j && j < n);
+    i * n - i * i.saturating_sub(1) / 2 + (j - i)
+}
+
+/// Where a direct sum reads a block's entries ([`Term`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layout {
+    /// Entry (i, j) at i·n + j.
+    Full,
+    /// A symmetric full block, read in its upper triangle only.
+    Upper,
+    /// The upper triangle, packed.
+    Packed,
 }
 
 /// Z = B Y Bᵀ and (B Y)_{:,O} as sums over receptance entries, term lists indexed by
@@ -105,25 +125,19 @@ fn neg(x: Lanes) -> Lanes {
     std::array::from_fn(|l| -x[l])
 }
 
-/// Σ coef · Y over a direct sum's terms, read from the blocks' upper triangles when `upper`.
+/// Σ coef · Y over a direct sum's terms, each block read as `layouts` says.
 /// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
 /// 2-wide vectors.
 #[inline(always)]
-fn sum_terms(blocks: &[LaneBlock<'_>], upper: bool, terms: &[Term]) -> (Lanes, Lanes) {
-    if upper {
-        sum_terms_at::<true>(blocks, terms)
-    } else {
-        sum_terms_at::<false>(blocks, terms)
-    }
-}
-
-/// [`sum_terms`] for one choice of triangle.
-#[inline(always)]
-fn sum_terms_at<const UPPER: bool>(blocks: &[LaneBlock<'_>], terms: &[Term]) -> (Lanes, Lanes) {
+fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
     for t in terms {
         let b = &blocks[t.component];
-        let at = if UPPER { t.upper } else { t.at };
+        let at = match layouts[t.component] {
+            Layout::Full => t.at,
+            Layout::Upper => t.upper,
+            Layout::Packed => t.packed,
+        };
         zr = axpy(zr, b.re[at], t.coef);
         zi = axpy(zi, b.im[at], t.coef);
     }
@@ -178,9 +192,12 @@ pub struct CouplingPlan {
 
 /// One component's required receptance block for one batch of [`LANES`] lines, lane-minor:
 /// entry i·n + j (row-major over [`CouplingPlan::required_dofs`]) holds that entry of every
-/// line of the batch, split into real and imaginary parts. The layout
-/// [`crate::ModalFactors::synthesize_lanes`] writes and [`CouplingPlan::gather_lanes`]
-/// builds from an [`FrfArray`].
+/// line of the batch, split into real and imaginary parts: the layout
+/// [`crate::ModalFactors::synthesize_lanes`] writes. A symmetric block may instead hold only
+/// its upper triangle row by row, n(n + 1)/2 entries ((i, j), i ≤ j, at
+/// i·n − i(i − 1)/2 + j − i), as [`CouplingPlan::gather_lanes`] stores symmetric receptances:
+/// that halves the memory a position-invariant side streams at every position. The length
+/// tells the layouts apart.
 #[derive(Debug, Clone, Copy)]
 pub struct LaneBlock<'a> {
     /// Real parts, `n²` entries.
@@ -218,7 +235,7 @@ impl LaneBlocks {
         self.symmetric
     }
 
-    /// The block of batch `b` (lines `b·LANES ..`).
+    /// The block of batch `b` (lines `b·LANES ..`), packed when symmetric.
     ///
     /// # Panics
     /// If `b` is not below `⌈nlines / LANES⌉`.
@@ -423,6 +440,7 @@ impl CouplingPlan {
         let zero = c64::new(0.0, 0.0);
         let nblock = *self.block_offsets.last().unwrap_or(&0);
         CouplingWorkspace {
+            layouts: vec![Layout::Full; self.required.len()],
             y_re: vec![ZERO; nblock],
             y_im: vec![ZERO; nblock],
             // Only the B Y path uses these.
@@ -575,20 +593,47 @@ impl CouplingPlan {
             omegas.len()
         );
         assert_eq!(blocks.len(), self.required.len(), "one block per component");
+        let mut packed = false;
         for (c, b) in blocks.iter().enumerate() {
-            let n2 = self.required[c].len().pow(2);
+            let n = self.required[c].len();
+            let (full, upper) = (n * n, n * (n + 1) / 2);
+            let len = b.re.len();
             assert!(
-                b.re.len() == n2 && b.im.len() == n2,
-                "block of component {c}: {n2} entries"
+                b.im.len() == len && (len == full || (b.symmetric && len == upper)),
+                "block of component {c}: {full} entries, or {upper} if symmetric"
             );
+            packed |= len != full;
+        }
+        if packed && self.direct.is_none() {
+            // B Y reads whole rows of each block: unpack into the gather buffers.
+            let (mut y_re, mut y_im) = (std::mem::take(&mut ws.y_re), std::mem::take(&mut ws.y_im));
+            for (c, b) in blocks.iter().enumerate() {
+                let n = self.required[c].len();
+                let base = self.block_offsets[c];
+                for i in 0..n {
+                    for j in 0..n {
+                        let at = if b.re.len() == n * n {
+                            i * n + j
+                        } else {
+                            packed_index(n, i.min(j), i.max(j))
+                        };
+                        y_re[base + i * n + j] = b.re[at];
+                        y_im[base + i * n + j] = b.im[at];
+                    }
+                }
+            }
+            self.with_blocks(&y_re, &y_im, |full| self.solve_gathered(omegas, full, ws, out, rcond));
+            (ws.y_re, ws.y_im) = (y_re, y_im);
+            return;
         }
         self.solve_gathered(omegas, blocks, ws, out, rcond);
     }
 
     /// Gathers component `c`'s required receptances on every line of `frf` into lane-minor
     /// batches for [`CouplingPlan::solve_batch`]; the last batch's spare lanes repeat its last
-    /// line. The blocks are flagged [`LaneBlock::symmetric`] when the receptances are
-    /// symmetric bit for bit on every line (synthesised ones are).
+    /// line. When the receptances are symmetric bit for bit on every line (synthesised ones
+    /// are), the blocks are flagged [`LaneBlock::symmetric`], and hold only their upper
+    /// triangles if the plan sums Z term by term.
     pub fn gather_lanes(&self, c: usize, frf: &FrfArray) -> Result<LaneBlocks> {
         let req = self.required.get(c).ok_or_else(|| CoreError::InvalidCoupling {
             reason: format!("component {c} of {}", self.required.len()),
@@ -618,10 +663,30 @@ impl CouplingPlan {
         };
         let symmetric = (0..batches)
             .all(|b| (0..n).all(|i| (0..i).all(|j| bits_equal(b * block + i * n + j, b * block + j * n + i))));
+        if !symmetric || self.direct.is_none() {
+            return Ok(LaneBlocks {
+                re,
+                im,
+                block,
+                nlines: nl,
+                symmetric,
+            });
+        }
+        let packed = n * (n + 1) / 2;
+        let (mut pre, mut pim) = (
+            Vec::with_capacity(batches * packed),
+            Vec::with_capacity(batches * packed),
+        );
+        for b in 0..batches {
+            for i in 0..n {
+                pre.extend_from_slice(&re[b * block + i * n + i..b * block + (i + 1) * n]);
+                pim.extend_from_slice(&im[b * block + i * n + i..b * block + (i + 1) * n]);
+            }
+        }
         Ok(LaneBlocks {
-            re,
-            im,
-            block,
+            re: pre,
+            im: pim,
+            block: packed,
             nlines: nl,
             symmetric,
         })
@@ -709,7 +774,12 @@ impl CouplingPlan {
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
                 let (mut accr, mut acci) = if ci == cj {
-                    let at = li * self.required[ci].len() + lj;
+                    let n = self.required[ci].len();
+                    let at = if blocks[ci].re.len() == n * n {
+                        li * n + lj
+                    } else {
+                        packed_index(n, li.min(lj), li.max(lj))
+                    };
                     (blocks[ci].re[at], blocks[ci].im[at])
                 } else {
                     (ZERO, ZERO)
@@ -745,13 +815,20 @@ impl CouplingPlan {
         let nr = self.rows.len();
         let no = self.outputs.len();
         let symmetric = blocks.iter().all(|b| b.symmetric);
+        let mut layouts = std::mem::take(&mut ws.layouts);
+        for (c, (layout, b)) in layouts.iter_mut().zip(blocks).enumerate() {
+            *layout = if b.re.len() != self.required[c].len().pow(2) {
+                Layout::Packed
+            } else if symmetric {
+                Layout::Upper
+            } else {
+                Layout::Full
+            };
+        }
         for r in 0..nr {
             for s in if symmetric { r..nr } else { 0..nr } {
-                let (mut zr, mut zi) = sum_terms(
-                    blocks,
-                    symmetric,
-                    &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]],
-                );
+                let (mut zr, mut zi) =
+                    sum_terms(blocks, &layouts, &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
@@ -763,13 +840,14 @@ impl CouplingPlan {
             for k in 0..no {
                 let (br, bi) = sum_terms(
                     blocks,
-                    symmetric,
+                    &layouts,
                     &d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]],
                 );
                 ws.rhs_re[r * no + k] = neg(br);
                 ws.rhs_im[r * no + k] = neg(bi);
             }
         }
+        ws.layouts = layouts;
     }
 
     /// Z and the right-hand sides through B Y over all required DOFs (only same-component
@@ -962,6 +1040,7 @@ fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, u
                         component: e.component,
                         at: e.local * n + f.local,
                         upper: e.local.min(f.local) * n + e.local.max(f.local),
+                        packed: packed_index(n, e.local.min(f.local), e.local.max(f.local)),
                         coef: e.coef * f.coef,
                     });
                 }
@@ -975,6 +1054,7 @@ fn direct_terms(rows: &[Vec<Entry>], required: &[Vec<Dof>], outputs: &[(usize, u
                     component: oc,
                     at: e.local * n + ol,
                     upper: e.local.min(ol) * n + e.local.max(ol),
+                    packed: packed_index(n, e.local.min(ol), e.local.max(ol)),
                     coef: e.coef,
                 });
             }
@@ -1010,6 +1090,8 @@ impl Default for CouplingOptions {
 #[derive(Debug)]
 pub struct CouplingWorkspace {
     /// The components' required receptance blocks, row-major one after the other.
+    /// How the direct sums read each component's block in the current batch.
+    layouts: Vec<Layout>,
     y_re: Vec<Lanes>,
     y_im: Vec<Lanes>,
     /// B Y, row-major `constraints × required DOFs`.
@@ -1216,25 +1298,14 @@ mod tests {
         let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
         let refs: Vec<&FrfArray> = frfs.iter().collect();
         let coupled = plan.couple(&refs, &CouplingOptions::default()).unwrap();
-        let lanes: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &frfs[c]).unwrap()).collect();
-        assert!(
-            lanes.iter().all(LaneBlocks::is_symmetric),
-            "symmetric FRFs give symmetric blocks"
-        );
-        let mut ws = plan.workspace();
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
-        let mut run = |symmetric: bool| {
+        let run = |plan: &CouplingPlan, lanes: &[LaneBlocks]| {
+            let mut ws = plan.workspace();
             let mut out = vec![c64::new(0.0, 0.0); grid.len() * 4];
             let mut rc = vec![0.0; grid.len()];
             for f0 in (0..grid.len()).step_by(LANES) {
                 let nl = LANES.min(grid.len() - f0);
-                let blocks: Vec<LaneBlock<'_>> = lanes
-                    .iter()
-                    .map(|l| LaneBlock {
-                        symmetric,
-                        ..l.batch(f0 / LANES)
-                    })
-                    .collect();
+                let blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(f0 / LANES)).collect();
                 plan.solve_batch(
                     &omegas[f0..f0 + nl],
                     &blocks,
@@ -1245,24 +1316,54 @@ mod tests {
             }
             (out, rc)
         };
-        // Not told of the symmetry, the batches run the per-line path's operations exactly.
-        let (out, rc) = run(false);
+        let close = |(out, rc): (Vec<c64>, Vec<f64>), coupled: &CoupledFrf| {
+            // Half of Z is formed and mirrored, so the other half's terms are summed in another
+            // order: equal to rounding (Z's entries are sums of two to four terms).
+            let scale = coupled.receptance.data().iter().map(|v| v.norm()).fold(0.0, f64::max);
+            for (a, b) in out.iter().zip(coupled.receptance.data()) {
+                assert!((a - b).norm() <= 1e-13 * scale, "{a} vs {b}");
+            }
+            for (a, b) in rc.iter().zip(&coupled.rcond) {
+                assert!((a - b).abs() <= 1e-10 * b, "rcond {a} vs {b}");
+            }
+        };
+        // Symmetric FRFs: packed blocks, half of Z.
+        let lanes: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &frfs[c]).unwrap()).collect();
+        assert!(
+            lanes.iter().all(LaneBlocks::is_symmetric),
+            "symmetric FRFs give symmetric blocks"
+        );
+        assert_eq!(lanes[1].batch(0).re.len(), 21, "6 DOFs packed");
+        close(run(&plan, &lanes), &coupled);
+        // The same packed blocks on a plan that forms B Y: unpacked per batch.
+        let mut through_by = plan.clone();
+        through_by.direct = None;
+        close(run(&through_by, &lanes), &coupled);
+        // One entry off its mirror on one line: that component's blocks are full and not
+        // symmetric, so Z is formed whole, with the per-line path's operations exactly.
+        let mut skewed = frfs.clone();
+        skewed[2].at_mut(5)[(0, 3)] += c64::new(1e-15, 0.0);
+        let lanes: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &skewed[c]).unwrap()).collect();
+        assert!(!lanes[2].is_symmetric() && lanes[1].is_symmetric());
+        let refs: Vec<&FrfArray> = skewed.iter().collect();
+        let coupled = plan.couple(&refs, &CouplingOptions::default()).unwrap();
+        let (out, rc) = run(&plan, &lanes);
         assert_eq!(coupled.receptance.data(), &out[..]);
         assert_eq!(coupled.rcond, rc);
-        // Told, they form half of Z and sum the other half's terms in another order: equal to
-        // rounding (Z's entries are sums of two to four terms).
-        let (half, rc_half) = run(true);
-        let scale = out.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        for (a, b) in half.iter().zip(&out) {
-            assert!((a - b).norm() <= 1e-13 * scale, "{a} vs {b}");
+    }
+
+    #[test]
+    fn packed_index_counts_the_upper_triangle_row_by_row() {
+        for n in 0..7 {
+            let mut next = 0;
+            for i in 0..n {
+                for j in i..n {
+                    assert_eq!(packed_index(n, i, j), next, "({i}, {j}) of {n}");
+                    next += 1;
+                }
+            }
+            assert_eq!(next, n * (n + 1) / 2);
         }
-        for (a, b) in rc_half.iter().zip(&rc) {
-            assert!((a - b).abs() <= 1e-10 * b, "rcond {a} vs {b}");
-        }
-        // One entry off its mirror on one line: not symmetric.
-        let mut skewed = frfs[2].clone();
-        skewed.at_mut(5)[(0, 3)] += c64::new(1e-15, 0.0);
-        assert!(!plan.gather_lanes(2, &skewed).unwrap().is_symmetric());
     }
 
     #[test]
