@@ -5,7 +5,8 @@
 //! window, build the 4 track virtual points, re-project the column's mode shapes, synthesise the
 //! column receptances at the coupled DOFs on all lines, and couple every line. The carriage side
 //! (spindle housing) is position-invariant: synthesised and gathered into lane-minor batches
-//! once, as a sweep would. Synthesis and coupling are fused per chunk of [`CHUNK`] lines, so the
+//! once, as a sweep would. Both sides' blocks are symmetric, stored as packed upper triangles.
+//! Synthesis and coupling are fused per chunk of [`CHUNK`] lines, so the
 //! column's receptances go from the GEMM to the coupling kernel through cache, and the column's
 //! modal factors are compressed to 1e-12 ([`ModalFactors::compressed`]).
 //!
@@ -154,6 +155,13 @@ struct Buffers {
     rcond: Vec<f64>,
 }
 
+/// Entries of one batch's column block: the upper triangle of the required DOFs, packed
+/// (`synthesize_lanes_packed`), as the housing's gathered blocks are.
+fn packed_block(c: &Case) -> usize {
+    let n = c.plan.required_dofs(1).len();
+    n * (n + 1) / 2
+}
+
 /// Stage 1: track nodes in each window, track virtual points, re-projected column shapes.
 fn project(c: &Case, z: f64) -> ModalModel {
     let windows: Vec<VirtualPoint> = (0..4u64)
@@ -180,11 +188,10 @@ fn project(c: &Case, z: f64) -> ModalModel {
 /// buffers' beginning.
 fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize) {
     let lanes = batch_lu::LANES;
-    let n2 = c.plan.required_dofs(1).len().pow(2);
+    let n2 = packed_block(c);
     for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
         let nl = lanes.min(f0 + len - l0);
         let at = k * n2..(k + 1) * n2;
-        // Synthesised blocks are symmetric bit for bit (`synthesize_lanes`).
         let column = LaneBlock {
             re: &b.column_re[at.clone()],
             im: &b.column_im[at],
@@ -207,7 +214,7 @@ fn synthesize_and_couple(c: &Case, projected: &ModalModel, b: &mut Buffers) {
     for f0 in (0..LINES).step_by(CHUNK) {
         let len = CHUNK.min(LINES - f0);
         c.column_factors
-            .synthesize_lanes(&mut b.synth, f0, len, &mut b.column_re, &mut b.column_im);
+            .synthesize_lanes_packed(&mut b.synth, f0, len, &mut b.column_re, &mut b.column_im);
         couple_lines(c, b, f0, len);
     }
 }
@@ -215,12 +222,12 @@ fn synthesize_and_couple(c: &Case, projected: &ModalModel, b: &mut Buffers) {
 /// Stage 2 alone: the column receptances of every line, lane-minor, kept for stage 3 alone.
 fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
     c.column_factors.load_shapes(projected.shapes(), None, &mut b.synth);
-    let n2 = c.plan.required_dofs(1).len().pow(2);
+    let n2 = packed_block(c);
     for f0 in (0..LINES).step_by(CHUNK) {
         let len = CHUNK.min(LINES - f0);
         let at = f0 / batch_lu::LANES * n2;
         c.column_factors
-            .synthesize_lanes(&mut b.synth, f0, len, &mut b.column_re[at..], &mut b.column_im[at..]);
+            .synthesize_lanes_packed(&mut b.synth, f0, len, &mut b.column_re[at..], &mut b.column_im[at..]);
     }
 }
 
@@ -240,8 +247,7 @@ fn bench(cr: &mut Criterion) {
         ("6-DOF points", PointKind::Rigid),
     ] {
         let c = case(kind);
-        let n1 = c.plan.required_dofs(1).len();
-        let all_lines = LINES.div_ceil(batch_lu::LANES) * n1 * n1;
+        let all_lines = LINES.div_ceil(batch_lu::LANES) * packed_block(&c);
         let mut b = Buffers {
             synth: SynthesisWorkspace::default(),
             coupling: c.plan.workspace(),

@@ -294,7 +294,8 @@ proptest! {
     /// Property 8: the per-position fast path (every component synthesised lane-minor from
     /// modal factors compressed to 1e-12, coupled batch by batch with `solve_batch`) equals the
     /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility, whether the
-    /// kernel is told the blocks are symmetric (half of Z formed) or not.
+    /// blocks are packed upper triangles or full, and whether the kernel is told that full
+    /// blocks are symmetric (half of Z formed) or not.
     #[test]
     fn lane_path_equals_plain_path(sys in toy_system(), fr in fractions(), truncate in 0usize..3) {
         let grid = lines_for(&sys, &fr);
@@ -316,16 +317,20 @@ proptest! {
             let factors = ModalFactors::compressed(&sub, &grid, 1e-12).unwrap();
             let mut ws = SynthesisWorkspace::default();
             factors.load_shapes(sub.shapes(), sub.residual(), &mut ws);
-            let n2 = sub.dofs().len().pow(2);
+            let n = sub.dofs().len();
+            let (n2, upper) = (n * n, n * (n + 1) / 2);
             let mut re = vec![[0.0; batch_lu::LANES]; nb * n2];
             let mut im = re.clone();
             factors.synthesize_lanes(&mut ws, 0, grid.len(), &mut re, &mut im);
-            buffers.push((re, im, n2));
+            let (mut pre, mut pim) = (vec![[0.0; batch_lu::LANES]; nb * upper], vec![[0.0; batch_lu::LANES]; nb * upper]);
+            factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), &mut pre, &mut pim);
+            buffers.push(((re, im, n2), (pre, pim, upper)));
         }
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
         let no = plan.output_labels().len();
-        // Synthesised blocks are symmetric: the kernel's half-Z path, and its full path.
-        for symmetric in [true, false] {
+        // Synthesised blocks are symmetric: the kernel's half-Z path on packed and on full
+        // blocks, and its full path.
+        for (packed, symmetric) in [(true, true), (false, true), (false, false)] {
             let mut fast = FrfArray::zeros(grid.clone(), plan.output_labels().clone(), plan.output_labels().clone());
             let mut rcond = vec![0.0; grid.len()];
             let mut cws = plan.workspace();
@@ -333,12 +338,15 @@ proptest! {
                 let (f0, nl) = (b * lanes, lanes.min(grid.len() - b * lanes));
                 let blocks: Vec<LaneBlock<'_>> = buffers
                     .iter()
-                    .map(|(re, im, n2)| LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2], symmetric })
+                    .map(|(full, upper)| {
+                        let (re, im, n2) = if packed { upper } else { full };
+                        LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2], symmetric }
+                    })
                     .collect();
                 plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
             }
             let err = rel_error(&fast, &plain);
-            prop_assert!(err <= 1e-9, "lane path (symmetric: {symmetric}) vs plain path {err:e}");
+            prop_assert!(err <= 1e-9, "lane path (packed: {packed}, symmetric: {symmetric}) vs plain path {err:e}");
         }
     }
 }

@@ -280,6 +280,36 @@ impl ModalFactors {
         re: &mut [[f64; LANES]],
         im: &mut [[f64; LANES]],
     ) {
+        self.synthesize_lanes_as(ws, start, len, re, im, false);
+    }
+
+    /// [`ModalFactors::synthesize_lanes`] into upper triangles packed row by row, the
+    /// symmetric layout of [`crate::coupling::LaneBlock`]: batch b's entry (i, j), i ≤ j, is
+    /// `re[b·n(n + 1)/2 + i·n − i(i − 1)/2 + j − i]`. Half the stores and half the buffer.
+    ///
+    /// # Panics
+    /// As [`ModalFactors::synthesize_lanes`], with buffers of `⌈len / LANES⌉ · n(n + 1)/2`.
+    pub fn synthesize_lanes_packed(
+        &self,
+        ws: &mut SynthesisWorkspace,
+        start: usize,
+        len: usize,
+        re: &mut [[f64; LANES]],
+        im: &mut [[f64; LANES]],
+    ) {
+        self.synthesize_lanes_as(ws, start, len, re, im, true);
+    }
+
+    /// The body of both layouts.
+    fn synthesize_lanes_as(
+        &self,
+        ws: &mut SynthesisWorkspace,
+        start: usize,
+        len: usize,
+        re: &mut [[f64; LANES]],
+        im: &mut [[f64; LANES]],
+        packed: bool,
+    ) {
         assert!(
             start.is_multiple_of(LANES) && start + len <= self.nlines && len <= CHUNK_LINES,
             "lines {start}..{} of {}",
@@ -287,7 +317,7 @@ impl ModalFactors {
             self.nlines
         );
         let n = ws.n;
-        let block = n * n;
+        let block = if packed { n * (n + 1) / 2 } else { n * n };
         let batches = len.div_ceil(LANES);
         assert!(
             re.len() >= batches * block && im.len() >= batches * block,
@@ -307,10 +337,16 @@ impl ModalFactors {
                 let vr = lanes(col, 2 * LANES * b).map(|v| v + res);
                 let vi = lanes(col, 2 * LANES * b + LANES);
                 let base = b * block;
-                re[base + i * n + j] = vr;
-                im[base + i * n + j] = vi;
-                re[base + j * n + i] = vr;
-                im[base + j * n + i] = vi;
+                if packed {
+                    // The pairs run over the upper triangle row by row: p is the packed index.
+                    re[base + p] = vr;
+                    im[base + p] = vi;
+                } else {
+                    re[base + i * n + j] = vr;
+                    im[base + i * n + j] = vi;
+                    re[base + j * n + i] = vr;
+                    im[base + j * n + i] = vi;
+                }
             }
         }
     }
@@ -395,6 +431,34 @@ mod tests {
             }
         }
         (worst, low.rank())
+    }
+
+    #[test]
+    fn packed_lanes_are_the_full_lanes_upper_triangle() {
+        // 20 lines: two batches and a partial third, with compression active.
+        let model = model(&[80.0, 150.0, 400.0, 900.0], 3);
+        let grid = FrequencyGrid::linear(50.0, 1000.0, 20).unwrap();
+        let factors = ModalFactors::compressed(&model, &grid, 1e-12).unwrap();
+        let mut ws = SynthesisWorkspace::default();
+        factors.load_shapes(model.shapes(), None, &mut ws);
+        let n = model.dofs().len();
+        let len = grid.len().min(CHUNK_LINES);
+        let batches = len.div_ceil(LANES);
+        let (mut re, mut im) = (vec![[0.0; LANES]; batches * n * n], vec![[0.0; LANES]; batches * n * n]);
+        factors.synthesize_lanes(&mut ws, 0, len, &mut re, &mut im);
+        let upper = n * (n + 1) / 2;
+        let (mut pre, mut pim) = (vec![[0.0; LANES]; batches * upper], vec![[0.0; LANES]; batches * upper]);
+        factors.synthesize_lanes_packed(&mut ws, 0, len, &mut pre, &mut pim);
+        for b in 0..batches {
+            let mut p = b * upper;
+            for i in 0..n {
+                for j in i..n {
+                    assert_eq!(pre[p], re[b * n * n + i * n + j], "re ({i}, {j}) of batch {b}");
+                    assert_eq!(pim[p], im[b * n * n + i * n + j], "im ({i}, {j}) of batch {b}");
+                    p += 1;
+                }
+            }
+        }
     }
 
     #[test]
