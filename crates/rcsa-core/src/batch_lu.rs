@@ -15,7 +15,8 @@
 //! product over the finished factors), four entries at a time with their partial sums in
 //! registers: the right-looking order loads and stores every trailing entry at every step, which
 //! bound the kernel at two to three times its arithmetic. The substitutions work the same way,
-//! four rows at a time. Every entry's lanes sit on a cache line of their own, so 512-bit
+//! four rows at a time. Copies of Uᵀ and Lᵀ make every one of these dot products run over
+//! contiguous slices, so the loops carry no index arithmetic or bounds checks. Every entry's lanes sit on a cache line of their own, so 512-bit
 //! accesses never split a line. The public entry points run under run-time dispatch: AVX-512 or
 //! AVX2 with fused multiply–add where the CPU has them, the baseline without FMA elsewhere (see
 //! the `simd` module). Results are bit-identical across vector widths within the fused build

@@ -80,6 +80,15 @@ fn packed_index(n: usize, i: usize, j: usize) -> usize {
     i * n - i * i.saturating_sub(1) / 2 + (j - i)
 }
 
+/// Index of entry (i, j) in a block of `len` entries: full (n²) or packed (symmetric).
+fn block_index(n: usize, len: usize, i: usize, j: usize) -> usize {
+    if len == n * n {
+        i * n + j
+    } else {
+        packed_index(n, i.min(j), i.max(j))
+    }
+}
+
 /// Where a direct sum reads a block's entries ([`Term`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Layout {
@@ -200,9 +209,9 @@ pub struct CouplingPlan {
 /// tells the layouts apart.
 #[derive(Debug, Clone, Copy)]
 pub struct LaneBlock<'a> {
-    /// Real parts, `n²` entries.
+    /// Real parts, `n²` entries (n(n + 1)/2 packed).
     pub re: &'a [[f64; LANES]],
-    /// Imaginary parts, `n²` entries.
+    /// Imaginary parts, as many.
     pub im: &'a [[f64; LANES]],
     /// Whether entry (i, j) equals entry (j, i) bit for bit, as in the blocks
     /// [`crate::ModalFactors::synthesize_lanes`] writes. When every block of a batch is, the
@@ -612,11 +621,7 @@ impl CouplingPlan {
                 let base = self.block_offsets[c];
                 for i in 0..n {
                     for j in 0..n {
-                        let at = if b.re.len() == n * n {
-                            i * n + j
-                        } else {
-                            packed_index(n, i.min(j), i.max(j))
-                        };
+                        let at = block_index(n, b.re.len(), i, j);
                         y_re[base + i * n + j] = b.re[at];
                         y_im[base + i * n + j] = b.im[at];
                     }
@@ -752,13 +757,14 @@ impl CouplingPlan {
         } else {
             for (k, &(oc, ol)) in self.outputs_local.iter().enumerate() {
                 let n = self.required[oc].len();
-                let src = ol * n;
                 let blk = &blocks[oc];
                 for (s, row) in self.rows.iter().enumerate() {
                     let (mut tr, mut ti) = (ZERO, ZERO);
                     for e in row.iter().filter(|e| e.component == oc) {
-                        tr = axpy(tr, blk.re[src + e.local], e.coef);
-                        ti = axpy(ti, blk.im[src + e.local], e.coef);
+                        // Packed when this block is symmetric but another is not.
+                        let at = block_index(n, blk.re.len(), ol, e.local);
+                        tr = axpy(tr, blk.re[at], e.coef);
+                        ti = axpy(ti, blk.im[at], e.coef);
                     }
                     ws.ybt_re[k * nr + s] = tr;
                     ws.ybt_im[k * nr + s] = ti;
@@ -774,12 +780,7 @@ impl CouplingPlan {
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
                 let (mut accr, mut acci) = if ci == cj {
-                    let n = self.required[ci].len();
-                    let at = if blocks[ci].re.len() == n * n {
-                        li * n + lj
-                    } else {
-                        packed_index(n, li.min(lj), li.max(lj))
-                    };
+                    let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
                     (blocks[ci].re[at], blocks[ci].im[at])
                 } else {
                     (ZERO, ZERO)
@@ -1089,9 +1090,9 @@ impl Default for CouplingOptions {
 /// (one `[f64; LANES]` per entry) so the kernel vectorises across lines.
 #[derive(Debug)]
 pub struct CouplingWorkspace {
-    /// The components' required receptance blocks, row-major one after the other.
     /// How the direct sums read each component's block in the current batch.
     layouts: Vec<Layout>,
+    /// The components' required receptance blocks, row-major one after the other.
     y_re: Vec<Lanes>,
     y_im: Vec<Lanes>,
     /// B Y, row-major `constraints × required DOFs`.
@@ -1293,6 +1294,11 @@ mod tests {
                 component: 4,
                 dof: Dof::new(42, Direction::Uz),
             },
+            // A coupled DOF as well: its block index is not on the first row.
+            OutputRef {
+                component: 4,
+                dof: Dof::new(41, Direction::Uy),
+            },
         ];
         let sets: Vec<&DofSet> = frfs.iter().map(|f| f.outputs()).collect();
         let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
@@ -1301,7 +1307,7 @@ mod tests {
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
         let run = |plan: &CouplingPlan, lanes: &[LaneBlocks]| {
             let mut ws = plan.workspace();
-            let mut out = vec![c64::new(0.0, 0.0); grid.len() * 4];
+            let mut out = vec![c64::new(0.0, 0.0); grid.len() * 9];
             let mut rc = vec![0.0; grid.len()];
             for f0 in (0..grid.len()).step_by(LANES) {
                 let nl = LANES.min(grid.len() - f0);
@@ -1310,7 +1316,7 @@ mod tests {
                     &omegas[f0..f0 + nl],
                     &blocks,
                     &mut ws,
-                    &mut out[f0 * 4..(f0 + nl) * 4],
+                    &mut out[f0 * 9..(f0 + nl) * 9],
                     &mut rc[f0..f0 + nl],
                 );
             }
