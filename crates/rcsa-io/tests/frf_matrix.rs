@@ -9,6 +9,8 @@ use rcsa_io::{read_frf_matrix, write_uff58};
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rcsa-frf-matrix-{name}-{}", std::process::id()));
+    // A directory left by an earlier run with the same process id would hold its files.
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -26,6 +26,8 @@ fn model() -> (ModalModel, Vec<(u64, [f64; 3])>) {
 #[test]
 fn round_trip_keeps_the_model() {
     let dir = std::env::temp_dir().join(format!("rcsa-io-{}", std::process::id()));
+    // A directory left by an earlier run with the same process id would hold its files.
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("round.json");
     let (m, nodes) = model();

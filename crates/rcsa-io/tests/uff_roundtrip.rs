@@ -8,6 +8,8 @@ use rcsa_io::{write_uff55, write_uff58};
 
 fn scratch(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("rcsa-uff-{name}-{}", std::process::id()));
+    // A directory left by an earlier run with the same process id would hold its files.
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -73,6 +73,8 @@ fn with_head(source: &str) -> String {
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rcsa-frf-sub-{name}-{}", std::process::id()));
+    // A directory left by an earlier run with the same process id would hold its files.
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
