@@ -668,30 +668,21 @@ impl CouplingPlan {
         };
         let symmetric = (0..batches)
             .all(|b| (0..n).all(|i| (0..i).all(|j| bits_equal(b * block + i * n + j, b * block + j * n + i))));
-        if !symmetric || self.direct.is_none() {
-            return Ok(LaneBlocks {
-                re,
-                im,
-                block,
-                nlines: nl,
-                symmetric,
-            });
-        }
-        let packed = n * (n + 1) / 2;
-        let (mut pre, mut pim) = (
-            Vec::with_capacity(batches * packed),
-            Vec::with_capacity(batches * packed),
-        );
-        for b in 0..batches {
-            for i in 0..n {
-                pre.extend_from_slice(&re[b * block + i * n + i..b * block + (i + 1) * n]);
-                pim.extend_from_slice(&im[b * block + i * n + i..b * block + (i + 1) * n]);
-            }
+        let packed = symmetric && self.direct.is_some();
+        if packed {
+            // Each row of each batch from its diagonal on.
+            let upper_rows = |v: &[Lanes]| -> Vec<Lanes> {
+                (0..batches * n)
+                    .flat_map(|r| &v[r * n + r % n..(r + 1) * n])
+                    .copied()
+                    .collect()
+            };
+            (re, im) = (upper_rows(&re), upper_rows(&im));
         }
         Ok(LaneBlocks {
-            re: pre,
-            im: pim,
-            block: packed,
+            re,
+            im,
+            block: if packed { n * (n + 1) / 2 } else { block },
             nlines: nl,
             symmetric,
         })
@@ -732,10 +723,11 @@ impl CouplingPlan {
         let no = self.outputs.len();
         assert_eq!(out.len(), nl * no * no, "outputs² values per line");
         assert_eq!(rcond.len(), nl, "one condition estimate per line");
+        let symmetric = blocks.iter().all(|b| b.symmetric);
         // Lanes past the batch hold stale values; they are overwritten with an identity
         // system below and their results are never read.
         match &self.direct {
-            Some(d) => self.form_direct(d, omegas, blocks, ws),
+            Some(d) => self.form_direct(d, symmetric, omegas, blocks, ws),
             None => self.form_through_by(omegas, blocks, ws),
         }
         for lane in nl..LANES {
@@ -747,7 +739,7 @@ impl CouplingPlan {
         }
         // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute. With
         // symmetric blocks it is the transpose of −(B Y)_{:,O}, already formed.
-        if blocks.iter().all(|b| b.symmetric) {
+        if symmetric {
             for k in 0..no {
                 for s in 0..nr {
                     ws.ybt_re[k * nr + s] = neg(ws.rhs_re[s * no + k]);
@@ -812,10 +804,16 @@ impl CouplingPlan {
 
     /// Z and the right-hand sides as direct sums over receptance entries.
     #[inline(always)]
-    fn form_direct(&self, d: &DirectTerms, omegas: &[f64], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+    fn form_direct(
+        &self,
+        d: &DirectTerms,
+        symmetric: bool,
+        omegas: &[f64],
+        blocks: &[LaneBlock<'_>],
+        ws: &mut CouplingWorkspace,
+    ) {
         let nr = self.rows.len();
         let no = self.outputs.len();
-        let symmetric = blocks.iter().all(|b| b.symmetric);
         let mut layouts = std::mem::take(&mut ws.layouts);
         for (c, (layout, b)) in layouts.iter_mut().zip(blocks).enumerate() {
             *layout = if b.re.len() != self.required[c].len().pow(2) {
