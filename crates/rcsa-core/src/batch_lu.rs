@@ -128,18 +128,34 @@ impl BatchLu {
     /// with complex moduli these took 30 % of the 6-DOF coupling benchmark's time (AVX-512
     /// square roots issue once per 24 cycles on the CI machine).
     pub fn factor(&mut self) -> [f64; LANES] {
+        self.factor_dispatched(false)
+    }
+
+    /// [`BatchLu::factor`] for matrices that are complex symmetric (a_ij = a_ji, not
+    /// conjugated) bit for bit in every lane, as interface matrices of reciprocal receptances
+    /// are. It makes the same pivot choices; until the first row exchange in any lane, each row
+    /// of U is the reduced column below the diagonal (the reduced matrix of a symmetric one is
+    /// symmetric), so half the elimination's dot products are skipped. Factors, solutions and
+    /// estimates agree with [`BatchLu::factor`]'s to rounding. On a matrix that is not
+    /// symmetric the result is wrong.
+    pub fn factor_symmetric(&mut self) -> [f64; LANES] {
+        self.factor_dispatched(true)
+    }
+
+    fn factor_dispatched(&mut self, symmetric: bool) -> [f64; LANES] {
         dispatch_fused(
             self,
             #[inline(always)]
-            |lu| lu.factor_inline::<true>(),
+            |lu| lu.factor_inline::<true>(symmetric),
             #[inline(always)]
-            |lu| lu.factor_inline::<false>(),
+            |lu| lu.factor_inline::<false>(symmetric),
         )
     }
 
-    /// [`BatchLu::factor`]'s body, inlined into callers' dispatched kernels.
+    /// [`BatchLu::factor`]'s body (with `symmetric`, [`BatchLu::factor_symmetric`]'s),
+    /// inlined into callers' dispatched kernels.
     #[inline(always)]
-    pub(crate) fn factor_inline<const FUSED: bool>(&mut self) -> [f64; LANES] {
+    pub(crate) fn factor_inline<const FUSED: bool>(&mut self, symmetric: bool) -> [f64; LANES] {
         let n = self.n;
         if n == 0 {
             return [1.0; LANES];
@@ -160,6 +176,8 @@ impl BatchLu {
             *p = [i; LANES];
         }
         let mut singular = [false; LANES];
+        // Whether the reduced matrix is still symmetric: no row has moved yet.
+        let mut mirror = symmetric;
         for k in 0..n {
             // Column k of the reduced matrix from the diagonal down, then its pivot. (At k = 0
             // nothing is finished yet: the column and row are the matrix's own.)
@@ -173,7 +191,7 @@ impl BatchLu {
                     1
                 };
             }
-            self.pivot(k, &mut singular);
+            mirror &= !self.pivot(k, &mut singular);
             let (pr, pi) = (self.re[k * n + k].0, self.im[k * n + k].0);
             let (mut ir, mut ii) = (ZERO, ZERO);
             for l in 0..LANES {
@@ -186,6 +204,12 @@ impl BatchLu {
             self.inv_im[k] = Line(ii);
             // Row k of U right of the diagonal (at k = 0 a copy into Uᵀ).
             let mut j = k + 1;
+            while mirror && j < n {
+                let (cr, ci) = (self.re[j * n + k], self.im[j * n + k]);
+                (self.re[k * n + j], self.im[k * n + j]) = (cr, ci);
+                (self.ut_re[j * n + k], self.ut_im[j * n + k]) = (cr, ci);
+                j += 1;
+            }
             while j < n {
                 j += if j + TILE <= n {
                     self.row_tile::<TILE, FUSED>(k, j);
@@ -269,9 +293,9 @@ impl BatchLu {
     }
 
     /// Per lane: moves the largest remaining entry of column k onto the diagonal (the first
-    /// largest, as a scalar search would pick).
+    /// largest, as a scalar search would pick). Returns whether any lane exchanged rows.
     #[inline(always)]
-    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) {
+    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) -> bool {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
         let mag = |i: usize| norm_sqr(re[i * n + k].0, im[i * n + k].0);
@@ -296,7 +320,7 @@ impl BatchLu {
                 top_im[k * n..(k + 1) * n].swap_with_slice(&mut rest_im[..n]);
                 self.perm.swap(k, p);
             }
-            return;
+            return p != k;
         }
         for (l, &p) in piv.iter().enumerate() {
             if p != k {
@@ -314,6 +338,8 @@ impl BatchLu {
                 self.perm[p][l] = t;
             }
         }
+        // Lanes that differ cannot all have kept row k.
+        true
     }
 
     /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
@@ -453,6 +479,11 @@ impl BatchLu {
                         estimate[l] = y_norm[l];
                     }
                 }
+            }
+            // The adjoint solve below only feeds the next iteration: skip it once every lane
+            // has converged (the estimates are final).
+            if !active.iter().any(|&a| a) {
+                break;
             }
             for (r, m) in self.x_re.iter_mut().zip(self.x_im.iter_mut()) {
                 (r.0, m.0) = (lanewise(r.0, sign), lanewise(m.0, sign));
@@ -778,9 +809,9 @@ mod tests {
         let mut unfused = fused.clone();
         let (mut br, mut bi) = (random_lanes(n, &mut seed), random_lanes(n, &mut seed));
         let (mut cr, mut ci) = (br.clone(), bi.clone());
-        let rc_fused = fused.factor_inline::<true>();
+        let rc_fused = fused.factor_inline::<true>(false);
         fused.solve_in_place_inline::<true>(&mut br, &mut bi, 1);
-        let rc_unfused = unfused.factor_inline::<false>();
+        let rc_unfused = unfused.factor_inline::<false>(false);
         unfused.solve_in_place_inline::<false>(&mut cr, &mut ci, 1);
         for l in 0..LANES {
             assert!(
@@ -875,6 +906,83 @@ mod tests {
     }
 
     #[test]
+    fn symmetric_factorisation_pivots_alike_and_agrees_to_rounding() {
+        // Three kinds of complex symmetric lanes: diagonally dominant (no row ever moves, every
+        // row of U is mirrored), dominant but with a tiny diagonal entry half-way down (every
+        // lane exchanges rows there, so mirroring stops mid-way), and random (lanes exchange
+        // rows differently, from the first column on).
+        let mut seed = 0x51_u64;
+        for n in [1, 2, 5, 8, 20] {
+            for kind in ["dominant", "late exchange", "random"] {
+                let mats: Vec<Mat<c64>> = (0..LANES)
+                    .map(|_| {
+                        let mut a = Mat::<c64>::zeros(n, n);
+                        for i in 0..n {
+                            for j in 0..=i {
+                                let v = c64::new(uniform(&mut seed), uniform(&mut seed));
+                                (a[(i, j)], a[(j, i)]) = (v, v);
+                            }
+                        }
+                        if kind != "random" {
+                            for i in 0..n {
+                                a[(i, i)] += c64::new(2.0 * n as f64, -(n as f64));
+                            }
+                        }
+                        if kind == "late exchange" {
+                            a[(n / 2, n / 2)] = c64::new(1e-3, 0.0);
+                        }
+                        a
+                    })
+                    .collect();
+                let mut general = BatchLu::new(n);
+                for (l, a) in mats.iter().enumerate() {
+                    load(&mut general, l, a);
+                }
+                let mut symmetric = general.clone();
+                let rc_general = general.factor();
+                let rc_symmetric = symmetric.factor_symmetric();
+                let what = format!("n = {n}, {kind}");
+                assert_eq!(general.perm, symmetric.perm, "{what}: pivots");
+                if kind == "late exchange" && n > 2 {
+                    assert!(symmetric.perm[n / 2].iter().all(|&p| p != n / 2), "{what}: no exchange");
+                }
+                let rhs = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, 0.5 - i as f64));
+                let solve = |lu: &mut BatchLu| {
+                    let mut br: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].re; LANES]).collect();
+                    let mut bi: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].im; LANES]).collect();
+                    lu.solve_in_place(&mut br, &mut bi, 1);
+                    (0..LANES)
+                        .map(|l| Mat::<c64>::from_fn(n, 1, |i, _| c64::new(br[i][l], bi[i][l])))
+                        .collect::<Vec<_>>()
+                };
+                let (x_general, x_symmetric) = (solve(&mut general), solve(&mut symmetric));
+                for (l, a) in mats.iter().enumerate() {
+                    // The residual against the matrix itself, relative to ‖A‖ ‖x‖: backward
+                    // stable to a few hundred ulps at n = 20.
+                    let x = &x_symmetric[l];
+                    let residual = (a * x - &rhs).norm_max();
+                    let scale = real_norm1(a) * x.norm_max();
+                    assert!(residual <= 1e-13 * scale, "{what}, lane {l}: residual {residual:e}");
+                    let gap = (x - &x_general[l]).norm_max() / x.norm_max();
+                    // Both solve the same system; they differ by rounding amplified by κ.
+                    let kappa = 1.0 / rc_general[l];
+                    assert!(
+                        gap <= 1e-14 * kappa.max(1.0),
+                        "{what}, lane {l}: gap {gap:e}, κ {kappa:e}"
+                    );
+                    let rc_gap = (rc_symmetric[l] - rc_general[l]).abs() / rc_general[l];
+                    assert!(
+                        rc_gap <= 1e-9,
+                        "{what}, lane {l}: rcond {} vs {}",
+                        rc_symmetric[l],
+                        rc_general[l]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn adjoint_solve_inverts_the_conjugate_transpose() {
         use faer::linalg::solvers::Solve;
         let n = 6;
@@ -919,7 +1027,7 @@ mod tests {
         let (mut cr, mut ci) = (br.clone(), bi.clone());
         let rc = lu.factor();
         lu.solve_in_place(&mut br, &mut bi, 3);
-        let rc_base = baseline.factor_inline::<true>();
+        let rc_base = baseline.factor_inline::<true>(false);
         baseline.solve_in_place_inline::<true>(&mut cr, &mut ci, 3);
         assert_eq!(rc.map(f64::to_bits), rc_base.map(f64::to_bits));
         let same = |x: &[Lanes], y: &[Lanes]| x.iter().zip(y).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));

@@ -764,7 +764,8 @@ impl CouplingPlan {
             }
         }
         // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
-        let rc = ws.lu.factor_inline::<FUSED>();
+        // Direct sums with symmetric blocks formed Z by mirroring, so it is symmetric bit for bit.
+        let rc = ws.lu.factor_inline::<FUSED>(symmetric && self.direct.is_some());
         if nr > 0 {
             ws.lu.solve_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
         }
