@@ -176,8 +176,8 @@ impl BatchLu {
             *p = [i; LANES];
         }
         let mut singular = [false; LANES];
-        // Whether the reduced matrix is still symmetric: no row has moved yet.
-        let mut mirror = symmetric;
+        // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
+        let mut unmoved = [symmetric; LANES];
         for k in 0..n {
             // Column k of the reduced matrix from the diagonal down, then its pivot. (At k = 0
             // nothing is finished yet: the column and row are the matrix's own.)
@@ -191,7 +191,10 @@ impl BatchLu {
                     1
                 };
             }
-            mirror &= !self.pivot(k, &mut singular);
+            let piv = self.pivot(k, &mut singular);
+            for l in 0..LANES {
+                unmoved[l] &= piv[l] == k;
+            }
             let (pr, pi) = (self.re[k * n + k].0, self.im[k * n + k].0);
             let (mut ir, mut ii) = (ZERO, ZERO);
             for l in 0..LANES {
@@ -202,22 +205,37 @@ impl BatchLu {
             }
             self.inv_re[k] = Line(ir);
             self.inv_im[k] = Line(ii);
-            // Row k of U right of the diagonal (at k = 0 a copy into Uᵀ).
-            let mut j = k + 1;
-            while mirror && j < n {
-                let (cr, ci) = (self.re[j * n + k], self.im[j * n + k]);
-                (self.re[k * n + j], self.im[k * n + j]) = (cr, ci);
-                (self.ut_re[j * n + k], self.ut_im[j * n + k]) = (cr, ci);
-                j += 1;
-            }
-            while j < n {
-                j += if j + TILE <= n {
-                    self.row_tile::<TILE, FUSED>(k, j);
-                    TILE
-                } else {
-                    self.row_tile::<1, FUSED>(k, j);
-                    1
-                };
+            // Row k of U right of the diagonal (at k = 0 a copy into Uᵀ). A lane whose rows
+            // have not moved takes the reduced column below the diagonal instead: the same
+            // values by symmetry, and with every lane so, no dot product is needed. Mixed
+            // batches compute the row and then select per lane, so that each lane's bits do
+            // not depend on the other lanes.
+            if unmoved.iter().all(|&u| u) {
+                for j in k + 1..n {
+                    let (cr, ci) = (self.re[j * n + k], self.im[j * n + k]);
+                    (self.re[k * n + j], self.im[k * n + j]) = (cr, ci);
+                    (self.ut_re[j * n + k], self.ut_im[j * n + k]) = (cr, ci);
+                }
+            } else {
+                let mut j = k + 1;
+                while j < n {
+                    j += if j + TILE <= n {
+                        self.row_tile::<TILE, FUSED>(k, j);
+                        TILE
+                    } else {
+                        self.row_tile::<1, FUSED>(k, j);
+                        1
+                    };
+                }
+                if unmoved.iter().any(|&u| u) {
+                    for j in k + 1..n {
+                        for l in (0..LANES).filter(|&l| unmoved[l]) {
+                            let (cr, ci) = (self.re[j * n + k].0[l], self.im[j * n + k].0[l]);
+                            (self.re[k * n + j].0[l], self.im[k * n + j].0[l]) = (cr, ci);
+                            (self.ut_re[j * n + k].0[l], self.ut_im[j * n + k].0[l]) = (cr, ci);
+                        }
+                    }
+                }
             }
             // Column k of L: the reduced column over the pivot.
             for i in k + 1..n {
@@ -293,9 +311,9 @@ impl BatchLu {
     }
 
     /// Per lane: moves the largest remaining entry of column k onto the diagonal (the first
-    /// largest, as a scalar search would pick). Returns whether any lane exchanged rows.
+    /// largest, as a scalar search would pick). Returns each lane's pivot row.
     #[inline(always)]
-    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) -> bool {
+    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) -> [usize; LANES] {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
         let mag = |i: usize| norm_sqr(re[i * n + k].0, im[i * n + k].0);
@@ -320,7 +338,7 @@ impl BatchLu {
                 top_im[k * n..(k + 1) * n].swap_with_slice(&mut rest_im[..n]);
                 self.perm.swap(k, p);
             }
-            return p != k;
+            return piv;
         }
         for (l, &p) in piv.iter().enumerate() {
             if p != k {
@@ -338,8 +356,7 @@ impl BatchLu {
                 self.perm[p][l] = t;
             }
         }
-        // Lanes that differ cannot all have kept row k.
-        true
+        piv
     }
 
     /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
@@ -905,6 +922,27 @@ mod tests {
         }
     }
 
+    /// A random complex symmetric matrix: "random", "dominant" (diagonally dominant, so no
+    /// row moves) or "late exchange" (dominant but for a tiny diagonal entry half-way down).
+    fn symmetric_matrix(n: usize, kind: &str, seed: &mut u64) -> Mat<c64> {
+        let mut a = Mat::<c64>::zeros(n, n);
+        for i in 0..n {
+            for j in 0..=i {
+                let v = c64::new(uniform(seed), uniform(seed));
+                (a[(i, j)], a[(j, i)]) = (v, v);
+            }
+        }
+        if kind != "random" {
+            for i in 0..n {
+                a[(i, i)] += c64::new(2.0 * n as f64, -(n as f64));
+            }
+        }
+        if kind == "late exchange" {
+            a[(n / 2, n / 2)] = c64::new(1e-3, 0.0);
+        }
+        a
+    }
+
     #[test]
     fn symmetric_factorisation_pivots_alike_and_agrees_to_rounding() {
         // Three kinds of complex symmetric lanes: diagonally dominant (no row ever moves, every
@@ -914,26 +952,7 @@ mod tests {
         let mut seed = 0x51_u64;
         for n in [1, 2, 5, 8, 20] {
             for kind in ["dominant", "late exchange", "random"] {
-                let mats: Vec<Mat<c64>> = (0..LANES)
-                    .map(|_| {
-                        let mut a = Mat::<c64>::zeros(n, n);
-                        for i in 0..n {
-                            for j in 0..=i {
-                                let v = c64::new(uniform(&mut seed), uniform(&mut seed));
-                                (a[(i, j)], a[(j, i)]) = (v, v);
-                            }
-                        }
-                        if kind != "random" {
-                            for i in 0..n {
-                                a[(i, i)] += c64::new(2.0 * n as f64, -(n as f64));
-                            }
-                        }
-                        if kind == "late exchange" {
-                            a[(n / 2, n / 2)] = c64::new(1e-3, 0.0);
-                        }
-                        a
-                    })
-                    .collect();
+                let mats: Vec<Mat<c64>> = (0..LANES).map(|_| symmetric_matrix(n, kind, &mut seed)).collect();
                 let mut general = BatchLu::new(n);
                 for (l, a) in mats.iter().enumerate() {
                     load(&mut general, l, a);
@@ -978,6 +997,53 @@ mod tests {
                         rc_general[l]
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn symmetric_lanes_get_what_they_would_get_alone() {
+        // Lanes that never move rows (mirrored throughout), move them half-way, or from the
+        // start, in one batch: the mixed steps select per lane, so every lane's bits match the
+        // lane factored alone.
+        let n = 9;
+        let mut seed = 0xa11_u64;
+        let kinds = [
+            "dominant",
+            "late exchange",
+            "random",
+            "dominant",
+            "random",
+            "late exchange",
+            "dominant",
+            "random",
+        ];
+        let mats: Vec<Mat<c64>> = kinds.iter().map(|k| symmetric_matrix(n, k, &mut seed)).collect();
+        let rhs: Vec<Lanes> = (0..n).map(|i| [1.0 + i as f64; LANES]).collect();
+        let run = |lanes: &[&Mat<c64>]| {
+            let mut lu = BatchLu::new(n);
+            for (l, a) in lanes.iter().enumerate() {
+                load(&mut lu, l, a);
+            }
+            let rcond = lu.factor_symmetric();
+            let (mut br, mut bi) = (rhs.clone(), vec![ZERO; n]);
+            lu.solve_in_place(&mut br, &mut bi, 1);
+            (rcond, br, bi, lu.perm.clone())
+        };
+        let (rcond, br, bi, perm) = run(&mats.iter().collect::<Vec<_>>());
+        let moved_at = |l: usize| (0..n).find(|&k| perm[k][l] != k);
+        assert_eq!(moved_at(0), None, "a dominant lane should keep its rows");
+        assert_eq!(moved_at(1), Some(n / 2), "the late lane should exchange half-way");
+        assert!(
+            moved_at(2).is_some_and(|k| k < n / 2),
+            "a random lane should exchange early"
+        );
+        for (l, a) in mats.iter().enumerate() {
+            let (rc_alone, br_alone, bi_alone, _) = run(&[a; LANES]);
+            assert_eq!(bits(rcond[l]), bits(rc_alone[0]), "rcond of lane {l} ({})", kinds[l]);
+            for e in 0..n {
+                assert_eq!(bits(br[e][l]), bits(br_alone[e][0]), "lane {l}, entry {e} (re)");
+                assert_eq!(bits(bi[e][l]), bits(bi_alone[e][0]), "lane {l}, entry {e} (im)");
             }
         }
     }

@@ -18,7 +18,7 @@ use crate::dof::{Direction, Dof, DofSet};
 use crate::error::{CoreError, Result};
 use crate::frf::FrfArray;
 use crate::joint::{Joint, JointDirection};
-use crate::simd::Lanes;
+use crate::simd::{prefetch_l2, Lanes};
 
 /// A point of one component: the component's index and the point id of its DOF labels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,6 +137,13 @@ fn neg(x: Lanes) -> Lanes {
 /// Σ coef · Y over a direct sum's terms, each block read as `layouts` says.
 /// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
 /// 2-wide vectors.
+///
+/// Each term also prefetches its entry one block further on. Batches lie one after another in
+/// memory ([`LaneBlocks`], `synthesize_lanes`, a sweep's lane buffers), so that is the entry
+/// the next batch reads. A position-invariant side's blocks for every line do not fit in L2
+/// (18 MB full, 8.8 MB packed for the 6-DOF benchmark), and without the hint these loads
+/// stalled the kernel: 0.3–1.2 ms of 7.7–8.9 ms per position, run alternately. Where the next
+/// block is not there the hint costs two instructions per term and changes no result.
 #[inline(always)]
 fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
@@ -149,6 +156,8 @@ fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (L
         };
         zr = axpy(zr, b.re[at], t.coef);
         zi = axpy(zi, b.im[at], t.coef);
+        prefetch_l2(b.re.as_ptr().wrapping_add(b.re.len() + at));
+        prefetch_l2(b.im.as_ptr().wrapping_add(b.im.len() + at));
     }
     (zr, zi)
 }

@@ -104,3 +104,16 @@ pub(crate) fn mul_add<const FUSED: bool>(a: Lanes, b: Lanes, c: Lanes) -> Lanes 
         lanewise3(a, b, c, |a, b, c| c + a * b)
     }
 }
+
+/// Hints that the cache line at `p` will be read soon, into L2. A prefetch never faults, so `p`
+/// may point past any allocation (it is made with `wrapping_add`, never dereferenced). Safe code:
+/// pulp's SSE token wraps the intrinsic, and SSE is part of every x86-64 CPU. A no-op elsewhere.
+#[inline(always)]
+pub(crate) fn prefetch_l2<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(sse) = pulp::core_arch::x86::Sse::try_new() {
+        sse._mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T1 }>(p.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
