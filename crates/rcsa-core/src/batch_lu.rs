@@ -16,11 +16,13 @@
 //! registers: the right-looking order loads and stores every trailing entry at every step, which
 //! bound the kernel at two to three times its arithmetic. The substitutions work the same way,
 //! four rows at a time. Copies of Uᵀ and Lᵀ make every one of these dot products run over
-//! contiguous slices, so the loops carry no index arithmetic or bounds checks. Every entry's lanes sit on a cache line of their own, so 512-bit
-//! accesses never split a line. The public entry points run under run-time dispatch: AVX-512 or
-//! AVX2 with fused multiply–add where the CPU has them, the baseline without FMA elsewhere (see
-//! the `simd` module). Results are bit-identical across vector widths within the fused build
-//! and within the unfused one.
+//! contiguous slices, so the loops carry no index arithmetic or bounds checks. For complex
+//! symmetric systems, [`BatchLu::factor_symmetric`] takes each row of U from the column below
+//! the diagonal until a lane exchanges rows. Every entry's lanes sit on a cache line of their
+//! own, so 512-bit accesses never split a line. The public entry points run under run-time
+//! dispatch: AVX-512 or AVX2 with fused multiply–add where the CPU has them, the baseline
+//! without FMA elsewhere (see the `simd` module). Results are bit-identical across vector
+//! widths within the fused build and within the unfused one.
 
 use crate::simd::{dispatch_fused, lanewise, lanewise2, lanewise3, mul_add, mul_sub, Lanes};
 
@@ -136,8 +138,8 @@ impl BatchLu {
     /// are. It makes the same pivot choices; until the first row exchange in any lane, each row
     /// of U is the reduced column below the diagonal (the reduced matrix of a symmetric one is
     /// symmetric), so half the elimination's dot products are skipped. Factors, solutions and
-    /// estimates agree with [`BatchLu::factor`]'s to rounding. On a matrix that is not
-    /// symmetric the result is wrong.
+    /// estimates agree with [`BatchLu::factor`]'s to rounding, and each lane's still do not
+    /// depend on the other lanes. On a matrix that is not symmetric the result is wrong.
     pub fn factor_symmetric(&mut self) -> [f64; LANES] {
         self.factor_dispatched(true)
     }

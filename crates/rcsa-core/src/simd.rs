@@ -1,5 +1,5 @@
 //! Run-time choice of vector instructions for the lane kernels ([`crate::batch_lu`], the
-//! coupling kernel).
+//! coupling kernel), and a safe prefetch hint for them.
 //!
 //! The kernels are plain loops over `[f64; LANES]` arrays that LLVM vectorises. Compiled for the
 //! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch_fused`] runs a closure inside
