@@ -138,12 +138,13 @@ fn neg(x: Lanes) -> Lanes {
 /// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
 /// 2-wide vectors.
 ///
-/// Each term also prefetches its entry one block further on. Batches lie one after another in
-/// memory ([`LaneBlocks`], `synthesize_lanes`, a sweep's lane buffers), so that is the entry
-/// the next batch reads. A position-invariant side's blocks for every line do not fit in L2
-/// (18 MB full, 8.8 MB packed for the 6-DOF benchmark), and without the hint these loads
-/// stalled the kernel: 0.3–1.2 ms of 7.7–8.9 ms per position, run alternately. Where the next
-/// block is not there the hint costs two instructions per term and changes no result.
+/// Each term also prefetches its entry one block further on. [`LaneBlocks`] and the lanes
+/// `synthesize_lanes` writes for consecutive batches lie one after another in memory, so that
+/// is the entry the next batch reads. A position-invariant side's blocks for every line do not
+/// fit in L2 (8.8 MB packed for the 6-DOF benchmark), and without the hint these loads stalled
+/// the kernel: 0.3–1.2 ms of 7.7–8.9 ms per position, run alternately. Where the next block is
+/// not there (per-batch gathers) the hint costs two instructions per term and changes no
+/// result.
 #[inline(always)]
 fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
