@@ -2,7 +2,7 @@
 //! factored with its condition estimate, and solved for 3 right-hand sides, at the sizes of
 //! the per-position benchmark's interface systems (8 constraints with 3-DOF points, 20 with
 //! 6-DOF points). The buffers are reused, so the data stay in L1 or L2 and the figures measure
-//! the arithmetic, not memory (load the entries alone is timed too, to subtract); set
+//! the arithmetic, not memory (loading the entries is timed alone too, to subtract); set
 //! against the operation counts they give the kernel's share of the core's peak rate
 //! (docs/performance.md, "What the 6-DOF target needs").
 //!

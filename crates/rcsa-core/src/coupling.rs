@@ -142,7 +142,7 @@ fn neg(x: Lanes) -> Lanes {
 /// `synthesize_lanes` writes for consecutive batches lie one after another in memory, so that
 /// is the entry the next batch reads. A position-invariant side's blocks for every line do not
 /// fit in L2 (8.8 MB packed for the 6-DOF benchmark), and without the hint these loads stalled
-/// the kernel: 0.3–1.2 ms of 7.7–8.9 ms per position, run alternately. Where the next block is
+/// the kernel: 0.3–1.7 ms of 7.7–8.9 ms per position, run alternately. Where the next block is
 /// not there (per-batch gathers) the hint costs two instructions per term and changes no
 /// result.
 #[inline(always)]
