@@ -239,28 +239,26 @@ impl BatchLu {
                     }
                 }
             }
-            // Column k of L: the reduced column over the pivot.
+            // Column k of L: the reduced column over the pivot, also as row k of Lᵀ (`pivot`
+            // keeps Lᵀ's columns in step with the later exchanges of L's rows).
             for i in k + 1..n {
                 let (lr, li) = cmul::<FUSED>(self.re[i * n + k].0, self.im[i * n + k].0, ir, ii);
                 self.re[i * n + k] = Line(lr);
                 self.im[i * n + k] = Line(li);
+                self.lt_re[k * n + i] = Line(lr);
+                self.lt_im[k * n + i] = Line(li);
             }
         }
-        // Lᵀ only now: later pivots swap earlier rows of L.
-        for i in 0..n {
-            for j in 0..i {
-                self.lt_re[j * n + i] = self.re[i * n + j];
-                self.lt_im[j * n + i] = self.im[i * n + j];
+        // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so a sum flags a lane (vectorises,
+        // unlike `is_finite` per entry). Four sums: one chain of additions waited on each
+        // other's latency.
+        let mut spread = [ZERO; TILE];
+        for (re, im) in self.re.chunks(TILE).zip(self.im.chunks(TILE)) {
+            for (t, (r, m)) in re.iter().zip(im).enumerate() {
+                spread[t] = add(spread[t], lanewise2(r.0, m.0, |r, m| 0.0 * r + 0.0 * m));
             }
         }
-        // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so one sum flags a lane (vectorises,
-        // unlike `is_finite` per entry).
-        let mut spread = ZERO;
-        for (r, m) in self.re.iter().zip(&self.im) {
-            for l in 0..LANES {
-                spread[l] += 0.0 * r.0[l] + 0.0 * m.0[l];
-            }
-        }
+        let spread = add(add(spread[0], spread[1]), add(spread[2], spread[3]));
         let finite = spread.map(|v| v == 0.0);
         self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
         let inv_norm = self.inverse_norm_estimate::<FUSED>();
@@ -338,6 +336,10 @@ impl BatchLu {
                 top_re[k * n..(k + 1) * n].swap_with_slice(&mut rest_re[..n]);
                 let (top_im, rest_im) = self.im.split_at_mut(p * n);
                 top_im[k * n..(k + 1) * n].swap_with_slice(&mut rest_im[..n]);
+                for j in 0..k {
+                    self.lt_re.swap(j * n + k, j * n + p);
+                    self.lt_im.swap(j * n + k, j * n + p);
+                }
                 self.perm.swap(k, p);
             }
             return piv;
@@ -352,6 +354,15 @@ impl BatchLu {
                     let t = self.im[a].0[l];
                     self.im[a].0[l] = self.im[b].0[l];
                     self.im[b].0[l] = t;
+                }
+                for j in 0..k {
+                    let (a, b) = (j * n + k, j * n + p);
+                    let t = self.lt_re[a].0[l];
+                    self.lt_re[a].0[l] = self.lt_re[b].0[l];
+                    self.lt_re[b].0[l] = t;
+                    let t = self.lt_im[a].0[l];
+                    self.lt_im[a].0[l] = self.lt_im[b].0[l];
+                    self.lt_im[b].0[l] = t;
                 }
                 let t = self.perm[k][l];
                 self.perm[k][l] = self.perm[p][l];
