@@ -469,12 +469,11 @@ impl CouplingPlan {
             ybt_im: vec![ZERO; no * nr],
             out_re: vec![ZERO; no * no],
             out_im: vec![ZERO; no * no],
-            a: vec![zero; LANES * nr * no],
+            a: vec![zero; nr * no],
             rhs_re: vec![ZERO; nr * no],
             rhs_im: vec![ZERO; nr * no],
             line_out: vec![zero; no * no],
             noutputs: no,
-            last_line: 0,
             lu: BatchLu::new(nr),
         }
     }
@@ -799,18 +798,20 @@ impl CouplingPlan {
                 ws.out_im[i * no + j] = acci;
             }
         }
-        for lane in 0..nl {
-            let a = &mut ws.a[lane * nr * no..(lane + 1) * nr * no];
-            for (i, v) in a.iter_mut().enumerate() {
-                *v = c64::new(ws.rhs_re[i][lane], ws.rhs_im[i][lane]);
+        // Only the last line's A is kept apart, for `CouplingWorkspace::a`: the others stay in
+        // the lanes of `rhs`, where `couple` reads them when asked to keep them.
+        if nl > 0 {
+            for (i, v) in ws.a.iter_mut().enumerate() {
+                *v = c64::new(ws.rhs_re[i][nl - 1], ws.rhs_im[i][nl - 1]);
             }
+        }
+        for lane in 0..nl {
             let out = &mut out[lane * no * no..(lane + 1) * no * no];
             for (i, v) in out.iter_mut().enumerate() {
                 *v = c64::new(ws.out_re[i][lane], ws.out_im[i][lane]);
             }
             rcond[lane] = rc[lane];
         }
-        ws.last_line = nl.saturating_sub(1);
     }
 
     /// Z and the right-hand sides as direct sums over receptance entries.
@@ -1003,7 +1004,10 @@ impl CouplingPlan {
                 rcond.push(rc);
             }
             if let Some(store) = a_store.as_mut() {
-                store.extend_from_slice(&ws.a[..nl * nr * no]);
+                for lane in 0..nl {
+                    let a = ws.rhs_re.iter().zip(&ws.rhs_im);
+                    store.extend(a.map(|(re, im)| c64::new(re[lane], im[lane])));
+                }
             }
         }
         Ok(CoupledFrf {
@@ -1113,7 +1117,7 @@ pub struct CouplingWorkspace {
     /// Coupled receptance at the outputs, row-major `outputs × outputs`.
     out_re: Vec<Lanes>,
     out_im: Vec<Lanes>,
-    /// A per line, row-major `constraints × outputs`.
+    /// A of the last solved line, row-major `constraints × outputs`.
     a: Vec<c64>,
     /// Right-hand sides −(B Y)_{:,O}, then A, split by lane: `constraints × outputs`.
     rhs_re: Vec<[f64; LANES]>,
@@ -1121,7 +1125,6 @@ pub struct CouplingWorkspace {
     /// One line's outputs for [`CouplingPlan::solve_line`].
     line_out: Vec<c64>,
     noutputs: usize,
-    last_line: usize,
     lu: BatchLu,
 }
 
@@ -1129,11 +1132,7 @@ impl CouplingWorkspace {
     /// The A matrix of the last solved line, `constraints × outputs`.
     pub fn a(&self) -> MatRef<'_, c64> {
         let size = self.lu.size() * self.noutputs;
-        MatRef::from_row_major_slice(
-            &self.a[self.last_line * size..(self.last_line + 1) * size],
-            self.lu.size(),
-            self.noutputs,
-        )
+        MatRef::from_row_major_slice(&self.a[..size], self.lu.size(), self.noutputs)
     }
 }
 
