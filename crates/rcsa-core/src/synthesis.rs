@@ -1,14 +1,17 @@
-//! Batched receptance synthesis: all frequency lines of Y = Φ_S diag(h(ω)) Φ_Sᵀ as one real GEMM
-//! per chunk of lines, `[φ_ir φ_jr]_(ij),r × [Re h_r(ω), Im h_r(ω)]_r,ω`.
+//! Batched receptance synthesis: Y(ω) = Φ_S diag(h(ω)) Φ_Sᵀ at the (i, j) pairs of the upper
+//! triangle, written lane-minor for the coupling kernel: per batch of [`LANES`] lines and pair
+//! p, Σ_r φ_ir φ_jr · h_r(ω) with the real product broadcast across the lines.
 //!
-//! Splitting the complex modal factors into real and imaginary columns halves the flops of a
-//! complex GEMM (the shapes are real), and treating the (i, j) pairs as rows lets one GEMM serve
-//! every frequency line at once instead of many tiny products.
+//! Splitting the complex modal factors into real and imaginary parts halves the flops of a
+//! complex product (the shapes are real). The kernel sums four pairs at once over the terms,
+//! its results straight in the coupling kernel's layout; a faer GEMM over every line of a
+//! chunk did the same flops but needed a second pass to regroup its output by batch
+//! (together 1.4–1.5 ms of the 6-DOF benchmark's synthesis stage, now 1.2–1.4 ms).
 //!
 //! [`ModalFactors::compressed`] also factors the modal factors into a low-rank product
 //! H ≈ W G. Modes far above the band contribute smooth, nearly static terms whose factors span
 //! only a few functions of ω, so a 150-mode model on a 2 kHz band typically needs 30–45 basis
-//! functions at 1e-12: the per-position GEMM shrinks by that ratio while W and G are computed
+//! functions at 1e-12: the per-position sums shrink by that ratio while W and G are computed
 //! once per sweep.
 
 use faer::linalg::matmul::matmul;
@@ -19,18 +22,12 @@ use crate::c64;
 use crate::error::{CoreError, Result};
 use crate::grid::FrequencyGrid;
 use crate::modal::ModalModel;
+use crate::simd::{dispatch_fused, lanewise, mul_add, Lanes};
 
-/// Frequency lines per GEMM chunk, and the most one [`ModalFactors::synthesize_lanes`] call
-/// takes: bounds the workspace at `pairs × 2·CHUNK_LINES` doubles.
+/// Frequency lines per chunk of [`ModalFactors::synthesize_symmetric`], and the most one
+/// [`ModalFactors::synthesize_lanes`] call takes: bounds the workspace at
+/// `pairs × 2·CHUNK_LINES` doubles.
 pub const CHUNK_LINES: usize = 512;
-
-/// Column of line `l`'s real part in the lane-blocked layout of the factors; its imaginary part
-/// is `LANES` columns later. Per batch of [`LANES`] lines: the lines' real parts, then their
-/// imaginary parts, so one GEMM writes whole lanes of the coupling kernel's layout.
-#[inline]
-fn re_col(l: usize) -> usize {
-    2 * LANES * (l / LANES) + l % LANES
-}
 
 /// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·LANES·batches`
 /// (lane-blocked: per batch of [`LANES`] lines their real parts, then their imaginary parts; a
@@ -41,6 +38,9 @@ fn re_col(l: usize) -> usize {
 pub struct ModalFactors {
     /// The factors (exact), or the basis G of the low-rank form H ≈ W G.
     h: Mat<f64>,
+    /// `h` again, batch-major for the synthesis kernel: term k of batch b is
+    /// `lanes[2(b·rank + k)]` (real parts) and `lanes[2(b·rank + k) + 1]` (imaginary parts).
+    lanes: Vec<Lanes>,
     /// W (`nmodes × rank`) of the low-rank form.
     weights: Option<Mat<f64>>,
     nmodes: usize,
@@ -57,7 +57,12 @@ pub struct SynthesisWorkspace {
     products: Mat<f64>,
     /// `products · W` when the factors are compressed.
     reduced: Mat<f64>,
-    result: Mat<f64>,
+    /// The synthesis terms (`products` or `reduced`) of each tile of pairs the kernel sums
+    /// together, term-major within the tile: term k of pair p0 + t at `p0 · rank + k · T + t`.
+    terms: Vec<f64>,
+    /// One chunk's packed lanes, for [`ModalFactors::synthesize_symmetric`].
+    chunk_re: Vec<Lanes>,
+    chunk_im: Vec<Lanes>,
     pairs: Vec<(usize, usize)>,
 }
 
@@ -68,7 +73,9 @@ impl Default for SynthesisWorkspace {
             residual: Vec::new(),
             products: Mat::zeros(0, 0),
             reduced: Mat::zeros(0, 0),
-            result: Mat::zeros(0, 0),
+            terms: Vec::new(),
+            chunk_re: Vec::new(),
+            chunk_im: Vec::new(),
             pairs: Vec::new(),
         }
     }
@@ -94,6 +101,7 @@ impl ModalFactors {
         });
         Ok(Self {
             nmodes: h.nrows(),
+            lanes: batch_major(&h),
             h,
             weights: None,
             nlines: nl,
@@ -164,6 +172,7 @@ impl ModalFactors {
             rank = most.min(rank + 1 + rank / 8);
         };
         Ok(Self {
+            lanes: batch_major(&basis),
             h: basis,
             weights: Some(weights),
             nmodes: m,
@@ -201,24 +210,28 @@ impl ModalFactors {
         self.load_shapes(shapes, residual, ws);
         let n = ws.n;
         assert_eq!(out.len(), self.nlines * n * n, "output buffer size");
-        let block = n * n;
+        let (block, packed) = (n * n, n * (n + 1) / 2);
+        let (mut chunk_re, mut chunk_im) = (std::mem::take(&mut ws.chunk_re), std::mem::take(&mut ws.chunk_im));
+        let most = CHUNK_LINES.min(self.nlines).div_ceil(LANES) * packed;
+        chunk_re.resize(most, [0.0; LANES]);
+        chunk_im.resize(most, [0.0; LANES]);
         let mut start = 0;
         while start < self.nlines {
             let len = CHUNK_LINES.min(self.nlines - start);
-            self.product(ws, start, len);
-            // Line by line, so each line's block is written in one place (pair-major order
-            // strode across all lines' blocks); the reads share cache lines across a batch.
+            self.synthesize_lanes_as(ws, start, len, &mut chunk_re, &mut chunk_im, true);
+            // Line by line, so each line's block is written in one place.
             for l in 0..len {
-                let (row_re, row_im) = (re_col(l), re_col(l) + LANES);
+                let (b, lane) = (l / LANES, l % LANES);
                 let line = &mut out[(start + l) * block..(start + l + 1) * block];
                 for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-                    let v = c64::new(ws.result[(row_re, p)] + ws.residual[p], ws.result[(row_im, p)]);
+                    let v = c64::new(chunk_re[b * packed + p][lane], chunk_im[b * packed + p][lane]);
                     line[i * n + j] = v;
                     line[j * n + i] = v;
                 }
             }
             start += len;
         }
+        (ws.chunk_re, ws.chunk_im) = (chunk_re, chunk_im);
     }
 
     /// Prepares `ws` for synthesis by these factors at new mode shapes (`n × nmodes`, at the requested DOFs
@@ -259,6 +272,20 @@ impl ModalFactors {
                 1.0,
                 Par::Seq,
             );
+        }
+        let terms = match &self.weights {
+            Some(_) => ws.reduced.as_ref(),
+            None => ws.products.as_ref(),
+        };
+        // Tile by tile as the kernel sums them: each tile's terms are one contiguous run.
+        ws.terms.clear();
+        let mut p0 = 0;
+        while p0 < np {
+            let tile = pair_tile(p0, np);
+            for k in 0..terms.ncols() {
+                ws.terms.extend((p0..p0 + tile).map(|p| terms[(p, k)]));
+            }
+            p0 += tile;
         }
     }
 
@@ -326,54 +353,127 @@ impl ModalFactors {
         if len == 0 {
             return;
         }
-        self.product(ws, start, len);
-        // The result's column p holds pair p on every line, lane-blocked: each batch's lanes
-        // are 8 contiguous values, copied whole.
-        let lanes = |col: &[f64], at: usize| -> [f64; LANES] { std::array::from_fn(|l| col[at + l]) };
-        for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-            let col = ws.result.col_as_slice(p);
-            let res = ws.residual[p];
-            for b in 0..batches {
-                let vr = lanes(col, 2 * LANES * b).map(|v| v + res);
-                let vi = lanes(col, 2 * LANES * b + LANES);
-                let base = b * block;
-                if packed {
-                    // The pairs run over the upper triangle row by row: p is the packed index.
-                    re[base + p] = vr;
-                    im[base + p] = vi;
-                } else {
-                    re[base + i * n + j] = vr;
-                    im[base + i * n + j] = vi;
-                    re[base + j * n + i] = vr;
-                    im[base + j * n + i] = vi;
-                }
-            }
-        }
-    }
-
-    /// `ws.result[..rows, :] = (terms · H[:, batches of lines start..start + len])ᵀ`, lines ×
-    /// pairs, so each pair's values over the lines are one contiguous, lane-blocked column.
-    /// `start` is a multiple of [`LANES`].
-    fn product(&self, ws: &mut SynthesisWorkspace, start: usize, len: usize) {
-        let np = ws.pairs.len();
-        let rows = 2 * LANES * len.div_ceil(LANES);
-        if ws.result.ncols() != np || ws.result.nrows() < rows {
-            let most = 2 * LANES * CHUNK_LINES.min(self.nlines).div_ceil(LANES);
-            ws.result = Mat::zeros(most.max(rows), np);
-        }
-        let terms = match &self.weights {
-            Some(_) => ws.reduced.as_ref(),
-            None => ws.products.as_ref(),
+        let (first, rank) = (start / LANES, self.rank());
+        let h = &self.lanes[2 * first * rank..2 * (first + batches) * rank];
+        let mut out = Out {
+            re,
+            im,
+            pairs: &ws.pairs,
+            residual: &ws.residual,
+            n,
+            block,
+            packed,
         };
-        matmul(
-            ws.result.as_mut().subrows_mut(0, rows),
-            Accum::Replace,
-            self.h.as_ref().subcols(2 * start, rows).transpose(),
-            terms.transpose(),
-            1.0,
-            Par::Seq,
+        let terms = &ws.terms[..];
+        dispatch_fused(
+            &mut out,
+            #[inline(always)]
+            |out| synthesize_batches::<true>(h, batches, terms, out),
+            #[inline(always)]
+            |out| synthesize_batches::<false>(h, batches, terms, out),
         );
     }
+}
+
+/// `h`'s columns regrouped batch by batch (see [`ModalFactors::lanes`]).
+fn batch_major(h: &Mat<f64>) -> Vec<Lanes> {
+    let batches = h.ncols() / (2 * LANES);
+    let mut lanes = Vec::with_capacity(2 * batches * h.nrows());
+    for b in 0..batches {
+        for k in 0..h.nrows() {
+            lanes.push(std::array::from_fn(|l| h[(k, 2 * LANES * b + l)]));
+            lanes.push(std::array::from_fn(|l| h[(k, 2 * LANES * b + LANES + l)]));
+        }
+    }
+    lanes
+}
+
+/// Pairs summed together: 4 pairs' real and imaginary sums are 8 independent chains of fused
+/// multiply–adds, as many as cover their latency at two per cycle. (Two batches at once, 16
+/// chains sharing each broadcast, measured no faster.)
+const PAIR_TILE: usize = 4;
+
+/// Y of every pair on `batches` batches whose terms `h` holds (2 · rank lanes each), into
+/// `out`: the sums Σ_k terms[k, p] · h_k with the term broadcast across the batch's lines.
+#[inline(always)]
+fn synthesize_batches<const FUSED: bool>(h: &[Lanes], batches: usize, terms: &[f64], out: &mut Out<'_>) {
+    let np = out.pairs.len();
+    let rank = h.len() / batches.max(1) / 2;
+    for b in 0..batches {
+        let h = &h[2 * rank * b..2 * rank * (b + 1)];
+        let mut p0 = 0;
+        while p0 < np {
+            let tile = pair_tile(p0, np);
+            let terms = &terms[p0 * rank..(p0 + tile) * rank];
+            if tile == PAIR_TILE {
+                let (sr, si) = pair_sums::<PAIR_TILE, FUSED>(h, terms);
+                for t in 0..PAIR_TILE {
+                    out.store(b, p0 + t, sr[t], si[t]);
+                }
+            } else {
+                let ([sr], [si]) = pair_sums::<1, FUSED>(h, terms);
+                out.store(b, p0, sr, si);
+            }
+            p0 += tile;
+        }
+    }
+}
+
+/// Where [`synthesize_batches`] writes, as [`ModalFactors::synthesize_lanes`] (or, `packed`,
+/// `_packed`) lays lanes out. A struct with a method, not a closure: LLVM compiled a closure
+/// outside the dispatched kernel.
+struct Out<'a> {
+    re: &'a mut [Lanes],
+    im: &'a mut [Lanes],
+    pairs: &'a [(usize, usize)],
+    residual: &'a [f64],
+    n: usize,
+    block: usize,
+    packed: bool,
+}
+
+impl Out<'_> {
+    /// Stores pair p's sums of batch b, with its residual flexibility.
+    #[inline(always)]
+    fn store(&mut self, b: usize, p: usize, vr: Lanes, vi: Lanes) {
+        let (base, n) = (b * self.block, self.n);
+        let res = self.residual[p];
+        let vr = lanewise(vr, |v| v + res);
+        if self.packed {
+            // The pairs run over the upper triangle row by row: p is the packed index.
+            (self.re[base + p], self.im[base + p]) = (vr, vi);
+        } else {
+            let (i, j) = self.pairs[p];
+            (self.re[base + i * n + j], self.im[base + i * n + j]) = (vr, vi);
+            (self.re[base + j * n + i], self.im[base + j * n + i]) = (vr, vi);
+        }
+    }
+}
+
+/// Pairs summed together from pair `p0` of `np`: [`PAIR_TILE`], then single pairs.
+#[inline(always)]
+fn pair_tile(p0: usize, np: usize) -> usize {
+    if p0 + PAIR_TILE <= np {
+        PAIR_TILE
+    } else {
+        1
+    }
+}
+
+/// The sums of one tile of `T` pairs, whose terms are `terms` (term-major), over one batch's
+/// factors `h`.
+#[inline(always)]
+fn pair_sums<const T: usize, const FUSED: bool>(h: &[Lanes], terms: &[f64]) -> ([Lanes; T], [Lanes; T]) {
+    let (mut sr, mut si) = ([[0.0; LANES]; T], [[0.0; LANES]; T]);
+    for (hk, w) in h.chunks_exact(2).zip(terms.chunks_exact(T)) {
+        let (hr, hi) = (hk[0], hk[1]);
+        for t in 0..T {
+            let c = [w[t]; LANES];
+            sr[t] = mul_add::<FUSED>(c, hr, sr[t]);
+            si[t] = mul_add::<FUSED>(c, hi, si[t]);
+        }
+    }
+    (sr, si)
 }
 
 #[cfg(test)]
