@@ -562,6 +562,49 @@ mod tests {
     }
 
     #[test]
+    fn unfused_kernel_matches_the_fused_one_to_rounding() {
+        // CPUs without FMA run the `FUSED = false` build: the same sums, each product rounded
+        // before its addition. 21 pairs (five tiles of four and a single pair), 3 batches (the
+        // last partial), and a residual.
+        let model = model(&[80.0, 150.0, 400.0, 900.0, 1300.0], 2);
+        let grid = FrequencyGrid::linear(50.0, 1000.0, 20).unwrap();
+        let factors = ModalFactors::new(&model, &grid).unwrap();
+        let mut ws = SynthesisWorkspace::default();
+        let residual = Mat::from_fn(6, 6, |i, j| 1e-9 / (1.0 + i as f64 + j as f64));
+        factors.load_shapes(model.shapes(), Some(residual.as_ref()), &mut ws);
+        assert_eq!(ws.pairs.len(), 21);
+        let (n, batches) = (ws.n, grid.len().div_ceil(LANES));
+        let size = batches * n * (n + 1) / 2;
+        let (mut fused_re, mut fused_im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
+        factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), &mut fused_re, &mut fused_im);
+        let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
+        let mut out = Out {
+            re: &mut re,
+            im: &mut im,
+            pairs: &ws.pairs,
+            residual: &ws.residual,
+            n,
+            block: n * (n + 1) / 2,
+            packed: true,
+        };
+        synthesize_batches::<false>(&factors.lanes, batches, &ws.terms, &mut out);
+        let scale = fused_re
+            .iter()
+            .chain(&fused_im)
+            .flatten()
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        for (got, want) in re
+            .iter()
+            .chain(&im)
+            .flatten()
+            .zip(fused_re.iter().chain(&fused_im).flatten())
+        {
+            // Sums of five modes' terms: the builds differ by a few roundoffs of the largest.
+            assert!((got - want).abs() <= 1e-14 * scale, "{got} vs {want}");
+        }
+    }
+
+    #[test]
     fn compression_meets_its_bound_and_cuts_the_rank_for_modes_above_the_band() {
         let grid = FrequencyGrid::linear(1.0, 2000.0, 800).unwrap();
         let hz: Vec<f64> = (0..150).map(|r| 60.0 * (1.0 + r as f64).powf(1.3)).collect();
