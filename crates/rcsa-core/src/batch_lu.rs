@@ -826,7 +826,7 @@ mod tests {
     fn estimate_is_close_for_random_dense_systems() {
         // The estimate is a lower bound on ‖A⁻¹‖, so rcond never falls below the exact value.
         // On 320 random systems per size (n = 4 … 40) the worst estimate came within 4× of the
-        // exact ‖A⁻¹‖ (from e/2n, as LAPACK starts, within 2.2×).
+        // exact ‖A⁻¹‖ (from e/2n, as LAPACK starts, within 2.1×).
         use faer::linalg::solvers::DenseSolveCore;
         let n = 20;
         let mut seed = 2024_u64;
@@ -876,7 +876,7 @@ mod tests {
     fn estimate_is_close_for_interface_like_systems() {
         // Lines between, near and at the modes' frequencies. These 64 come within 2.05× of the
         // exact ‖A⁻¹‖ (geometric mean 1.11×); the bounds are the worst and mean seen on 320 such
-        // systems per size, n = 4 … 40 (2.9×, 1.21×), rounded up.
+        // systems per size, n = 4 … 40 (2.9×, 1.20×), rounded up.
         use faer::linalg::solvers::DenseSolveCore;
         let n = 20;
         let mut seed = 77_u64;

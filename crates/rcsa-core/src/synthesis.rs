@@ -6,7 +6,7 @@
 //! complex product (the shapes are real). The kernel sums four pairs at once over the terms,
 //! its results straight in the coupling kernel's layout; a faer GEMM over every line of a
 //! chunk did the same flops but needed a second pass to regroup its output by batch
-//! (together 1.4–1.5 ms of the 6-DOF benchmark's synthesis stage, now 1.2–1.4 ms).
+//! (the 6-DOF benchmark's synthesis stage, run alternately: 1.4–1.5 ms then, 1.2–1.4 ms now).
 //!
 //! [`ModalFactors::compressed`] also factors the modal factors into a low-rank product
 //! H ≈ W G. Modes far above the band contribute smooth, nearly static terms whose factors span
