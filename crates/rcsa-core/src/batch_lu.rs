@@ -347,22 +347,10 @@ impl BatchLu {
         for (l, &p) in piv.iter().enumerate() {
             if p != k {
                 for j in 0..n {
-                    let (a, b) = (k * n + j, p * n + j);
-                    let t = self.re[a].0[l];
-                    self.re[a].0[l] = self.re[b].0[l];
-                    self.re[b].0[l] = t;
-                    let t = self.im[a].0[l];
-                    self.im[a].0[l] = self.im[b].0[l];
-                    self.im[b].0[l] = t;
+                    swap_lane((&mut self.re, &mut self.im), l, k * n + j, p * n + j);
                 }
                 for j in 0..k {
-                    let (a, b) = (j * n + k, j * n + p);
-                    let t = self.lt_re[a].0[l];
-                    self.lt_re[a].0[l] = self.lt_re[b].0[l];
-                    self.lt_re[b].0[l] = t;
-                    let t = self.lt_im[a].0[l];
-                    self.lt_im[a].0[l] = self.lt_im[b].0[l];
-                    self.lt_im[b].0[l] = t;
+                    swap_lane((&mut self.lt_re, &mut self.lt_im), l, j * n + k, j * n + p);
                 }
                 let t = self.perm[k][l];
                 self.perm[k][l] = self.perm[p][l];
@@ -559,6 +547,16 @@ impl BatchLu {
             }
         }
         estimate
+    }
+}
+
+/// Swaps lane `l` of entries `a` and `b` of a split matrix.
+#[inline(always)]
+fn swap_lane(m: (&mut [Line], &mut [Line]), l: usize, a: usize, b: usize) {
+    for part in [m.0, m.1] {
+        let t = part[a].0[l];
+        part[a].0[l] = part[b].0[l];
+        part[b].0[l] = t;
     }
 }
 
