@@ -820,12 +820,31 @@ mod tests {
         }
     }
 
+    /// Each lane's rcond over its exact value, the lanes factored together (`symmetric`: by
+    /// `factor_symmetric`). Asserts every estimate is a lower bound on ‖A⁻¹‖: rcond never
+    /// below the exact value.
+    fn rcond_over_exact(mats: &[Mat<c64>], symmetric: bool) -> Vec<f64> {
+        use faer::linalg::solvers::DenseSolveCore;
+        let mut lu = BatchLu::new(mats[0].nrows());
+        for (l, a) in mats.iter().enumerate() {
+            load(&mut lu, l, a);
+        }
+        let rcond = if symmetric { lu.factor_symmetric() } else { lu.factor() };
+        let exact = mats
+            .iter()
+            .map(|a| 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse())));
+        let ratios: Vec<f64> = rcond.iter().zip(exact).map(|(r, e)| r / e).collect();
+        for (l, ratio) in ratios.iter().enumerate() {
+            assert!(*ratio >= 1.0 - 1e-12, "lane {l}: rcond {ratio}× the exact value");
+        }
+        ratios
+    }
+
     #[test]
     fn estimate_is_close_for_random_dense_systems() {
         // The estimate is a lower bound on ‖A⁻¹‖, so rcond never falls below the exact value.
         // On 320 random systems per size (n = 4 … 40) the worst estimate came within 4× of the
         // exact ‖A⁻¹‖ (from e/2n, as LAPACK starts, within 2.1×).
-        use faer::linalg::solvers::DenseSolveCore;
         let n = 20;
         let mut seed = 2024_u64;
         let mut rnd = || uniform(&mut seed);
@@ -834,15 +853,8 @@ mod tests {
             let mats: Vec<Mat<c64>> = (0..LANES)
                 .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
                 .collect();
-            let mut lu = BatchLu::new(n);
-            for (l, a) in mats.iter().enumerate() {
-                load(&mut lu, l, a);
-            }
-            let rcond = lu.factor();
-            for (l, a) in mats.iter().enumerate() {
-                let exact = 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse()));
-                assert!(rcond[l] >= exact * (1.0 - 1e-12), "lane {l}: {} < {exact}", rcond[l]);
-                worst = worst.max(rcond[l] / exact);
+            for ratio in rcond_over_exact(&mats, false) {
+                worst = worst.max(ratio);
             }
         }
         assert!(worst < 5.0, "worst overestimate of rcond: {worst}×");
@@ -875,7 +887,6 @@ mod tests {
         // Lines between, near and at the modes' frequencies. These 64 come within 2.05× of the
         // exact ‖A⁻¹‖ (geometric mean 1.11×); the bounds are the worst and mean seen on 320 such
         // systems per size, n = 4 … 40 (2.9×, 1.20×), rounded up.
-        use faer::linalg::solvers::DenseSolveCore;
         let n = 20;
         let mut seed = 77_u64;
         let (mut worst, mut log_sum, mut count) = (1.0_f64, 0.0, 0);
@@ -886,19 +897,7 @@ mod tests {
                     interface_like(n, omega, &mut seed)
                 })
                 .collect();
-            let mut lu = BatchLu::new(n);
-            for (l, a) in mats.iter().enumerate() {
-                load(&mut lu, l, a);
-            }
-            let rcond = lu.factor_symmetric();
-            for (l, a) in mats.iter().enumerate() {
-                let exact = 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse()));
-                assert!(
-                    rcond[l] >= exact * (1.0 - 1e-12),
-                    "batch {batch} lane {l}: {} < {exact}",
-                    rcond[l]
-                );
-                let ratio = rcond[l] / exact;
+            for ratio in rcond_over_exact(&mats, true) {
                 worst = worst.max(ratio);
                 log_sum += ratio.ln();
                 count += 1;
