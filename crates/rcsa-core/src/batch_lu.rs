@@ -258,7 +258,7 @@ impl BatchLu {
                 spread[t] = add(spread[t], lanewise2(r.0, m.0, |r, m| 0.0 * r + 0.0 * m));
             }
         }
-        let spread = add(add(spread[0], spread[1]), add(spread[2], spread[3]));
+        let spread = spread.iter().fold(ZERO, |sum, s| add(sum, *s));
         let finite = spread.map(|v| v == 0.0);
         self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
         let inv_norm = self.inverse_norm_estimate::<FUSED>();

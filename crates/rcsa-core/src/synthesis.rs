@@ -29,18 +29,18 @@ use crate::simd::{dispatch_fused, lanewise, mul_add, Lanes};
 /// `pairs × 2·CHUNK_LINES` doubles.
 pub const CHUNK_LINES: usize = 512;
 
-/// Modal factors h_r(ω) / m_r of one modal model on one grid, laid out `nmodes × 2·LANES·batches`
-/// (lane-blocked: per batch of [`LANES`] lines their real parts, then their imaginary parts; a
-/// partial last batch repeats the last line). Depends only on natural frequencies,
+/// Modal factors h_r(ω) / m_r of one modal model on one grid, batch by batch of [`LANES`]
+/// lines (a partial last batch repeats the last line). Depends only on natural frequencies,
 /// damping and modal masses, so it is reused whenever only mode shapes change (re-projected
 /// track patches at a new position).
 #[derive(Debug, Clone)]
 pub struct ModalFactors {
-    /// The factors (exact), or the basis G of the low-rank form H ≈ W G.
-    h: Mat<f64>,
-    /// `h` again, batch-major for the synthesis kernel: term k of batch b is
-    /// `lanes[2(b·rank + k)]` (real parts) and `lanes[2(b·rank + k) + 1]` (imaginary parts).
+    /// The factors (exact), or the basis G of the low-rank form H ≈ W G, batch-major: term k
+    /// of batch b is `lanes[2(b·rank + k)]` (real parts) and `lanes[2(b·rank + k) + 1]`
+    /// (imaginary parts).
     lanes: Vec<Lanes>,
+    /// Terms per entry: the modes, or the rank of the low-rank form.
+    rank: usize,
     /// W (`nmodes × rank`) of the low-rank form.
     weights: Option<Mat<f64>>,
     nmodes: usize,
@@ -84,10 +84,17 @@ impl Default for SynthesisWorkspace {
 impl ModalFactors {
     /// Computes the factors; fails if the grid holds 0 Hz and the model has rigid-body modes.
     pub fn new(model: &ModalModel, grid: &FrequencyGrid) -> Result<Self> {
+        let h = Self::factor_matrix(model, grid)?;
+        Ok(Self::from_matrix(&h, None, grid.len()))
+    }
+
+    /// The factors as a matrix, `nmodes × 2·LANES·batches`, lane-blocked: per batch of
+    /// [`LANES`] lines their real parts, then their imaginary parts.
+    fn factor_matrix(model: &ModalModel, grid: &FrequencyGrid) -> Result<Mat<f64>> {
         model.check_grid(grid)?;
         let (w, z, m) = (model.omega(), model.zeta(), model.modal_mass());
         let nl = grid.len();
-        let h = Mat::from_fn(w.len(), 2 * LANES * nl.div_ceil(LANES), |r, c| {
+        Ok(Mat::from_fn(w.len(), 2 * LANES * nl.div_ceil(LANES), |r, c| {
             let within = c % (2 * LANES);
             let line = (LANES * (c / (2 * LANES)) + within % LANES).min(nl - 1);
             let om = grid.omega(line);
@@ -98,14 +105,19 @@ impl ModalFactors {
             } else {
                 hr.im
             }
-        });
-        Ok(Self {
-            nmodes: h.nrows(),
-            lanes: batch_major(&h),
-            h,
-            weights: None,
-            nlines: nl,
-        })
+        }))
+    }
+
+    /// Factors stored from `h` (a [`ModalFactors::factor_matrix`], or the basis G of a
+    /// low-rank form with its `weights` W).
+    fn from_matrix(h: &Mat<f64>, weights: Option<Mat<f64>>, nlines: usize) -> Self {
+        Self {
+            nmodes: weights.as_ref().map_or(h.nrows(), |w| w.nrows()),
+            lanes: batch_major(h),
+            rank: h.nrows(),
+            weights,
+            nlines,
+        }
     }
 
     /// As [`ModalFactors::new`], stored as a low-rank product H ≈ W G when that has fewer
@@ -127,22 +139,24 @@ impl ModalFactors {
                 reason: format!("compression tolerance {tolerance} must lie in (0, 1)"),
             });
         }
-        let exact = Self::new(model, grid)?;
-        let (m, cols) = (exact.h.nrows(), exact.h.ncols());
+        let h = Self::factor_matrix(model, grid)?;
+        let nlines = grid.len();
+        let exact = || Self::from_matrix(&h, None, nlines);
+        let (m, cols) = (h.nrows(), h.ncols());
         if m < 2 {
-            return Ok(exact);
+            return Ok(exact());
         }
         let peak: Vec<f64> = (0..m)
-            .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(exact.h[(r, c)].abs())))
+            .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
             .collect();
         if peak.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
-            return Ok(exact); // nothing to scale by; the exact factors are always valid
+            return Ok(exact()); // nothing to scale by; the exact factors are always valid
         }
         // Column-pivoted QR of the tall scaled factors H̃ᵀ (lines × modes): H̃ᵀ P = Q R with
         // |R_kk| non-increasing, and every row of H̃ lies within |R_kk| (2-norm) of the span of
         // Q's first k columns. (faer's SVD reconstructed this matrix only to ~5e-11, so it
         // cannot honour tolerances near 1e-12; the QR is accurate to rounding.)
-        let scaled = Mat::from_fn(cols, m, |c, r| exact.h[(r, c)] / peak[r]);
+        let scaled = Mat::from_fn(cols, m, |c, r| h[(r, c)] / peak[r]);
         let qr = scaled.col_piv_qr();
         let r_diag = qr.thin_R().diagonal().column_vector().to_owned();
         let q = qr.compute_thin_Q();
@@ -154,7 +168,7 @@ impl ModalFactors {
         // until it meets the tolerance (or compression stops paying).
         let (weights, basis) = loop {
             if rank >= m {
-                return Ok(exact);
+                return Ok(exact());
             }
             let basis = q.subcols(0, rank);
             let coef = scaled.transpose() * basis;
@@ -167,17 +181,11 @@ impl ModalFactors {
                 break (weights, basis.transpose().to_owned());
             }
             if rank == most {
-                return Ok(exact);
+                return Ok(exact());
             }
             rank = most.min(rank + 1 + rank / 8);
         };
-        Ok(Self {
-            lanes: batch_major(&basis),
-            h: basis,
-            weights: Some(weights),
-            nmodes: m,
-            nlines: exact.nlines,
-        })
+        Ok(Self::from_matrix(&basis, Some(weights), nlines))
     }
 
     /// Number of modes.
@@ -188,7 +196,17 @@ impl ModalFactors {
     /// Number of terms each synthesised entry costs: the modes, or the rank of the low-rank
     /// form of [`ModalFactors::compressed`].
     pub fn rank(&self) -> usize {
-        self.h.nrows()
+        self.rank
+    }
+
+    /// The stored factors back as [`ModalFactors::factor_matrix`] lays them out (tests).
+    #[cfg(test)]
+    fn matrix(&self) -> Mat<f64> {
+        let batches = self.lanes.len() / (2 * self.rank).max(1);
+        Mat::from_fn(self.rank, 2 * LANES * batches, |k, c| {
+            let (b, within) = (c / (2 * LANES), c % (2 * LANES));
+            self.lanes[2 * (b * self.rank + k) + within / LANES][within % LANES]
+        })
     }
 
     /// Number of frequency lines.
@@ -375,7 +393,7 @@ impl ModalFactors {
     }
 }
 
-/// `h`'s columns regrouped batch by batch (see [`ModalFactors::lanes`]).
+/// A factor matrix's columns regrouped batch by batch (see [`ModalFactors::lanes`]).
 fn batch_major(h: &Mat<f64>) -> Vec<Lanes> {
     let batches = h.ncols() / (2 * LANES);
     let mut lanes = Vec::with_capacity(2 * batches * h.nrows());
@@ -514,8 +532,9 @@ mod tests {
         let mut ws = SynthesisWorkspace::default();
         exact.synthesize_symmetric(model.shapes(), None, &mut ws, &mut a);
         low.synthesize_symmetric(model.shapes(), None, &mut ws, &mut b);
+        let h = exact.matrix();
         let peak: Vec<f64> = (0..exact.nmodes())
-            .map(|r| (0..exact.h.ncols()).fold(0.0f64, |acc, c| acc.max(exact.h[(r, c)].abs())))
+            .map(|r| (0..h.ncols()).fold(0.0f64, |acc, c| acc.max(h[(r, c)].abs())))
             .collect();
         let phi = model.shapes();
         let mut worst = 0.0f64;
@@ -628,12 +647,12 @@ mod tests {
         let exact = ModalFactors::new(model, grid).unwrap();
         let low = ModalFactors::compressed(model, grid, tol).unwrap();
         let w = low.weights.as_ref().expect("compressed");
-        let rebuilt = w * &low.h;
+        let (rebuilt, h) = (w * low.matrix(), exact.matrix());
         let mut worst = 0.0f64;
-        for r in 0..exact.h.nrows() {
-            let peak = (0..exact.h.ncols()).fold(0.0f64, |a, c| a.max(exact.h[(r, c)].abs()));
-            for c in 0..exact.h.ncols() {
-                worst = worst.max((rebuilt[(r, c)] - exact.h[(r, c)]).abs() / peak);
+        for r in 0..h.nrows() {
+            let peak = (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs()));
+            for c in 0..h.ncols() {
+                worst = worst.max((rebuilt[(r, c)] - h[(r, c)]).abs() / peak);
             }
         }
         worst
