@@ -181,19 +181,30 @@ impl BatchLu {
         // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
         let mut unmoved = [symmetric; LANES];
         for k in 0..n {
-            // Column k of the reduced matrix from the diagonal down, then its pivot. (At k = 0
-            // nothing is finished yet: the column and row are the matrix's own.)
+            // Column k of the reduced matrix from the diagonal down, searched for its pivot
+            // tile by tile while the entries are in registers. (At k = 0 nothing is finished
+            // yet: the column and row are the matrix's own.)
+            let mut search = PivotSearch::new(k);
+            if k == 0 {
+                for i in 0..n {
+                    search.see(i, norm_sqr(self.re[i * n].0, self.im[i * n].0));
+                }
+            }
             let mut i = k;
             while k > 0 && i < n {
                 i += if i + TILE <= n {
-                    self.column_tile::<TILE, FUSED>(i, k);
+                    let (zr, zi) = self.column_tile::<TILE, FUSED>(i, k);
+                    for t in 0..TILE {
+                        search.see(i + t, norm_sqr(zr[t], zi[t]));
+                    }
                     TILE
                 } else {
-                    self.column_tile::<1, FUSED>(i, k);
+                    let ([zr], [zi]) = self.column_tile::<1, FUSED>(i, k);
+                    search.see(i, norm_sqr(zr, zi));
                     1
                 };
             }
-            let piv = self.pivot(k, &mut singular);
+            let piv = self.pivot(k, search, &mut singular);
             for l in 0..LANES {
                 unmoved[l] &= piv[l] == k;
             }
@@ -213,10 +224,12 @@ impl BatchLu {
             // batches compute the row and then select per lane, so that each lane's bits do
             // not depend on the other lanes.
             if unmoved.iter().all(|&u| u) {
+                // With column k of L below (each entry read once for both).
                 for j in k + 1..n {
                     let (cr, ci) = (self.re[j * n + k], self.im[j * n + k]);
                     (self.re[k * n + j], self.im[k * n + j]) = (cr, ci);
                     (self.ut_re[j * n + k], self.ut_im[j * n + k]) = (cr, ci);
+                    self.store_lower::<FUSED>(j, k, cr.0, ci.0, (ir, ii));
                 }
             } else {
                 let mut j = k + 1;
@@ -238,15 +251,9 @@ impl BatchLu {
                         }
                     }
                 }
-            }
-            // Column k of L: the reduced column over the pivot, also as row k of Lᵀ (`pivot`
-            // keeps Lᵀ's columns in step with the later exchanges of L's rows).
-            for i in k + 1..n {
-                let (lr, li) = cmul::<FUSED>(self.re[i * n + k].0, self.im[i * n + k].0, ir, ii);
-                self.re[i * n + k] = Line(lr);
-                self.im[i * n + k] = Line(li);
-                self.lt_re[k * n + i] = Line(lr);
-                self.lt_im[k * n + i] = Line(li);
+                for i in k + 1..n {
+                    self.store_lower::<FUSED>(i, k, self.re[i * n + k].0, self.im[i * n + k].0, (ir, ii));
+                }
             }
         }
         // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so a sum flags a lane (vectorises,
@@ -272,9 +279,22 @@ impl BatchLu {
         rcond
     }
 
-    /// Entries (i0 .. i0 + T, k) of the reduced matrix: a_ik − Σ_{p<k} l_ip u_pk.
+    /// l_ik = z · (1/u_kk) from the reduced entry z, in L and as row k of Lᵀ (`pivot` keeps
+    /// Lᵀ's columns in step with the later exchanges of L's rows).
     #[inline(always)]
-    fn column_tile<const T: usize, const FUSED: bool>(&mut self, i0: usize, k: usize) {
+    fn store_lower<const FUSED: bool>(&mut self, i: usize, k: usize, zr: Lanes, zi: Lanes, inv: (Lanes, Lanes)) {
+        let n = self.n;
+        let (lr, li) = cmul::<FUSED>(zr, zi, inv.0, inv.1);
+        self.re[i * n + k] = Line(lr);
+        self.im[i * n + k] = Line(li);
+        self.lt_re[k * n + i] = Line(lr);
+        self.lt_im[k * n + i] = Line(li);
+    }
+
+    /// Entries (i0 .. i0 + T, k) of the reduced matrix: a_ik − Σ_{p<k} l_ip u_pk, stored and
+    /// returned.
+    #[inline(always)]
+    fn column_tile<const T: usize, const FUSED: bool>(&mut self, i0: usize, k: usize) -> ([Lanes; T], [Lanes; T]) {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
         let (mut z, mut lower) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
@@ -288,6 +308,7 @@ impl BatchLu {
             self.re[(i0 + t) * n + k] = Line(zr[t]);
             self.im[(i0 + t) * n + k] = Line(zi[t]);
         }
+        (zr, zi)
     }
 
     /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj, stored in both U and Uᵀ.
@@ -310,17 +331,12 @@ impl BatchLu {
         }
     }
 
-    /// Per lane: moves the largest remaining entry of column k onto the diagonal (the first
-    /// largest, as a scalar search would pick). Returns each lane's pivot row.
+    /// Per lane: moves the largest remaining entry of column k, as `search` found it, onto the
+    /// diagonal. Returns each lane's pivot row.
     #[inline(always)]
-    fn pivot(&mut self, k: usize, singular: &mut [bool; LANES]) -> [usize; LANES] {
+    fn pivot(&mut self, k: usize, search: PivotSearch, singular: &mut [bool; LANES]) -> [usize; LANES] {
         let n = self.n;
-        let (re, im) = (&self.re, &self.im);
-        let mag = |i: usize| norm_sqr(re[i * n + k].0, im[i * n + k].0);
-        let (mut best, mut row) = (mag(k), [k as f64; LANES]);
-        for i in k + 1..n {
-            (best, row) = first_max(best, row, mag(i), i as f64);
-        }
+        let (best, row) = (search.best, search.row);
         let piv: [usize; LANES] = row.map(|r| r as usize);
         for l in 0..LANES {
             // `!(best > 0)` also catches NaN.
@@ -396,7 +412,7 @@ impl BatchLu {
                     self.x_im[i].0[l] = rhs_im[src][l];
                 }
             }
-            self.substitute::<FUSED>();
+            self.substitute::<FUSED>(0);
             for i in 0..n {
                 rhs_re[i * k + c] = self.x_re[i].0;
                 rhs_im[i * k + c] = self.x_im[i].0;
@@ -404,15 +420,16 @@ impl BatchLu {
         }
     }
 
-    /// x ← U⁻¹ L⁻¹ x for an already permuted x.
+    /// x ← U⁻¹ L⁻¹ x for an already permuted x whose first `zeros` entries (a multiple of
+    /// [`TILE`]) are zero in every lane (L⁻¹ keeps them zero).
     #[inline(always)]
-    fn substitute<const FUSED: bool>(&mut self) {
+    fn substitute<const FUSED: bool>(&mut self, zeros: usize) {
         let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
         // L and U share the storage: L x' = x reads row i left of L's unit diagonal, U x = x'
         // reads it right of the diagonal and then applies the reciprocal pivot.
         let (re, im) = (&self.re[..], &self.im[..]);
-        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, true, (re, im), None);
-        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, false, (re, im), pivots);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Forward { zeros }, (re, im), None);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Backward, (re, im), pivots);
     }
 
     /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
@@ -423,8 +440,9 @@ impl BatchLu {
             let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
             // Row i of Uᴴ (of Lᴴ) is row i of Uᵀ (of Lᵀ), conjugated.
             let (ut, lt) = ((&self.ut_re[..], &self.ut_im[..]), (&self.lt_re[..], &self.lt_im[..]));
-            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, true, ut, pivots);
-            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, false, lt, None);
+            let forward = Sweep::Forward { zeros: 0 };
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, forward, ut, pivots);
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, Sweep::Backward, lt, None);
         }
         // Undo the row permutation: A⁻ᴴ x = Pᵀ z, i.e. entry perm[i] takes z_i.
         let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
@@ -463,7 +481,18 @@ impl BatchLu {
         }
         self.x_re.copy_from_slice(&self.t_re);
         self.x_im.copy_from_slice(&self.t_im);
-        self.substitute::<FUSED>();
+        // The estimator's probes are unit vectors, and the smallest pivots (where the first
+        // probe starts) tend to come late: L⁻¹ need not run over the tiles of rows above the
+        // first non-zero. Whole tiles, so that every other row sums its products in the same
+        // order; the skipped products are with zeros, which changes at most the sign of zero
+        // entries, and the estimator reads x only through |x| and sign(x) (sign(−0) = sign(+0)).
+        let zeros = self
+            .x_re
+            .iter()
+            .zip(&self.x_im)
+            .take_while(|(r, m)| r.0.iter().chain(&m.0).all(|&v| v == 0.0))
+            .count();
+        self.substitute::<FUSED>(zeros / TILE * TILE);
     }
 
     /// Hager (1984) / Higham (1988) estimator of ‖A⁻¹‖ in the norm of [`BatchLu::factor`]
@@ -550,6 +579,37 @@ impl BatchLu {
     }
 }
 
+/// Per lane, the first largest |z_ik|² of column k from the diagonal down, as a scalar search
+/// would pick it, fed one row at a time in order.
+#[derive(Debug, Clone, Copy)]
+struct PivotSearch {
+    k: usize,
+    best: Lanes,
+    row: Lanes,
+}
+
+impl PivotSearch {
+    #[inline(always)]
+    fn new(k: usize) -> Self {
+        Self {
+            k,
+            best: ZERO,
+            row: [k as f64; LANES],
+        }
+    }
+
+    /// Row i's magnitude. The diagonal's is taken as it is, so a NaN there stays the best and
+    /// flags the lane singular.
+    #[inline(always)]
+    fn see(&mut self, i: usize, mag: Lanes) {
+        if i == self.k {
+            self.best = mag;
+        } else if i > self.k {
+            (self.best, self.row) = first_max(self.best, self.row, mag, i as f64);
+        }
+    }
+}
+
 /// Swaps lane `l` of entries `a` and `b` of a split matrix.
 #[inline(always)]
 fn swap_lane(m: (&mut [Line], &mut [Line]), l: usize, a: usize, b: usize) {
@@ -609,26 +669,43 @@ fn dot_tile<const T: usize, const FUSED: bool, const CONJ: bool>(
     (rr, ir)
 }
 
+/// Which way [`triangular`] runs.
+#[derive(Debug, Clone, Copy)]
+enum Sweep {
+    /// Lower triangle, first row first; the first `zeros` entries of x, a multiple of
+    /// [`TILE`], are zero in every lane (their rows, and products with them, are skipped).
+    Forward { zeros: usize },
+    /// Upper triangle, last row first.
+    Backward,
+}
+
 /// Solves a triangular system in place, [`TILE`] rows at a time. Row i of `rows` (n × n,
 /// row-major, conjugated when `CONJ`) holds the triangle's entries left of the diagonal
-/// (`forward`) or right of it. The diagonal is the unit one, or with `pivots` the reciprocals of
+/// ([`Sweep::Forward`]) or right of it. The diagonal is the unit one, or with `pivots` the reciprocals of
 /// its entries (conjugated when `CONJ`). Closures would do as well, but LLVM compiled some
 /// outside the dispatched kernel, without FMA instructions.
 #[inline(always)]
 fn triangular<const FUSED: bool, const CONJ: bool>(
     xr: &mut [Line],
     xi: &mut [Line],
-    forward: bool,
+    sweep: Sweep,
     rows: (&[Line], &[Line]),
     pivots: Option<(&[Line], &[Line])>,
 ) {
+    let (forward, skip) = match sweep {
+        Sweep::Forward { zeros } => (true, zeros),
+        Sweep::Backward => (false, 0),
+    };
+    // Only a unit-diagonal forward sweep leaves leading zeros zero; whole tiles keep every
+    // other row's order of summation.
+    debug_assert!(skip == 0 || (pivots.is_none() && skip % TILE == 0));
     let n = xr.len();
     let mut done = 0;
-    while done < n {
-        let tile = TILE.min(n - done);
+    while done < n - skip {
+        let tile = TILE.min(n - skip - done);
         // The tile's rows i0 .. i0 + tile; the finished unknowns are `first` .. `first + done`.
         let (i0, first) = if forward {
-            (done, 0)
+            (skip + done, skip)
         } else {
             (n - done - tile, n - done)
         };
@@ -960,6 +1037,37 @@ mod tests {
             f64::NAN.to_bits()
         } else {
             v.to_bits()
+        }
+    }
+
+    /// The estimator's probes skip the tiles of leading zeros in L⁻¹: every value must equal
+    /// the full sweep's (`==`, so that only the sign of a zero may differ).
+    #[test]
+    fn skipping_leading_zero_tiles_changes_no_value() {
+        let mut seed = 23;
+        for n in [5, 9, 20] {
+            let mut lu = random_batch(n, &mut seed);
+            lu.factor();
+            for first in 0..n {
+                // Each lane's unit vector at or below row `first`, real or imaginary.
+                for (r, m) in lu.x_re.iter_mut().zip(lu.x_im.iter_mut()) {
+                    (r.0, m.0) = (ZERO, ZERO);
+                }
+                for l in 0..LANES {
+                    let at = first + (l * 7) % (n - first);
+                    let part = if l % 2 == 0 { &mut lu.x_re } else { &mut lu.x_im };
+                    part[at].0[l] = 1.0;
+                }
+                let (x_re, x_im) = (lu.x_re.clone(), lu.x_im.clone());
+                lu.substitute::<true>(0);
+                let full = (lu.x_re.clone(), lu.x_im.clone());
+                (lu.x_re, lu.x_im) = (x_re, x_im);
+                lu.substitute::<true>(first / TILE * TILE);
+                assert!(
+                    lu.x_re == full.0 && lu.x_im == full.1,
+                    "n = {n}, first non-zero row {first}"
+                );
+            }
         }
     }
 
