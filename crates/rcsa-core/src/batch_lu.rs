@@ -598,13 +598,14 @@ impl PivotSearch {
         }
     }
 
-    /// Row i's magnitude. The diagonal's is taken as it is, so a NaN there stays the best and
-    /// flags the lane singular.
+    /// Row i's magnitude, for i = k, k + 1, … in turn. The diagonal's is taken as it is, so a
+    /// NaN there stays the best and flags the lane singular.
     #[inline(always)]
     fn see(&mut self, i: usize, mag: Lanes) {
+        debug_assert!(i >= self.k);
         if i == self.k {
             self.best = mag;
-        } else if i > self.k {
+        } else {
             (self.best, self.row) = first_max(self.best, self.row, mag, i as f64);
         }
     }
