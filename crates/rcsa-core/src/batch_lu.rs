@@ -627,12 +627,35 @@ fn span<'a>(re: &'a [Line], im: &'a [Line], start: usize, len: usize) -> (&'a [L
     (&re[start..start + len], &im[start..start + len])
 }
 
-/// The partial sums z_t − Σ_p a_t[p] · b[p] of `T` entries at once, with a_t conjugated when
-/// `CONJ`. Each complex product's four real products go to four separate sums, so no sum waits
-/// on the latency of another: 4T independent chains. The slices are cut to one length first,
-/// so the loop indexes them without bounds checks.
+/// The partial sums z_t − Σ_p a_t[p] · b[p] of `T` entries, with a_t conjugated when `CONJ`:
+/// in one loop where the vector registers hold them all (AVX-512), one entry at a time where
+/// they do not ([`crate::simd::narrow`]), with the same bits either way.
 #[inline(always)]
 fn dot_tile<const T: usize, const FUSED: bool, const CONJ: bool>(
+    z: ([Lanes; T], [Lanes; T]),
+    b: (&[Line], &[Line]),
+    a: [(&[Line], &[Line]); T],
+) -> ([Lanes; T], [Lanes; T]) {
+    if T > 1 && crate::simd::narrow() {
+        // 4T sums of 8 lanes are 8T 256-bit registers: at T = 4 twice AVX2's 16, and the
+        // spilled sums made every term a load and a store. One entry at a time needs 8.
+        let (mut zr, mut zi) = z;
+        for t in 0..T {
+            let ([r], [i]) = dot_entries::<1, FUSED, CONJ>(([zr[t]], [zi[t]]), b, [a[t]]);
+            (zr[t], zi[t]) = (r, i);
+        }
+        return (zr, zi);
+    }
+    dot_entries::<T, FUSED, CONJ>(z, b, a)
+}
+
+/// [`dot_tile`]'s sums, all `T` entries in one loop. Each complex product's four real products
+/// go to four separate sums, so no sum waits on the latency of another: 4T independent chains.
+/// The slices are cut to one length first, so the loop indexes them without bounds checks.
+/// Each entry's sums run in the same order whatever T is, so a tile's entries get the same
+/// bits one at a time.
+#[inline(always)]
+fn dot_entries<const T: usize, const FUSED: bool, const CONJ: bool>(
     z: ([Lanes; T], [Lanes; T]),
     b: (&[Line], &[Line]),
     a: [(&[Line], &[Line]); T],
@@ -1043,6 +1066,45 @@ mod tests {
 
     /// The estimator's probes skip the tiles of leading zeros in L⁻¹: every value must equal
     /// the full sweep's (`==`, so that only the sign of a zero may differ).
+    #[test]
+    fn one_entry_at_a_time_gives_a_tiles_bits() {
+        // With 256-bit vectors `dot_tile` sums a tile's entries one at a time; every entry must
+        // keep its bits, in both builds and conjugated or not.
+        let (len, mut seed) = (11, 0xd07_u64);
+        let line = |seed: &mut u64| Line(std::array::from_fn(|_| uniform(seed)));
+        let vec = |seed: &mut u64| (0..len).map(|_| line(seed)).collect::<Vec<_>>();
+        let (br, bi) = (vec(&mut seed), vec(&mut seed));
+        let a: Vec<(Vec<Line>, Vec<Line>)> = (0..TILE).map(|_| (vec(&mut seed), vec(&mut seed))).collect();
+        let z: ([Lanes; TILE], [Lanes; TILE]) = (
+            std::array::from_fn(|_| line(&mut seed).0),
+            std::array::from_fn(|_| line(&mut seed).0),
+        );
+        let tile: [(&[Line], &[Line]); TILE] = std::array::from_fn(|t| (&a[t].0[..], &a[t].1[..]));
+        let bits = |v: Lanes| v.map(f64::to_bits);
+        type Kernel<const T: usize> =
+            fn(([Lanes; T], [Lanes; T]), (&[Line], &[Line]), [(&[Line], &[Line]); T]) -> ([Lanes; T], [Lanes; T]);
+        let builds: [(Kernel<TILE>, Kernel<1>); 4] = [
+            (dot_entries::<TILE, true, false>, dot_entries::<1, true, false>),
+            (dot_entries::<TILE, true, true>, dot_entries::<1, true, true>),
+            (dot_entries::<TILE, false, false>, dot_entries::<1, false, false>),
+            (dot_entries::<TILE, false, true>, dot_entries::<1, false, true>),
+        ];
+        for (b, (whole, single)) in builds.iter().enumerate() {
+            let (wr, wi) = whole(z, (&br, &bi), tile);
+            for t in 0..TILE {
+                let ([r], [i]) = single(([z.0[t]], [z.1[t]]), (&br, &bi), [tile[t]]);
+                assert_eq!((bits(r), bits(i)), (bits(wr[t]), bits(wi[t])), "build {b}, entry {t}");
+            }
+        }
+        // And the value: entry 2, lane 5 of z − Σ a b (unconjugated), summed apart.
+        let (mut want_re, l) = (z.0[2][5], 5);
+        for p in 0..len {
+            want_re -= a[2].0[p].0[l] * br[p].0[l] - a[2].1[p].0[l] * bi[p].0[l];
+        }
+        let got = builds[0].0(z, (&br, &bi), tile).0[2][l];
+        assert!((got - want_re).abs() <= 1e-14 * len as f64, "{got} vs {want_re}");
+    }
+
     #[test]
     fn skipping_leading_zero_tiles_changes_no_value() {
         let mut seed = 23;

@@ -11,7 +11,8 @@
 //! ([`mul_sub`], [`mul_add`]). [`dispatch_fused`] runs the fused build where the CPU has FMA
 //! (x86-64-v3 and up, every aarch64) and the unfused build elsewhere, where a fused multiply–add
 //! would be a slow library call. Within one build the results are bit-identical whatever the
-//! vector width: the same IEEE operations run in the same order, `f64::mul_add` rounds once on
+//! vector width (kernels size their register tiles by [`narrow`] without changing any sum's
+//! order): the same IEEE operations run in the same order, `f64::mul_add` rounds once on
 //! every path, and LLVM never contracts a·b + c into an FMA unless fast-math flags allow it,
 //! which Rust does not set. The two builds differ in rounding only.
 
@@ -51,6 +52,25 @@ pub(crate) fn dispatch_fused<S, R>(state: S, fused: impl FnOnce(S) -> R, unfused
     {
         let _ = fused;
         unfused(state)
+    }
+}
+
+/// Whether the fused build runs with 16 vector registers of 256 bits (AVX2, and every path
+/// but AVX-512's) rather than AVX-512's 32 of 512 bits. A `[f64; LANES]` then takes two
+/// registers, so kernels that keep many lane sums in registers take fewer at a time: as many
+/// as AVX-512 holds spill on AVX2, and each spilled sum costs a load and a store per term.
+/// Kernels split their tiles so that every sum sees the same operations in the same order, and
+/// the bits do not change. Detected once, as [`dispatch_fused`] detects it; then one load.
+#[inline(always)]
+pub(crate) fn narrow() -> bool {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    {
+        static NARROW: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *NARROW.get_or_init(|| !matches!(pulp::Arch::new(), pulp::Arch::V4(_)))
+    }
+    #[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+    {
+        true
     }
 }
 

@@ -408,8 +408,13 @@ fn batch_major(h: &Mat<f64>) -> Vec<Lanes> {
 
 /// Pairs summed together: 4 pairs' real and imaginary sums are 8 independent chains of fused
 /// multiply–adds, as many as cover their latency at two per cycle. (Two batches at once, 16
-/// chains sharing each broadcast, measured no faster.)
+/// chains sharing each broadcast, measured no faster.) With 256-bit vectors
+/// ([`crate::simd::narrow`]) those 8 sums fill all 16 registers, so the tile is summed in two
+/// halves of [`NARROW_PAIRS`] pairs, each pair's sum in the same order.
 const PAIR_TILE: usize = 4;
+
+/// Pairs summed together where vectors are 256 bits wide: 8 registers of sums.
+const NARROW_PAIRS: usize = 2;
 
 /// Y of every pair on `batches` batches whose terms `h` holds (2 · rank lanes each), into
 /// `out`: the sums Σ_k terms[k, p] · h_k with the term broadcast across the batch's lines.
@@ -417,19 +422,27 @@ const PAIR_TILE: usize = 4;
 fn synthesize_batches<const FUSED: bool>(h: &[Lanes], batches: usize, terms: &[f64], out: &mut Out<'_>) {
     let np = out.pairs.len();
     let rank = h.len() / batches.max(1) / 2;
+    let narrow = crate::simd::narrow();
     for b in 0..batches {
         let h = &h[2 * rank * b..2 * rank * (b + 1)];
         let mut p0 = 0;
         while p0 < np {
             let tile = pair_tile(p0, np);
             let terms = &terms[p0 * rank..(p0 + tile) * rank];
-            if tile == PAIR_TILE {
-                let (sr, si) = pair_sums::<PAIR_TILE, FUSED>(h, terms);
+            if tile == PAIR_TILE && narrow {
+                for first in (0..PAIR_TILE).step_by(NARROW_PAIRS) {
+                    let (sr, si) = pair_sums::<NARROW_PAIRS, PAIR_TILE, FUSED>(h, terms, first);
+                    for t in 0..NARROW_PAIRS {
+                        out.store(b, p0 + first + t, sr[t], si[t]);
+                    }
+                }
+            } else if tile == PAIR_TILE {
+                let (sr, si) = pair_sums::<PAIR_TILE, PAIR_TILE, FUSED>(h, terms, 0);
                 for t in 0..PAIR_TILE {
                     out.store(b, p0 + t, sr[t], si[t]);
                 }
             } else {
-                let ([sr], [si]) = pair_sums::<1, FUSED>(h, terms);
+                let ([sr], [si]) = pair_sums::<1, 1, FUSED>(h, terms, 0);
                 out.store(b, p0, sr, si);
             }
             p0 += tile;
@@ -478,13 +491,19 @@ fn pair_tile(p0: usize, np: usize) -> usize {
     }
 }
 
-/// The sums of one tile of `T` pairs, whose terms are `terms` (term-major), over one batch's
-/// factors `h`.
+/// The sums of `T` pairs `first .. first + T` of a tile of `S` pairs, whose terms are `terms`
+/// (term-major, `S` per term), over one batch's factors `h`. Each pair's sum runs in term
+/// order whatever T and S are.
 #[inline(always)]
-fn pair_sums<const T: usize, const FUSED: bool>(h: &[Lanes], terms: &[f64]) -> ([Lanes; T], [Lanes; T]) {
+fn pair_sums<const T: usize, const S: usize, const FUSED: bool>(
+    h: &[Lanes],
+    terms: &[f64],
+    first: usize,
+) -> ([Lanes; T], [Lanes; T]) {
     let (mut sr, mut si) = ([[0.0; LANES]; T], [[0.0; LANES]; T]);
-    for (hk, w) in h.chunks_exact(2).zip(terms.chunks_exact(T)) {
+    for (hk, w) in h.chunks_exact(2).zip(terms.chunks_exact(S)) {
         let (hr, hi) = (hk[0], hk[1]);
+        let w = &w[first..first + T];
         for t in 0..T {
             let c = [w[t]; LANES];
             sr[t] = mul_add::<FUSED>(c, hr, sr[t]);
@@ -578,6 +597,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn narrow_halves_of_a_pair_tile_give_its_bits() {
+        // The AVX2 path sums a tile's pairs two at a time: no pair's bits may change, in
+        // either build.
+        let (rank, mut seed) = (7, 5_u64);
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let h: Vec<Lanes> = (0..2 * rank).map(|_| std::array::from_fn(|_| next())).collect();
+        let terms: Vec<f64> = (0..rank * PAIR_TILE).map(|_| next()).collect();
+        let bits = |v: Lanes| v.map(f64::to_bits);
+        let whole = [
+            pair_sums::<PAIR_TILE, PAIR_TILE, true>(&h, &terms, 0),
+            pair_sums::<PAIR_TILE, PAIR_TILE, false>(&h, &terms, 0),
+        ];
+        for first in (0..PAIR_TILE).step_by(NARROW_PAIRS) {
+            let halves = [
+                pair_sums::<NARROW_PAIRS, PAIR_TILE, true>(&h, &terms, first),
+                pair_sums::<NARROW_PAIRS, PAIR_TILE, false>(&h, &terms, first),
+            ];
+            for (half, whole) in halves.iter().zip(&whole) {
+                for t in 0..NARROW_PAIRS {
+                    assert_eq!(bits(half.0[t]), bits(whole.0[first + t]), "pair {} (re)", first + t);
+                    assert_eq!(bits(half.1[t]), bits(whole.1[first + t]), "pair {} (im)", first + t);
+                }
+            }
+        }
+        // And the sums are what they should be: pair 1's real part on lane 3, summed apart.
+        let want: f64 = (0..rank).map(|k| terms[k * PAIR_TILE + 1] * h[2 * k][3]).sum();
+        assert!((whole[0].0[1][3] - want).abs() <= 1e-15 * rank as f64);
     }
 
     #[test]
