@@ -1115,8 +1115,6 @@ mod tests {
         }
     }
 
-    /// The estimator's probes skip the tiles of leading zeros in L⁻¹: every value must equal
-    /// the full sweep's (`==`, so that only the sign of a zero may differ).
     #[test]
     fn one_entry_at_a_time_gives_a_tiles_bits() {
         // With 256-bit vectors `dot_tile` sums a tile's entries one at a time; every entry must
@@ -1156,6 +1154,8 @@ mod tests {
         assert!((got - want_re).abs() <= 1e-14 * len as f64, "{got} vs {want_re}");
     }
 
+    /// The estimator's probes skip the tiles of leading zeros in L⁻¹: every value must equal
+    /// the full sweep's (`==`, so that only the sign of a zero may differ).
     #[test]
     fn skipping_leading_zero_tiles_changes_no_value() {
         let mut seed = 23;
@@ -1418,12 +1418,13 @@ mod tests {
 
     #[test]
     fn pivots_at_the_threshold_stay_backward_stable() {
-        // The worst case for the threshold: every diagonal just above τ² times its column's
-        // entries, so the diagonal is kept with multipliers near 1/τ = 10 at every step
-        // instead of exchanged. Random complex symmetric and non-symmetric matrices, n up to
-        // 24: the residual stays at rounding relative to ‖A‖ ‖x‖.
+        // Near the threshold's worst case: every diagonal of modulus 1.05 τ times the largest
+        // off-diagonal one, so the first pivot is kept with multipliers up to 1/(1.05 τ) ≈ 9.5
+        // where strict partial pivoting would exchange. Random complex symmetric and
+        // non-symmetric matrices, n up to 24: the residual stays at rounding relative to
+        // ‖A‖ ‖x‖.
         let mut seed = 0x7a0_u64;
-        let mut worst: f64 = 0.0;
+        let (mut worst, mut kept, mut lanes): (f64, usize, usize) = (0.0, 0, 0);
         for n in [4, 8, 16, 20, 24] {
             for symmetric in [true, false] {
                 let mut lu = BatchLu::new(n);
@@ -1433,8 +1434,12 @@ mod tests {
                     if symmetric {
                         a = Mat::from_fn(n, n, |i, j| if i <= j { a[(i, j)] } else { a[(j, i)] });
                     }
+                    let off = (0..n * n)
+                        .filter(|e| e / n != e % n)
+                        .map(|e| a[(e / n, e % n)].norm())
+                        .fold(0.0, f64::max);
                     for i in 0..n {
-                        a[(i, i)] = a[(i, i)] * (2.0 * PIVOT_THRESHOLD * PIVOT_THRESHOLD / a[(i, i)].norm());
+                        a[(i, i)] = a[(i, i)] * (1.05 * PIVOT_THRESHOLD * off / a[(i, i)].norm());
                     }
                     load(&mut lu, l, &a);
                     mats.push(a);
@@ -1446,13 +1451,16 @@ mod tests {
                 }
                 let rhs = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(0.5 - i as f64, 1.0));
                 let x = solve_lanes(&mut lu, &rhs);
+                kept += (0..LANES).filter(|&l| lu.perm[0][l] == 0).count();
+                lanes += LANES;
                 for (a, x) in mats.iter().zip(&x) {
                     let backward = (a * x - &rhs).norm_max() / (real_norm1(a) * x.norm_max());
                     worst = worst.max(backward);
                 }
             }
         }
-        // About 1e-16 measured; GEPP's usual bound at n = 24 is a few hundred ulps.
+        assert_eq!(kept, lanes, "every lane should keep its first pivot");
+        // 8.7e-16 measured: a few ulps, as partial pivoting typically gives.
         assert!(worst <= 1e-13, "worst backward error {worst:e}");
     }
 
