@@ -1238,6 +1238,18 @@ mod tests {
         }
     }
 
+    /// Solves each lane's system for `rhs` after `factor` (or `factor_symmetric`), one
+    /// solution per lane.
+    fn solve_lanes(lu: &mut BatchLu, rhs: &Mat<c64>) -> Vec<Mat<c64>> {
+        let n = lu.size();
+        let mut br: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].re; LANES]).collect();
+        let mut bi: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].im; LANES]).collect();
+        lu.solve_in_place(&mut br, &mut bi, 1);
+        (0..LANES)
+            .map(|l| Mat::<c64>::from_fn(n, 1, |i, _| c64::new(br[i][l], bi[i][l])))
+            .collect()
+    }
+
     /// A random complex symmetric matrix: "random" (with a zero first diagonal entry, so that
     /// rows move from the first column on), "dominant" (diagonally dominant, so no row moves)
     /// or "late exchange" (dominant but for row and column n/2, zero except where they meet
@@ -1292,15 +1304,7 @@ mod tests {
                     assert!(symmetric.perm[n / 2].iter().all(|&p| p != n / 2), "{what}: no exchange");
                 }
                 let rhs = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, 0.5 - i as f64));
-                let solve = |lu: &mut BatchLu| {
-                    let mut br: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].re; LANES]).collect();
-                    let mut bi: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].im; LANES]).collect();
-                    lu.solve_in_place(&mut br, &mut bi, 1);
-                    (0..LANES)
-                        .map(|l| Mat::<c64>::from_fn(n, 1, |i, _| c64::new(br[i][l], bi[i][l])))
-                        .collect::<Vec<_>>()
-                };
-                let (x_general, x_symmetric) = (solve(&mut general), solve(&mut symmetric));
+                let (x_general, x_symmetric) = (solve_lanes(&mut general, &rhs), solve_lanes(&mut symmetric, &rhs));
                 for (l, a) in mats.iter().enumerate() {
                     // The residual against the matrix itself, relative to ‖A‖ ‖x‖: backward
                     // stable to a few hundred ulps at n = 20.
@@ -1325,18 +1329,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    /// Solves each lane's system for `rhs` after `factor` (or `factor_symmetric`), one
-    /// solution per lane.
-    fn solve_lanes(lu: &mut BatchLu, rhs: &Mat<c64>) -> Vec<Mat<c64>> {
-        let n = lu.size();
-        let mut br: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].re; LANES]).collect();
-        let mut bi: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].im; LANES]).collect();
-        lu.solve_in_place(&mut br, &mut bi, 1);
-        (0..LANES)
-            .map(|l| Mat::<c64>::from_fn(n, 1, |i, _| c64::new(br[i][l], bi[i][l])))
-            .collect()
     }
 
     #[test]
@@ -1379,7 +1371,6 @@ mod tests {
         let mut seed = 0x5ca1e_u64;
         let mut lu = BatchLu::new(n);
         let mut scaled = BatchLu::new(n);
-        let mut mats = Vec::new();
         let mut scales = Vec::new();
         for l in 0..LANES {
             let mut a = symmetric_matrix(n, if l % 2 == 0 { "random" } else { "dominant" }, &mut seed);
@@ -1387,7 +1378,6 @@ mod tests {
             let d: Vec<f64> = (0..n).map(|_| 2f64.powi((40.0 * uniform(&mut seed)) as i32)).collect();
             load(&mut lu, l, &a);
             load(&mut scaled, l, &Mat::from_fn(n, n, |i, j| a[(i, j)] * (d[i] * d[j])));
-            mats.push(a);
             scales.push(d);
         }
         lu.factor();
@@ -1399,17 +1389,17 @@ mod tests {
         );
         let rhs = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(1.0, i as f64));
         let x = solve_lanes(&mut lu, &rhs);
+        // D A D y = D b in each lane (lanes are independent), so D y is x.
+        let mut yr: Vec<Lanes> = (0..n)
+            .map(|i| std::array::from_fn(|l| rhs[(i, 0)].re * scales[l][i]))
+            .collect();
+        let mut yi: Vec<Lanes> = (0..n)
+            .map(|i| std::array::from_fn(|l| rhs[(i, 0)].im * scales[l][i]))
+            .collect();
+        scaled.solve_in_place(&mut yr, &mut yi, 1);
         for (l, d) in scales.iter().enumerate() {
-            let scaled_rhs = Mat::from_fn(n, 1, |i, _| rhs[(i, 0)] * d[i]);
-            let mut one = BatchLu::new(n);
-            load(&mut one, 0, &Mat::from_fn(n, n, |i, j| mats[l][(i, j)] * (d[i] * d[j])));
-            for lane in 1..LANES {
-                one.set_identity(lane);
-            }
-            one.factor();
-            let y = &solve_lanes(&mut one, &scaled_rhs)[0];
             for i in 0..n {
-                let back = y[(i, 0)] * d[i];
+                let back = c64::new(yr[i][l], yi[i][l]) * d[i];
                 assert_eq!(back.re.to_bits(), x[l][(i, 0)].re.to_bits(), "lane {l}, entry {i}");
                 assert_eq!(back.im.to_bits(), x[l][(i, 0)].im.to_bits(), "lane {l}, entry {i}");
             }

@@ -603,13 +603,12 @@ mod tests {
     fn narrow_halves_of_a_pair_tile_give_its_bits() {
         // The AVX2 path sums a tile's pairs two at a time: no pair's bits may change, in
         // either build.
-        let (rank, mut seed) = (7, 5_u64);
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let h: Vec<Lanes> = (0..2 * rank).map(|_| std::array::from_fn(|_| next())).collect();
-        let terms: Vec<f64> = (0..rank * PAIR_TILE).map(|_| next()).collect();
+        // Irregular values of mixed sign, so sums in another order would round differently.
+        let rank = 7;
+        let h: Vec<Lanes> = (0..2 * rank)
+            .map(|k| std::array::from_fn(|l| ((k * LANES + l) as f64 * 1.3).sin()))
+            .collect();
+        let terms: Vec<f64> = (0..rank * PAIR_TILE).map(|e| (e as f64 * 0.7 + 0.2).cos()).collect();
         let bits = |v: Lanes| v.map(f64::to_bits);
         let whole = [
             pair_sums::<PAIR_TILE, PAIR_TILE, true>(&h, &terms, 0),
