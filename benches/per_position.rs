@@ -250,7 +250,7 @@ fn bench(cr: &mut Criterion) {
         let all_lines = LINES.div_ceil(batch_lu::LANES) * packed_block(&c);
         let mut b = Buffers {
             synth: SynthesisWorkspace::default(),
-            coupling: c.plan.workspace(),
+            coupling: c.plan.workspace().outputs_only(),
             column_re: vec![[0.0; batch_lu::LANES]; all_lines],
             column_im: vec![[0.0; batch_lu::LANES]; all_lines],
             omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),

@@ -294,8 +294,9 @@ proptest! {
     /// Property 8: the per-position fast path (every component synthesised lane-minor from
     /// modal factors compressed to 1e-12, coupled batch by batch with `solve_batch`) equals the
     /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility, whether the
-    /// blocks are packed upper triangles or full, and whether the kernel is told that full
-    /// blocks are symmetric (half of Z formed) or not.
+    /// blocks are packed upper triangles or full, whether the kernel is told that full
+    /// blocks are symmetric (half of Z formed) or not, and with or without A (outputs from
+    /// Z = L D Lᵀ's forward sweep).
     #[test]
     fn lane_path_equals_plain_path(sys in toy_system(), fr in fractions(), truncate in 0usize..3) {
         let grid = lines_for(&sys, &fr);
@@ -330,10 +331,10 @@ proptest! {
         let no = plan.output_labels().len();
         // Synthesised blocks are symmetric: the kernel's half-Z path on packed and on full
         // blocks, and its full path.
-        for (packed, symmetric) in [(true, true), (false, true), (false, false)] {
+        for (packed, symmetric, outputs_only) in [(true, true, false), (true, true, true), (false, true, true), (false, false, false), (false, false, true)] {
             let mut fast = FrfArray::zeros(grid.clone(), plan.output_labels().clone(), plan.output_labels().clone());
             let mut rcond = vec![0.0; grid.len()];
-            let mut cws = plan.workspace();
+            let mut cws = if outputs_only { plan.workspace().outputs_only() } else { plan.workspace() };
             for b in 0..nb {
                 let (f0, nl) = (b * lanes, lanes.min(grid.len() - b * lanes));
                 let blocks: Vec<LaneBlock<'_>> = buffers
@@ -346,7 +347,7 @@ proptest! {
                 plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
             }
             let err = rel_error(&fast, &plain);
-            prop_assert!(err <= 1e-9, "lane path (packed: {packed}, symmetric: {symmetric}) vs plain path {err:e}");
+            prop_assert!(err <= 1e-9, "lane path (packed: {packed}, symmetric: {symmetric}, outputs only: {outputs_only}) vs plain path {err:e}");
         }
     }
 }

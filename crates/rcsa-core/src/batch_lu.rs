@@ -75,6 +75,9 @@ pub struct BatchLu {
     perm: Vec<[usize; LANES]>,
     /// Whether every lane has the same permutation (then gathers move whole lanes).
     perm_uniform: bool,
+    /// Per lane: factored by [`BatchLu::factor_symmetric`] without a row exchange, so that
+    /// A = L D Lᵀ with D the diagonal of U ([`BatchLu::ldlt_lanes`]).
+    ldlt: [bool; LANES],
     /// Pivot-search weight of each row, 1 / |a_ii| of the original row now at that position
     /// (moved with the rows): see [`PIVOT_THRESHOLD`].
     weight: Vec<Line>,
@@ -102,6 +105,7 @@ impl BatchLu {
             lt_im: vec![ZERO_LINE; n * n],
             perm: vec![[0; LANES]; n],
             perm_uniform: true,
+            ldlt: [false; LANES],
             weight: v(),
             inv_re: v(),
             inv_im: v(),
@@ -299,6 +303,7 @@ impl BatchLu {
         let spread = spread.iter().fold(ZERO, |sum, s| add(sum, *s));
         let finite = spread.map(|v| v == 0.0);
         self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
+        self.ldlt = unmoved;
         let inv_norm = self.inverse_norm_estimate::<FUSED>();
         let mut rcond = [0.0; LANES];
         for l in 0..LANES {
@@ -419,6 +424,21 @@ impl BatchLu {
         piv
     }
 
+    /// Per lane: whether the last factorisation was [`BatchLu::factor_symmetric`]'s without
+    /// any row exchange, so that A = L D Lᵀ with L unit lower and D the diagonal of U. Then
+    /// Bᵀ A⁻¹ B = (L⁻¹B)ᵀ D⁻¹ (L⁻¹B), which needs only the forward sweep
+    /// ([`BatchLu::forward_in_place`]) and the reciprocal pivots ([`BatchLu::inverse_pivot`]).
+    pub fn ldlt_lanes(&self) -> [bool; LANES] {
+        self.ldlt
+    }
+
+    /// 1 / u_kk of every lane, split into real and imaginary parts (D⁻¹'s entry k where
+    /// [`BatchLu::ldlt_lanes`] holds).
+    #[inline(always)]
+    pub fn inverse_pivot(&self, k: usize) -> (Lanes, Lanes) {
+        (self.inv_re[k].0, self.inv_im[k].0)
+    }
+
     /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
     /// split into real and imaginary parts.
     pub fn solve_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
@@ -434,6 +454,30 @@ impl BatchLu {
     /// [`BatchLu::solve_in_place`]'s body, inlined into callers' dispatched kernels.
     #[inline(always)]
     pub(crate) fn solve_in_place_inline<const FUSED: bool>(
+        &mut self,
+        rhs_re: &mut [Lanes],
+        rhs_im: &mut [Lanes],
+        k: usize,
+    ) {
+        self.forward_in_place_inline::<FUSED>(rhs_re, rhs_im, k);
+        self.backward_in_place_inline::<FUSED>(rhs_re, rhs_im, k);
+    }
+
+    /// Replaces B (as in [`BatchLu::solve_in_place`]) by L⁻¹ P B, the first half of the
+    /// solve: with [`BatchLu::ldlt_lanes`], the half that Bᵀ A⁻¹ B needs.
+    pub fn forward_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
+        dispatch_fused(
+            (self, rhs_re, rhs_im),
+            #[inline(always)]
+            |(lu, re, im)| lu.forward_in_place_inline::<true>(re, im, k),
+            #[inline(always)]
+            |(lu, re, im)| lu.forward_in_place_inline::<false>(re, im, k),
+        )
+    }
+
+    /// [`BatchLu::forward_in_place`]'s body, inlined into callers' dispatched kernels.
+    #[inline(always)]
+    pub(crate) fn forward_in_place_inline<const FUSED: bool>(
         &mut self,
         rhs_re: &mut [Lanes],
         rhs_im: &mut [Lanes],
@@ -455,7 +499,40 @@ impl BatchLu {
                     self.x_im[i].0[l] = rhs_im[src][l];
                 }
             }
-            self.substitute::<FUSED>(0);
+            let (re, im) = (&self.re[..], &self.im[..]);
+            triangular::<FUSED, false>(
+                &mut self.x_re,
+                &mut self.x_im,
+                Sweep::Forward { zeros: 0 },
+                (re, im),
+                None,
+            );
+            // Column c's own entries only: the other columns' gathers are unaffected.
+            for i in 0..n {
+                rhs_re[i * k + c] = self.x_re[i].0;
+                rhs_im[i * k + c] = self.x_im[i].0;
+            }
+        }
+    }
+
+    /// Replaces L⁻¹ P B, as [`BatchLu::forward_in_place`] leaves it, by A⁻¹ B.
+    #[inline(always)]
+    pub(crate) fn backward_in_place_inline<const FUSED: bool>(
+        &mut self,
+        rhs_re: &mut [Lanes],
+        rhs_im: &mut [Lanes],
+        k: usize,
+    ) {
+        let n = self.n;
+        debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
+        for c in 0..k {
+            for i in 0..n {
+                self.x_re[i] = Line(rhs_re[i * k + c]);
+                self.x_im[i] = Line(rhs_im[i * k + c]);
+            }
+            let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
+            let (re, im) = (&self.re[..], &self.im[..]);
+            triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Backward, (re, im), pivots);
             for i in 0..n {
                 rhs_re[i * k + c] = self.x_re[i].0;
                 rhs_im[i * k + c] = self.x_im[i].0;

@@ -172,6 +172,15 @@ fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, La
     )
 }
 
+/// a · b for complex lanes split into (re, im).
+#[inline(always)]
+fn cmul(a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
+    (
+        std::array::from_fn(|l| a.0[l] * b.0[l] - a.1[l] * b.1[l]),
+        std::array::from_fn(|l| a.0[l] * b.1[l] + a.1[l] * b.0[l]),
+    )
+}
+
 /// Adds `law`'s compliance at each of `omegas` (one per lane) to z. Spare lanes of a partial
 /// batch get the static compliance; callers replace them by an identity system.
 #[inline(always)]
@@ -470,6 +479,7 @@ impl CouplingPlan {
             out_re: vec![ZERO; no * no],
             out_im: vec![ZERO; no * no],
             a: vec![zero; nr * no],
+            outputs_only: false,
             rhs_re: vec![ZERO; nr * no],
             rhs_im: vec![ZERO; nr * no],
             line_out: vec![zero; no * no],
@@ -746,8 +756,59 @@ impl CouplingPlan {
                 im[lane] = 0.0;
             }
         }
-        // (Y Bᵀ)_{O,:}: only entries of a row on the output's own component contribute. With
-        // symmetric blocks it is the transpose of −(B Y)_{:,O}, already formed.
+        // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
+        // Direct sums with symmetric blocks formed Z by mirroring, so it is symmetric bit for bit.
+        let rc = ws.lu.factor_inline::<FUSED>(symmetric && self.direct.is_some());
+        // Without A, a lane factored as Z = L D Lᵀ gets its outputs from the forward sweep
+        // alone; the others (and every lane with A) from A. Both are computed where a batch
+        // has both kinds, and each lane takes its own: its bits do not depend on the others.
+        let ldlt = if ws.outputs_only && nr > 0 {
+            ws.lu.ldlt_lanes()
+        } else {
+            [false; LANES]
+        };
+        let through_a = ldlt.iter().any(|&l| !l);
+        if through_a {
+            self.right_factor(symmetric, blocks, ws);
+        }
+        if nr > 0 {
+            ws.lu
+                .forward_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
+        }
+        if ldlt.iter().any(|&l| l) {
+            self.outputs_from_ldlt(ldlt, blocks, ws);
+        }
+        if through_a {
+            if nr > 0 {
+                ws.lu
+                    .backward_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
+            }
+            self.outputs_from_a(ldlt, blocks, ws);
+        }
+        // Only the last line's A is kept apart, for `CouplingWorkspace::a`: the others stay in
+        // the lanes of `rhs`, where `couple` reads them when asked to keep them.
+        if nl > 0 && !ws.outputs_only {
+            for (i, v) in ws.a.iter_mut().enumerate() {
+                *v = c64::new(ws.rhs_re[i][nl - 1], ws.rhs_im[i][nl - 1]);
+            }
+        }
+        for lane in 0..nl {
+            let out = &mut out[lane * no * no..(lane + 1) * no * no];
+            for (i, v) in out.iter_mut().enumerate() {
+                *v = c64::new(ws.out_re[i][lane], ws.out_im[i][lane]);
+            }
+            rcond[lane] = rc[lane];
+        }
+    }
+
+    /// (Y Bᵀ)_{O,:} into the workspace, the left factor of the outputs' correction
+    /// [`CouplingPlan::outputs_from_a`] applies; read before the right-hand sides are solved.
+    #[inline(always)]
+    fn right_factor(&self, symmetric: bool, blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        // Only entries of a row on the output's own component contribute. With symmetric
+        // blocks it is the transpose of −(B Y)_{:,O}, already formed.
         if symmetric {
             for k in 0..no {
                 for s in 0..nr {
@@ -772,13 +833,14 @@ impl CouplingPlan {
                 }
             }
         }
-        // A = −Z⁻¹ (B Y)_{:,O} on all lanes at once.
-        // Direct sums with symmetric blocks formed Z by mirroring, so it is symmetric bit for bit.
-        let rc = ws.lu.factor_inline::<FUSED>(symmetric && self.direct.is_some());
-        if nr > 0 {
-            ws.lu.solve_in_place_inline::<FUSED>(&mut ws.rhs_re, &mut ws.rhs_im, no);
-        }
-        // Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A.
+    }
+
+    /// Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A for the lanes not in `ldlt`, with A in the right-hand
+    /// sides' place.
+    #[inline(always)]
+    fn outputs_from_a(&self, ldlt: [bool; LANES], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
                 let (mut accr, mut acci) = if ci == cj {
@@ -794,23 +856,43 @@ impl CouplingPlan {
                         (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]),
                     );
                 }
-                ws.out_re[i * no + j] = accr;
-                ws.out_im[i * no + j] = acci;
+                let at = i * no + j;
+                for l in (0..LANES).filter(|&l| !ldlt[l]) {
+                    ws.out_re[at][l] = accr[l];
+                    ws.out_im[at][l] = acci[l];
+                }
             }
         }
-        // Only the last line's A is kept apart, for `CouplingWorkspace::a`: the others stay in
-        // the lanes of `rhs`, where `couple` reads them when asked to keep them.
-        if nl > 0 {
-            for (i, v) in ws.a.iter_mut().enumerate() {
-                *v = c64::new(ws.rhs_re[i][nl - 1], ws.rhs_im[i][nl - 1]);
+    }
+
+    /// Y_c,OO = Y_OO − Rᵀ Z⁻¹ R = Y_OO − Wᵀ D⁻¹ W for the lanes in `ldlt` (Z = L D Lᵀ), with
+    /// W = L⁻¹ R in the right-hand sides' place (R = −(B Y)_{:,O}, so (Y Bᵀ)_{O,:} = −Rᵀ).
+    /// Only called with symmetric blocks; each entry (i, j), i ≤ j, is summed once and
+    /// mirrored, so these outputs are symmetric bit for bit.
+    #[inline(always)]
+    fn outputs_from_ldlt(&self, ldlt: [bool; LANES], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+        let nr = self.rows.len();
+        let no = self.outputs.len();
+        for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
+            for (j, &(cj, lj)) in self.outputs_local.iter().enumerate().skip(i) {
+                let (mut accr, mut acci) = if ci == cj {
+                    let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
+                    (blocks[ci].re[at], blocks[ci].im[at])
+                } else {
+                    (ZERO, ZERO)
+                };
+                for s in 0..nr {
+                    let w_j = (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]);
+                    let w_i = (neg(ws.rhs_re[s * no + i]), neg(ws.rhs_im[s * no + i]));
+                    (accr, acci) = cmac((accr, acci), w_i, cmul(ws.lu.inverse_pivot(s), w_j));
+                }
+                for at in [i * no + j, j * no + i] {
+                    for l in (0..LANES).filter(|&l| ldlt[l]) {
+                        ws.out_re[at][l] = accr[l];
+                        ws.out_im[at][l] = acci[l];
+                    }
+                }
             }
-        }
-        for lane in 0..nl {
-            let out = &mut out[lane * no * no..(lane + 1) * no * no];
-            for (i, v) in out.iter_mut().enumerate() {
-                *v = c64::new(ws.out_re[i][lane], ws.out_im[i][lane]);
-            }
-            rcond[lane] = rc[lane];
         }
     }
 
@@ -1119,6 +1201,8 @@ pub struct CouplingWorkspace {
     out_im: Vec<Lanes>,
     /// A of the last solved line, row-major `constraints × outputs`.
     a: Vec<c64>,
+    /// Whether A is left out ([`CouplingWorkspace::outputs_only`]).
+    outputs_only: bool,
     /// Right-hand sides −(B Y)_{:,O}, then A, split by lane: `constraints × outputs`.
     rhs_re: Vec<[f64; LANES]>,
     rhs_im: Vec<[f64; LANES]>,
@@ -1129,8 +1213,27 @@ pub struct CouplingWorkspace {
 }
 
 impl CouplingWorkspace {
+    /// This workspace for callers that read only the coupled receptances, not A: batches
+    /// whose blocks are all flagged symmetric ([`LaneBlock::symmetric`]) and whose interface
+    /// matrix keeps its rows in factoring (most lines: see
+    /// [`crate::batch_lu::PIVOT_THRESHOLD`]) then get Y_OO − Rᵀ Z⁻¹ R from Z = L D Lᵀ and the
+    /// forward sweep L⁻¹ R alone, without the backward substitution that A needs. The results
+    /// agree with the A path's to rounding (1e-13 in the tests), are symmetric bit for bit on
+    /// those lanes, and still do not depend on a lane's batch-mates.
+    pub fn outputs_only(mut self) -> Self {
+        self.outputs_only = true;
+        self
+    }
+
     /// The A matrix of the last solved line, `constraints × outputs`.
+    ///
+    /// # Panics
+    /// If the workspace leaves A out ([`CouplingWorkspace::outputs_only`]): a programming error.
     pub fn a(&self) -> MatRef<'_, c64> {
+        assert!(
+            !self.outputs_only,
+            "this coupling workspace leaves A out (outputs_only)"
+        );
         let size = self.lu.size() * self.noutputs;
         MatRef::from_row_major_slice(&self.a[..size], self.lu.size(), self.noutputs)
     }
@@ -1397,6 +1500,144 @@ mod tests {
                 let k = law.compliance(omega).unwrap();
                 assert_eq!((zr[l], zi[l]), (1.5 + k.re, -0.25 + k.im), "{law:?} at {omega}");
             }
+        }
+    }
+
+    /// Lane-minor symmetric blocks of one pair's components, line by line: random,
+    /// diagonally dominant, with Z's first diagonal entry cancelled to 1e-12 of its scale in
+    /// the lanes of `cancel` (which then exchange rows in factoring).
+    fn near_singular_lanes(
+        plan: &CouplingPlan,
+        law: JointDirection,
+        omegas: &[f64],
+        cancel: &[usize],
+    ) -> Vec<(Vec<Lanes>, Vec<Lanes>)> {
+        let mut seed = 17;
+        let mut blocks: Vec<(Vec<Lanes>, Vec<Lanes>)> = plan
+            .required
+            .iter()
+            .map(|req| {
+                let n = req.len();
+                let (mut re, mut im) = (vec![ZERO; n * n], vec![ZERO; n * n]);
+                for i in 0..n {
+                    for j in i..n {
+                        for l in 0..LANES {
+                            let d = if i == j { 2e-6 } else { 0.0 };
+                            let (r, m) = (d + 3e-7 * lcg(&mut seed), 1e-7 * lcg(&mut seed));
+                            (re[i * n + j][l], im[i * n + j][l]) = (r, m);
+                            (re[j * n + i][l], im[j * n + i][l]) = (r, m);
+                        }
+                    }
+                }
+                (re, im)
+            })
+            .collect();
+        // Z_00 = Y0(a, a) + Y1(b, b) + compliance for the first gap row's ends a and b.
+        let (a, b) = (&plan.rows[0][0], &plan.rows[0][1]);
+        let (na, nb) = (plan.required[a.component].len(), plan.required[b.component].len());
+        for &l in cancel {
+            let k = law.compliance(omegas[l]).unwrap();
+            let ya = &blocks[a.component];
+            let (yr, yi) = (ya.0[a.local * na + a.local][l], ya.1[a.local * na + a.local][l]);
+            let yb = &mut blocks[b.component];
+            yb.0[b.local * nb + b.local][l] = -(yr + k.re) + 2e-18;
+            yb.1[b.local * nb + b.local][l] = -(yi + k.im) + 1e-18;
+        }
+        blocks
+    }
+
+    #[test]
+    fn outputs_without_a_agree_with_a_and_select_per_lane() {
+        let law = JointDirection::flexible(1e7, 30.0);
+        let dofs0 = DofSet::of_points(&[1, 10], &Direction::ALL, "a").unwrap();
+        let dofs1 = DofSet::of_points(&[20], &Direction::ALL, "b").unwrap();
+        let outputs: Vec<OutputRef> = Dof::of_point(1, &Direction::TRANSLATIONS)
+            .into_iter()
+            .map(|dof| OutputRef { component: 0, dof })
+            .collect();
+        let pairs = vec![pair("p", 10, 20, Joint::axis_aligned("j", vec![law; 6]).unwrap())];
+        let plan = CouplingPlan::new(&[&dofs0, &dofs1], &pairs, &outputs).unwrap();
+        assert!(
+            plan.direct.is_some(),
+            "the symmetric factorisation needs the direct sums"
+        );
+        let omegas: Vec<f64> = (0..LANES).map(|l| 200.0 + 35.0 * l as f64).collect();
+        let cancel = [2, 5];
+        let blocks = near_singular_lanes(&plan, law, &omegas, &cancel);
+        let no = outputs.len();
+        let solve = |ws: &mut CouplingWorkspace, lanes: &[(Vec<Lanes>, Vec<Lanes>)]| {
+            let views: Vec<LaneBlock<'_>> = lanes
+                .iter()
+                .map(|(re, im)| LaneBlock {
+                    re,
+                    im,
+                    symmetric: true,
+                })
+                .collect();
+            let (mut out, mut rc) = (vec![c64::new(0.0, 0.0); LANES * no * no], [0.0; LANES]);
+            plan.solve_batch(&omegas, &views, ws, &mut out, &mut rc);
+            out
+        };
+        let with_a = solve(&mut plan.workspace(), &blocks);
+        let mut ws = plan.workspace().outputs_only();
+        let without_a = solve(&mut ws, &blocks);
+        let ldlt = ws.lu.ldlt_lanes();
+        for l in 0..LANES {
+            assert_eq!(
+                ldlt[l],
+                !cancel.contains(&l),
+                "lane {l}: rows exchanged only where Z_00 cancels"
+            );
+        }
+        for l in 0..LANES {
+            let (x, y) = (
+                &without_a[l * no * no..(l + 1) * no * no],
+                &with_a[l * no * no..(l + 1) * no * no],
+            );
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+            for (p, q) in x.iter().zip(y) {
+                // Both are backward stable solves of one well-conditioned system.
+                assert!((p - q).norm() <= 1e-13 * scale, "lane {l}: {p} without A, {q} with A");
+            }
+            if ldlt[l] {
+                for i in 0..no {
+                    for j in 0..i {
+                        assert_eq!(
+                            x[i * no + j],
+                            x[j * no + i],
+                            "lane {l} ({i}, {j}) reciprocal bit for bit"
+                        );
+                    }
+                }
+            }
+        }
+        // Each lane alone in a batch (every lane holding its line) gets the mixed batch's bits.
+        for l in 0..LANES {
+            let alone: Vec<(Vec<Lanes>, Vec<Lanes>)> = blocks
+                .iter()
+                .map(|(re, im)| {
+                    (
+                        re.iter().map(|v| [v[l]; LANES]).collect(),
+                        im.iter().map(|v| [v[l]; LANES]).collect(),
+                    )
+                })
+                .collect();
+            let omega = omegas[l];
+            let views: Vec<LaneBlock<'_>> = alone
+                .iter()
+                .map(|(re, im)| LaneBlock {
+                    re,
+                    im,
+                    symmetric: true,
+                })
+                .collect();
+            let (mut out, mut rc) = (vec![c64::new(0.0, 0.0); LANES * no * no], [0.0; LANES]);
+            plan.solve_batch(&[omega; LANES], &views, &mut ws, &mut out, &mut rc);
+            assert_eq!(
+                &out[..no * no],
+                &without_a[l * no * no..(l + 1) * no * no],
+                "lane {l} alone"
+            );
         }
     }
 }
