@@ -855,48 +855,80 @@ fn triangular<const FUSED: bool, const CONJ: bool>(
         } else {
             (n - done - tile, n - done)
         };
-        let (mut sr, mut si) = ([ZERO; TILE], [ZERO; TILE]);
-        for t in 0..tile {
-            (sr[t], si[t]) = (xr[i0 + t].0, xi[i0 + t].0);
+        let at = TileAt {
+            forward,
+            i0,
+            first,
+            done,
+        };
+        // One instance per tile size, so that every index into the tile is a constant and its
+        // sums stay in registers: with a run-time size they went through the stack.
+        match tile {
+            TILE => triangular_tile::<TILE, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            3 => triangular_tile::<3, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            2 => triangular_tile::<2, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            _ => triangular_tile::<1, FUSED, CONJ>(xr, xi, at, rows, pivots),
         }
-        let x = span(xr, xi, first, done);
-        if tile == TILE {
-            let mut a = [(&[][..], &[][..]); TILE];
-            for (t, a) in a.iter_mut().enumerate() {
-                *a = span(rows.0, rows.1, (i0 + t) * n + first, done);
-            }
-            (sr, si) = dot_tile::<TILE, FUSED, CONJ>((sr, si), x, a);
-        } else {
-            for t in 0..tile {
-                let a = [span(rows.0, rows.1, (i0 + t) * n + first, done)];
-                let ([r], [i]) = dot_tile::<1, FUSED, CONJ>(([sr[t]], [si[t]]), x, a);
-                (sr[t], si[t]) = (r, i);
-            }
-        }
-        // Within the tile, in order of dependence.
-        for step in 0..tile {
-            let t = if forward { step } else { tile - 1 - step };
-            let i = i0 + t;
-            let (mut zr, mut zi) = (sr[t], si[t]);
-            let inner = if forward { 0..t } else { t + 1..tile };
-            for u in inner {
-                let (ar, ai) = (rows.0[i * n + i0 + u].0, rows.1[i * n + i0 + u].0);
+        done += tile;
+    }
+}
+
+/// Where one tile of [`triangular`] lies.
+#[derive(Debug, Clone, Copy)]
+struct TileAt {
+    forward: bool,
+    /// The tile's first row.
+    i0: usize,
+    /// The finished unknowns are `first .. first + done`.
+    first: usize,
+    done: usize,
+}
+
+/// Rows `at.i0 .. at.i0 + T` of [`triangular`]: their dot products with the finished
+/// unknowns, then the tile's own triangle in order of dependence. Each row's dot product runs
+/// in the same order whatever T is ([`dot_tile`]), so the tile size changes no bits.
+#[inline(always)]
+fn triangular_tile<const T: usize, const FUSED: bool, const CONJ: bool>(
+    xr: &mut [Line],
+    xi: &mut [Line],
+    at: TileAt,
+    rows: (&[Line], &[Line]),
+    pivots: Option<(&[Line], &[Line])>,
+) {
+    let (n, i0) = (xr.len(), at.i0);
+    let (mut sr, mut si) = ([ZERO; T], [ZERO; T]);
+    for t in 0..T {
+        (sr[t], si[t]) = (xr[i0 + t].0, xi[i0 + t].0);
+    }
+    let x = span(xr, xi, at.first, at.done);
+    let mut a = [(&[][..], &[][..]); T];
+    for (t, a) in a.iter_mut().enumerate() {
+        *a = span(rows.0, rows.1, (i0 + t) * n + at.first, at.done);
+    }
+    (sr, si) = dot_tile::<T, FUSED, CONJ>((sr, si), x, a);
+    for step in 0..T {
+        let t = if at.forward { step } else { T - 1 - step };
+        let i = i0 + t;
+        let (tile_re, tile_im) = span(rows.0, rows.1, i * n + i0, T);
+        let (mut zr, mut zi) = (sr[t], si[t]);
+        for u in 0..T {
+            if (at.forward && u < t) || (!at.forward && u > t) {
+                let (ar, ai) = (tile_re[u].0, tile_im[u].0);
                 let ai = if CONJ { ai.map(|v| -v) } else { ai };
                 (zr, zi) = cmul_sub::<FUSED>(zr, zi, ar, ai, sr[u], si[u]);
             }
-            (sr[t], si[t]) = match pivots {
-                Some((inv_re, inv_im)) => {
-                    let inv_im = if CONJ { inv_im[i].0.map(|v| -v) } else { inv_im[i].0 };
-                    cmul::<FUSED>(zr, zi, inv_re[i].0, inv_im)
-                }
-                None => (zr, zi),
-            };
         }
-        for t in 0..tile {
-            xr[i0 + t] = Line(sr[t]);
-            xi[i0 + t] = Line(si[t]);
-        }
-        done += tile;
+        (sr[t], si[t]) = match pivots {
+            Some((inv_re, inv_im)) => {
+                let inv_im = if CONJ { inv_im[i].0.map(|v| -v) } else { inv_im[i].0 };
+                cmul::<FUSED>(zr, zi, inv_re[i].0, inv_im)
+            }
+            None => (zr, zi),
+        };
+    }
+    for t in 0..T {
+        xr[i0 + t] = Line(sr[t]);
+        xi[i0 + t] = Line(si[t]);
     }
 }
 
