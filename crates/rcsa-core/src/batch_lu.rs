@@ -210,6 +210,11 @@ impl BatchLu {
             ));
         }
         let mut singular = [false; LANES];
+        // Σ 0 · v over the factors' entries as they are made: ±0 while every entry is finite,
+        // NaN otherwise (a sum flags a lane and vectorises, unlike `is_finite` per entry).
+        // U's entries above the diagonal that are mirrored from the column below are not
+        // added: l_jk = u_kj / u_kk is, and it is not finite when u_kj is not.
+        let mut spread = ZERO;
         // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
         let mut unmoved = [symmetric; LANES];
         for k in 0..n {
@@ -244,6 +249,7 @@ impl BatchLu {
                 unmoved[l] &= piv[l] == k;
             }
             let (pr, pi) = (self.re[k * n + k].0, self.im[k * n + k].0);
+            spread = add(spread, zero_times(pr, pi));
             let (mut ir, mut ii) = (ZERO, ZERO);
             for l in 0..LANES {
                 // A zero pivot gives inf/NaN confined to its own lane, which is flagged singular.
@@ -264,16 +270,16 @@ impl BatchLu {
                     let (cr, ci) = (self.re[j * n + k], self.im[j * n + k]);
                     (self.re[k * n + j], self.im[k * n + j]) = (cr, ci);
                     (self.ut_re[j * n + k], self.ut_im[j * n + k]) = (cr, ci);
-                    self.store_lower::<FUSED>(j, k, cr.0, ci.0, (ir, ii));
+                    self.store_lower::<FUSED>(j, k, cr.0, ci.0, (ir, ii), &mut spread);
                 }
             } else {
                 let mut j = k + 1;
                 while j < n {
                     j += if j + TILE <= n {
-                        self.row_tile::<TILE, FUSED>(k, j);
+                        self.row_tile::<TILE, FUSED>(k, j, &mut spread);
                         TILE
                     } else {
-                        self.row_tile::<1, FUSED>(k, j);
+                        self.row_tile::<1, FUSED>(k, j, &mut spread);
                         1
                     };
                 }
@@ -287,20 +293,11 @@ impl BatchLu {
                     }
                 }
                 for i in k + 1..n {
-                    self.store_lower::<FUSED>(i, k, self.re[i * n + k].0, self.im[i * n + k].0, (ir, ii));
+                    let (zr, zi) = (self.re[i * n + k].0, self.im[i * n + k].0);
+                    self.store_lower::<FUSED>(i, k, zr, zi, (ir, ii), &mut spread);
                 }
             }
         }
-        // 0 · x is ±0 for finite x and NaN for ±inf or NaN, so a sum flags a lane (vectorises,
-        // unlike `is_finite` per entry). Four sums: one chain of additions waited on each
-        // other's latency.
-        let mut spread = [ZERO; TILE];
-        for (re, im) in self.re.chunks(TILE).zip(self.im.chunks(TILE)) {
-            for (t, (r, m)) in re.iter().zip(im).enumerate() {
-                spread[t] = add(spread[t], lanewise2(r.0, m.0, |r, m| 0.0 * r + 0.0 * m));
-            }
-        }
-        let spread = spread.iter().fold(ZERO, |sum, s| add(sum, *s));
         let finite = spread.map(|v| v == 0.0);
         self.perm_uniform = self.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
         self.ldlt = unmoved;
@@ -316,11 +313,21 @@ impl BatchLu {
     }
 
     /// l_ik = z · (1/u_kk) from the reduced entry z, in L and as row k of Lᵀ (`pivot` keeps
-    /// Lᵀ's columns in step with the later exchanges of L's rows).
+    /// Lᵀ's columns in step with the later exchanges of L's rows), added to the finiteness
+    /// check's `spread`.
     #[inline(always)]
-    fn store_lower<const FUSED: bool>(&mut self, i: usize, k: usize, zr: Lanes, zi: Lanes, inv: (Lanes, Lanes)) {
+    fn store_lower<const FUSED: bool>(
+        &mut self,
+        i: usize,
+        k: usize,
+        zr: Lanes,
+        zi: Lanes,
+        inv: (Lanes, Lanes),
+        spread: &mut Lanes,
+    ) {
         let n = self.n;
         let (lr, li) = cmul::<FUSED>(zr, zi, inv.0, inv.1);
+        *spread = add(*spread, zero_times(lr, li));
         self.re[i * n + k] = Line(lr);
         self.im[i * n + k] = Line(li);
         self.lt_re[k * n + i] = Line(lr);
@@ -347,9 +354,10 @@ impl BatchLu {
         (zr, zi)
     }
 
-    /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj, stored in both U and Uᵀ.
+    /// Entries (k, j0 .. j0 + T) of U: a_kj − Σ_{p<k} l_kp u_pj, stored in both U and Uᵀ and
+    /// added to the finiteness check's `spread`.
     #[inline(always)]
-    fn row_tile<const T: usize, const FUSED: bool>(&mut self, k: usize, j0: usize) {
+    fn row_tile<const T: usize, const FUSED: bool>(&mut self, k: usize, j0: usize, spread: &mut Lanes) {
         let n = self.n;
         let (re, im) = (&self.re, &self.im);
         let (mut z, mut upper) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
@@ -360,6 +368,7 @@ impl BatchLu {
         }
         let (zr, zi) = dot_tile::<T, FUSED, false>(z, span(re, im, k * n, k), upper);
         for t in 0..T {
+            *spread = add(*spread, zero_times(zr[t], zi[t]));
             self.re[k * n + j0 + t] = Line(zr[t]);
             self.im[k * n + j0 + t] = Line(zi[t]);
             self.ut_re[(j0 + t) * n + k] = Line(zr[t]);
@@ -939,6 +948,12 @@ fn triangular_tile<const T: usize, const FUSED: bool, const CONJ: bool>(
 #[inline(always)]
 fn add(a: Lanes, b: Lanes) -> Lanes {
     lanewise2(a, b, |a, b| a + b)
+}
+
+/// 0 · Re z + 0 · Im z per lane: ±0 when z is finite, NaN otherwise.
+#[inline(always)]
+fn zero_times(zr: Lanes, zi: Lanes) -> Lanes {
+    lanewise2(zr, zi, |r, m| 0.0 * r + 0.0 * m)
 }
 
 /// |z|² per lane.
@@ -1680,6 +1695,31 @@ mod tests {
         let rcond = lu.factor();
         assert_eq!(rcond[2], 0.0);
         assert!(rcond.iter().enumerate().all(|(l, &r)| l == 2 || r == 1.0), "{rcond:?}");
+    }
+
+    #[test]
+    fn symmetric_factors_that_overflow_give_zero_rcond() {
+        // [a b b; b 1 1; b 1 1] with a = 1e190, b = 1e250: ‖A‖₁ is finite, every squared
+        // modulus of the first column overflows (so no weight applies and the diagonal, first,
+        // stays the pivot), and the reduced column 1 − b²/a is −inf: flagged on both paths,
+        // identity lanes are not.
+        let (a, b) = (1e190, 1e250);
+        let m = [[a, b, b], [b, 1.0, 1.0], [b, 1.0, 1.0]];
+        for symmetric in [false, true] {
+            let mut lu = BatchLu::new(3);
+            for l in 0..LANES {
+                lu.set_identity(l);
+            }
+            for (i, row) in m.iter().enumerate() {
+                for (j, &v) in row.iter().enumerate() {
+                    lu.set(4, i, j, c64::new(v, 0.0));
+                }
+            }
+            let rcond = if symmetric { lu.factor_symmetric() } else { lu.factor() };
+            assert_eq!(lu.ldlt_lanes()[4], symmetric, "the diagonal stays the pivot");
+            assert_eq!(rcond[4], 0.0, "symmetric: {symmetric}");
+            assert!(rcond.iter().enumerate().all(|(l, &r)| l == 4 || r == 1.0), "{rcond:?}");
+        }
     }
 
     #[test]
