@@ -491,7 +491,8 @@ impl CouplingPlan {
     /// Couples one frequency line. `blocks[c]` is component c's receptance over
     /// [`CouplingPlan::required_dofs`]`(c)`. Writes the coupled receptance at the outputs into
     /// `out` (`outputs × outputs`) and returns the reciprocal condition estimate of the
-    /// interface system; the A matrix stays in the workspace ([`CouplingWorkspace::a`]).
+    /// interface system; the A matrix stays in the workspace ([`CouplingWorkspace::a`])
+    /// unless it was made [`CouplingWorkspace::outputs_only`].
     /// Sweeps should prefer [`CouplingPlan::solve_lines`], which is several times faster.
     pub fn solve_line(
         &self,
@@ -519,7 +520,8 @@ impl CouplingPlan {
     /// [`CouplingPlan::required_dofs`] (`omegas.len() × components` views); `out` receives the
     /// lines' coupled receptances at the outputs, each row-major `outputs × outputs`, one after
     /// the other (the [`FrfArray`] layout); `rcond` receives each line's reciprocal condition
-    /// estimate of the interface system. The lines' A matrices stay in the workspace.
+    /// estimate of the interface system. The lines' A matrices stay in the workspace
+    /// unless it was made [`CouplingWorkspace::outputs_only`].
     ///
     /// # Panics
     /// If more than [`LANES`] lines are passed or the slice lengths do not match the plan
