@@ -837,6 +837,18 @@ impl CouplingPlan {
         }
     }
 
+    /// Y_OO's entry between outputs `i` and `j` (component, local index): zero across
+    /// components.
+    #[inline(always)]
+    fn uncoupled_output(&self, blocks: &[LaneBlock<'_>], i: (usize, usize), j: (usize, usize)) -> (Lanes, Lanes) {
+        let ((ci, li), (cj, lj)) = (i, j);
+        if ci != cj {
+            return (ZERO, ZERO);
+        }
+        let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
+        (blocks[ci].re[at], blocks[ci].im[at])
+    }
+
     /// Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A for the lanes not in `ldlt`, with A in the right-hand
     /// sides' place.
     #[inline(always)]
@@ -845,12 +857,7 @@ impl CouplingPlan {
         let no = self.outputs.len();
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
-                let (mut accr, mut acci) = if ci == cj {
-                    let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
-                    (blocks[ci].re[at], blocks[ci].im[at])
-                } else {
-                    (ZERO, ZERO)
-                };
+                let (mut accr, mut acci) = self.uncoupled_output(blocks, (ci, li), (cj, lj));
                 for s in 0..nr {
                     (accr, acci) = cmac(
                         (accr, acci),
@@ -877,12 +884,7 @@ impl CouplingPlan {
         let no = self.outputs.len();
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate().skip(i) {
-                let (mut accr, mut acci) = if ci == cj {
-                    let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
-                    (blocks[ci].re[at], blocks[ci].im[at])
-                } else {
-                    (ZERO, ZERO)
-                };
+                let (mut accr, mut acci) = self.uncoupled_output(blocks, (ci, li), (cj, lj));
                 for s in 0..nr {
                     let w_j = (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]);
                     let w_i = (neg(ws.rhs_re[s * no + i]), neg(ws.rhs_im[s * no + i]));
@@ -1567,7 +1569,7 @@ mod tests {
         let cancel = [2, 5];
         let blocks = near_singular_lanes(&plan, law, &omegas, &cancel);
         let no = outputs.len();
-        let solve = |ws: &mut CouplingWorkspace, lanes: &[(Vec<Lanes>, Vec<Lanes>)]| {
+        let solve = |ws: &mut CouplingWorkspace, omegas: &[f64], lanes: &[(Vec<Lanes>, Vec<Lanes>)]| {
             let views: Vec<LaneBlock<'_>> = lanes
                 .iter()
                 .map(|(re, im)| LaneBlock {
@@ -1577,12 +1579,12 @@ mod tests {
                 })
                 .collect();
             let (mut out, mut rc) = (vec![c64::new(0.0, 0.0); LANES * no * no], [0.0; LANES]);
-            plan.solve_batch(&omegas, &views, ws, &mut out, &mut rc);
+            plan.solve_batch(omegas, &views, ws, &mut out, &mut rc);
             out
         };
-        let with_a = solve(&mut plan.workspace(), &blocks);
+        let with_a = solve(&mut plan.workspace(), &omegas, &blocks);
         let mut ws = plan.workspace().outputs_only();
-        let without_a = solve(&mut ws, &blocks);
+        let without_a = solve(&mut ws, &omegas, &blocks);
         let ldlt = ws.lu.ldlt_lanes();
         for l in 0..LANES {
             assert_eq!(
@@ -1624,17 +1626,7 @@ mod tests {
                     )
                 })
                 .collect();
-            let omega = omegas[l];
-            let views: Vec<LaneBlock<'_>> = alone
-                .iter()
-                .map(|(re, im)| LaneBlock {
-                    re,
-                    im,
-                    symmetric: true,
-                })
-                .collect();
-            let (mut out, mut rc) = (vec![c64::new(0.0, 0.0); LANES * no * no], [0.0; LANES]);
-            plan.solve_batch(&[omega; LANES], &views, &mut ws, &mut out, &mut rc);
+            let out = solve(&mut ws, &[omegas[l]; LANES], &alone);
             assert_eq!(
                 &out[..no * no],
                 &without_a[l * no * no..(l + 1) * no * no],
