@@ -78,6 +78,13 @@ pub struct BatchLu {
     /// Per lane: factored by [`BatchLu::factor_symmetric`] without a row exchange, so that
     /// A = L D Lᵀ with D the diagonal of U ([`BatchLu::ldlt_lanes`]).
     ldlt: [bool; LANES],
+    /// Whether Lᵀ holds L's columns. A batch that keeps its rows in every lane has no use for
+    /// it (its adjoint solves go through L and U), so it is filled in only at a batch's first
+    /// row exchange.
+    lt_filled: bool,
+    /// The adjoint solve's copy of x, for the lanes that take the other path.
+    s_re: Vec<Line>,
+    s_im: Vec<Line>,
     /// Pivot-search weight of each row, 1 / |a_ii| of the original row now at that position
     /// (moved with the rows): see [`PIVOT_THRESHOLD`].
     weight: Vec<Line>,
@@ -106,6 +113,9 @@ impl BatchLu {
             perm: vec![[0; LANES]; n],
             perm_uniform: true,
             ldlt: [false; LANES],
+            lt_filled: true,
+            s_re: v(),
+            s_im: v(),
             weight: v(),
             inv_re: v(),
             inv_im: v(),
@@ -217,6 +227,7 @@ impl BatchLu {
         let mut spread = ZERO;
         // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
         let mut unmoved = [symmetric; LANES];
+        self.lt_filled = !symmetric;
         for k in 0..n {
             // Column k of the reduced matrix from the diagonal down, searched for its pivot
             // tile by tile while the entries are in registers. (At k = 0 nothing is finished
@@ -273,6 +284,17 @@ impl BatchLu {
                     self.store_lower::<FUSED>(j, k, cr.0, ci.0, (ir, ii), &mut spread);
                 }
             } else {
+                if !self.lt_filled {
+                    // The first row exchange: columns 0 .. k of L, whose rows `pivot` has just
+                    // exchanged, into Lᵀ.
+                    for j in 0..k {
+                        for i in j + 1..n {
+                            self.lt_re[j * n + i] = self.re[i * n + j];
+                            self.lt_im[j * n + i] = self.im[i * n + j];
+                        }
+                    }
+                    self.lt_filled = true;
+                }
                 let mut j = k + 1;
                 while j < n {
                     j += if j + TILE <= n {
@@ -330,8 +352,10 @@ impl BatchLu {
         *spread = add(*spread, zero_times(lr, li));
         self.re[i * n + k] = Line(lr);
         self.im[i * n + k] = Line(li);
-        self.lt_re[k * n + i] = Line(lr);
-        self.lt_im[k * n + i] = Line(li);
+        if self.lt_filled {
+            self.lt_re[k * n + i] = Line(lr);
+            self.lt_im[k * n + i] = Line(li);
+        }
     }
 
     /// Entries (i0 .. i0 + T, k) of the reduced matrix: a_ik − Σ_{p<k} l_ip u_pk, stored and
@@ -561,9 +585,52 @@ impl BatchLu {
         triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Backward, (re, im), pivots);
     }
 
-    /// x ← A⁻ᴴ x, with P A = L U so Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b).
+    /// x ← A⁻ᴴ x. A lane factored as A = L D Lᵀ ([`BatchLu::ldlt_lanes`]) takes
+    /// conj(A⁻¹ conj x), since Aᴴ = conj(A): the factors the probes use, and no Lᵀ. The other
+    /// lanes take P A = L U, Aᴴ = Uᴴ Lᴴ P (then P x = Lᴴ⁻¹ Uᴴ⁻¹ b). A batch with both kinds
+    /// computes both, and each lane takes its own, so its bits do not depend on the others.
     #[inline(always)]
     fn solve_adjoint<const FUSED: bool>(&mut self) {
+        let ldlt = self.ldlt;
+        if ldlt.iter().all(|&l| l) {
+            self.solve_conjugate::<FUSED>();
+            return;
+        }
+        let mixed = ldlt.iter().any(|&l| l);
+        if mixed {
+            self.s_re.copy_from_slice(&self.x_re);
+            self.s_im.copy_from_slice(&self.x_im);
+        }
+        self.solve_adjoint_lu::<FUSED>();
+        if mixed {
+            std::mem::swap(&mut self.s_re, &mut self.x_re);
+            std::mem::swap(&mut self.s_im, &mut self.x_im);
+            self.solve_conjugate::<FUSED>();
+            for i in 0..self.n {
+                for l in (0..LANES).filter(|&l| !ldlt[l]) {
+                    self.x_re[i].0[l] = self.s_re[i].0[l];
+                    self.x_im[i].0[l] = self.s_im[i].0[l];
+                }
+            }
+        }
+    }
+
+    /// x ← conj(A⁻¹ conj x): A⁻ᴴ x where A is complex symmetric.
+    #[inline(always)]
+    fn solve_conjugate<const FUSED: bool>(&mut self) {
+        for v in self.x_im.iter_mut() {
+            v.0 = v.0.map(|x| -x);
+        }
+        self.solve_probe::<FUSED>();
+        for v in self.x_im.iter_mut() {
+            v.0 = v.0.map(|x| -x);
+        }
+    }
+
+    /// x ← A⁻ᴴ x through P A = L U and the copies Uᵀ and Lᵀ.
+    #[inline(always)]
+    fn solve_adjoint_lu<const FUSED: bool>(&mut self) {
+        debug_assert!(self.lt_filled);
         let n = self.n;
         {
             let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
@@ -1635,13 +1702,39 @@ mod tests {
             .map(|_| Mat::<c64>::from_fn(n, n, |_, _| c64::new(rnd(), rnd())))
             .collect();
         let b = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(i as f64 - 2.0, 0.5 * i as f64));
+        // Complex symmetric systems through `factor_symmetric`: every lane L D Lᵀ (the
+        // conjugated solve only), and mixed with lanes that exchange rows (both solves).
+        let mut sym_seed = 5_u64;
+        let dominant: Vec<Mat<c64>> = (0..LANES)
+            .map(|_| symmetric_matrix(n, "dominant", &mut sym_seed))
+            .collect();
+        let mixed: Vec<Mat<c64>> = (0..LANES)
+            .map(|l| symmetric_matrix(n, if l % 3 == 1 { "random" } else { "dominant" }, &mut sym_seed))
+            .collect();
         // Uniform and per-lane permutations both: all lanes alike, then all different.
-        for lanes in [vec![&mats[0]; LANES], mats.iter().collect()] {
+        let cases: [(Vec<&Mat<c64>>, bool); 4] = [
+            (vec![&mats[0]; LANES], false),
+            (mats.iter().collect(), false),
+            (dominant.iter().collect(), true),
+            (mixed.iter().collect(), true),
+        ];
+        for (lanes, symmetric) in cases {
             let mut lu = BatchLu::new(n);
             for (l, a) in lanes.iter().enumerate() {
                 load(&mut lu, l, a);
             }
-            lu.factor();
+            if symmetric {
+                lu.factor_symmetric();
+                let ldlt = lu.ldlt_lanes();
+                let expected = if std::ptr::eq(lanes[0], &dominant[0]) {
+                    LANES
+                } else {
+                    LANES - 3
+                };
+                assert_eq!(ldlt.iter().filter(|&&l| l).count(), expected, "{ldlt:?}");
+            } else {
+                lu.factor();
+            }
             for i in 0..n {
                 lu.x_re[i] = Line([b[(i, 0)].re; LANES]);
                 lu.x_im[i] = Line([b[(i, 0)].im; LANES]);
