@@ -460,7 +460,8 @@ impl BatchLu {
     /// Per lane: whether the last factorisation was [`BatchLu::factor_symmetric`]'s without
     /// any row exchange, so that A = L D Lᵀ with L unit lower and D the diagonal of U. Then
     /// Bᵀ A⁻¹ B = (L⁻¹B)ᵀ D⁻¹ (L⁻¹B), which needs only the forward sweep
-    /// ([`BatchLu::forward_in_place`]) and the reciprocal pivots ([`BatchLu::inverse_pivot`]).
+    /// (the first half of [`BatchLu::solve_in_place`]) and the reciprocal pivots
+    /// ([`BatchLu::inverse_pivot`]).
     pub fn ldlt_lanes(&self) -> [bool; LANES] {
         self.ldlt
     }
@@ -497,18 +498,8 @@ impl BatchLu {
     }
 
     /// Replaces B (as in [`BatchLu::solve_in_place`]) by L⁻¹ P B, the first half of the
-    /// solve: with [`BatchLu::ldlt_lanes`], the half that Bᵀ A⁻¹ B needs.
-    pub fn forward_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
-        dispatch_fused(
-            (self, rhs_re, rhs_im),
-            #[inline(always)]
-            |(lu, re, im)| lu.forward_in_place_inline::<true>(re, im, k),
-            #[inline(always)]
-            |(lu, re, im)| lu.forward_in_place_inline::<false>(re, im, k),
-        )
-    }
-
-    /// [`BatchLu::forward_in_place`]'s body, inlined into callers' dispatched kernels.
+    /// solve: with [`BatchLu::ldlt_lanes`], the half that Bᵀ A⁻¹ B needs. Inlined into the
+    /// coupling kernel, its only caller, under that kernel's dispatch.
     #[inline(always)]
     pub(crate) fn forward_in_place_inline<const FUSED: bool>(
         &mut self,
@@ -548,7 +539,7 @@ impl BatchLu {
         }
     }
 
-    /// Replaces L⁻¹ P B, as [`BatchLu::forward_in_place`] leaves it, by A⁻¹ B.
+    /// Replaces L⁻¹ P B, as the forward half leaves it, by A⁻¹ B.
     #[inline(always)]
     pub(crate) fn backward_in_place_inline<const FUSED: bool>(
         &mut self,

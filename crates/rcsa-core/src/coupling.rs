@@ -771,7 +771,7 @@ impl CouplingPlan {
         };
         let through_a = ldlt.iter().any(|&l| !l);
         if through_a {
-            self.right_factor(symmetric, blocks, ws);
+            self.form_output_rows(symmetric, blocks, ws);
         }
         if nr > 0 {
             ws.lu
@@ -806,7 +806,7 @@ impl CouplingPlan {
     /// (Y Bᵀ)_{O,:} into the workspace, the left factor of the outputs' correction
     /// [`CouplingPlan::outputs_from_a`] applies; read before the right-hand sides are solved.
     #[inline(always)]
-    fn right_factor(&self, symmetric: bool, blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
+    fn form_output_rows(&self, symmetric: bool, blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
         // Only entries of a row on the output's own component contribute. With symmetric
