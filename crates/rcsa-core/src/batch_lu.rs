@@ -19,7 +19,9 @@
 //! four rows at a time. Copies of Uᵀ and Lᵀ make every one of these dot products run over
 //! contiguous slices, so the loops carry no index arithmetic or bounds checks. For complex
 //! symmetric systems, [`BatchLu::factor_symmetric`] takes each row of U from the column below
-//! the diagonal until a lane exchanges rows. Every entry's lanes sit on a cache line of their
+//! the diagonal until a lane exchanges rows, and reads only the upper triangle, so that callers
+//! store each entry once (each entry is a cache line: the mirrored stores cost the 6-DOF
+//! coupling benchmark about 3 %). Every entry's lanes sit on a cache line of their
 //! own, so 512-bit accesses never split a line. The public entry points run under run-time
 //! dispatch: AVX-512 or AVX2 with fused multiply–add where the CPU has them, the baseline
 //! without FMA elsewhere (see the `simd` module). Results are bit-identical across vector
@@ -82,6 +84,10 @@ pub struct BatchLu {
     /// it (its adjoint solves go through L and U), so it is filled in only at a batch's first
     /// row exchange.
     lt_filled: bool,
+    /// Whether the strictly lower triangle holds the matrix's entries. [`BatchLu::factor_symmetric`]
+    /// reads the upper triangle only, so a caller need not store each entry twice: the lower
+    /// one is copied from it at the first row exchange, the one step that needs it.
+    lower_filled: bool,
     /// The adjoint solve's copy of x, for the lanes that take the other path.
     s_re: Vec<Line>,
     s_im: Vec<Line>,
@@ -114,6 +120,7 @@ impl BatchLu {
             perm_uniform: true,
             ldlt: [false; LANES],
             lt_filled: true,
+            lower_filled: true,
             s_re: v(),
             s_im: v(),
             weight: v(),
@@ -167,12 +174,13 @@ impl BatchLu {
     }
 
     /// [`BatchLu::factor`] for matrices that are complex symmetric (a_ij = a_ji, not
-    /// conjugated) bit for bit in every lane, as interface matrices of reciprocal receptances
-    /// are. It makes the same pivot choices; until the first row exchange in any lane, each row
-    /// of U is the reduced column below the diagonal (the reduced matrix of a symmetric one is
-    /// symmetric), so half the elimination's dot products are skipped. Factors, solutions and
-    /// estimates agree with [`BatchLu::factor`]'s to rounding, and each lane's still do not
-    /// depend on the other lanes. On a matrix that is not symmetric the result is wrong.
+    /// conjugated), as interface matrices of reciprocal receptances are, given by their upper
+    /// triangle: entries (i, j) with i > j are never read, so they need not be set. It makes
+    /// the same pivot choices as [`BatchLu::factor`] on the whole symmetric matrix; until the
+    /// first row exchange in any lane, each row of U is the reduced column below the diagonal
+    /// (the reduced matrix of a symmetric one is symmetric), so half the elimination's dot
+    /// products are skipped. Factors, solutions and estimates agree with [`BatchLu::factor`]'s
+    /// to rounding, and each lane's still do not depend on the other lanes.
     pub fn factor_symmetric(&mut self) -> [f64; LANES] {
         self.factor_dispatched(true)
     }
@@ -203,7 +211,9 @@ impl BatchLu {
         for j in 0..n {
             let mut sum = ZERO;
             for i in 0..n {
-                sum = add(sum, abs_sum(re[i * n + j].0, im[i * n + j].0));
+                // Below the diagonal of a symmetric matrix, its mirror: the same value.
+                let at = if symmetric && i > j { j * n + i } else { i * n + j };
+                sum = add(sum, abs_sum(re[at].0, im[at].0));
             }
             norm_a = lanewise2(norm_a, sum, f64::max);
         }
@@ -228,6 +238,15 @@ impl BatchLu {
         // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
         let mut unmoved = [symmetric; LANES];
         self.lt_filled = !symmetric;
+        self.lower_filled = !symmetric;
+        if symmetric {
+            // Column 0 is the first reduced column: read below, until the first exchange, in
+            // place of the original column.
+            for i in 1..n {
+                self.re[i * n] = self.re[i];
+                self.im[i * n] = self.im[i];
+            }
+        }
         for k in 0..n {
             // Column k of the reduced matrix from the diagonal down, searched for its pivot
             // tile by tile while the entries are in registers. (At k = 0 nothing is finished
@@ -366,8 +385,14 @@ impl BatchLu {
         let (re, im) = (&self.re, &self.im);
         let (mut z, mut lower) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
         for t in 0..T {
-            z.0[t] = re[(i0 + t) * n + k].0;
-            z.1[t] = im[(i0 + t) * n + k].0;
+            // Until the lower triangle is filled in, a_ik of the symmetric matrix is a_ki.
+            let at = if self.lower_filled {
+                (i0 + t) * n + k
+            } else {
+                k * n + i0 + t
+            };
+            z.0[t] = re[at].0;
+            z.1[t] = im[at].0;
             lower[t] = span(re, im, (i0 + t) * n, k);
         }
         let (zr, zi) = dot_tile::<T, FUSED, false>(z, span(&self.ut_re, &self.ut_im, k * n, k), lower);
@@ -421,6 +446,9 @@ impl BatchLu {
                 singular[l] = true;
             }
         }
+        if !self.lower_filled && piv.iter().any(|&q| q != k) {
+            self.fill_lower(k);
+        }
         let p = piv[0];
         if piv.iter().all(|&q| q == p) {
             // Neighbouring lines nearly always pivot alike: swap whole rows of lanes.
@@ -455,6 +483,22 @@ impl BatchLu {
             }
         }
         piv
+    }
+
+    /// The first row exchange of [`BatchLu::factor_symmetric`], at step k: the rows it moves
+    /// need their entries below the diagonal, so the columns right of k, still the original
+    /// matrix's, get them from the upper triangle. (Columns 0 .. k hold L, column k the reduced
+    /// column.)
+    #[inline(always)]
+    fn fill_lower(&mut self, k: usize) {
+        let n = self.n;
+        for j in k + 1..n {
+            for i in j + 1..n {
+                self.re[i * n + j] = self.re[j * n + i];
+                self.im[i * n + j] = self.im[j * n + i];
+            }
+        }
+        self.lower_filled = true;
     }
 
     /// Per lane: whether the last factorisation was [`BatchLu::factor_symmetric`]'s without
@@ -1679,6 +1723,53 @@ mod tests {
             for e in 0..n {
                 assert_eq!(bits(br[e][l]), bits(br_alone[e][0]), "lane {l}, entry {e} (re)");
                 assert_eq!(bits(bi[e][l]), bits(bi_alone[e][0]), "lane {l}, entry {e} (im)");
+            }
+        }
+    }
+
+    #[test]
+    fn symmetric_factorisation_reads_the_upper_triangle_only() {
+        // NaN below the diagonal changes no bit of the factors' use, whether the lanes keep
+        // their rows, exchange them half-way or from the start, or mix all three.
+        let mut seed = 0x0ff_u64;
+        let mixed = [
+            "dominant",
+            "late exchange",
+            "random",
+            "dominant",
+            "random",
+            "late exchange",
+            "dominant",
+            "random",
+        ];
+        for n in [1, 2, 5, 9, 20] {
+            for kinds in [["dominant"; LANES], ["late exchange"; LANES], ["random"; LANES], mixed] {
+                let mut full = BatchLu::new(n);
+                for (l, kind) in kinds.iter().enumerate() {
+                    load(&mut full, l, &symmetric_matrix(n, kind, &mut seed));
+                }
+                let mut upper = full.clone();
+                for i in 0..n {
+                    for j in 0..i {
+                        upper.set_lanes(i, j, [f64::NAN; LANES], [f64::NAN; LANES]);
+                    }
+                }
+                let what = format!("n = {n}, {}", kinds[1]);
+                let (rc_full, rc_upper) = (full.factor_symmetric(), upper.factor_symmetric());
+                assert_eq!(rc_full.map(bits), rc_upper.map(bits), "{what}: rcond");
+                assert_eq!(full.perm, upper.perm, "{what}: pivots");
+                assert!(rc_upper.iter().all(|&r| r > 0.0), "{what}: rcond {rc_upper:?}");
+                let rhs: Vec<Lanes> = (0..n).map(|i| [1.0 + i as f64; LANES]).collect();
+                let solve = |lu: &mut BatchLu| {
+                    let (mut br, mut bi) = (rhs.clone(), vec![ZERO; n]);
+                    lu.solve_in_place(&mut br, &mut bi, 1);
+                    (br, bi)
+                };
+                let (x_full, x_upper) = (solve(&mut full), solve(&mut upper));
+                for e in 0..n {
+                    assert_eq!(x_full.0[e].map(bits), x_upper.0[e].map(bits), "{what}, entry {e} (re)");
+                    assert_eq!(x_full.1[e].map(bits), x_upper.1[e].map(bits), "{what}, entry {e} (im)");
+                }
             }
         }
     }

@@ -929,10 +929,8 @@ impl CouplingPlan {
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
+                // `factor_symmetric` reads the upper triangle only.
                 ws.lu.set_lanes(r, s, zr, zi);
-                if symmetric {
-                    ws.lu.set_lanes(s, r, zr, zi);
-                }
             }
             for k in 0..no {
                 let (br, bi) = sum_terms(
