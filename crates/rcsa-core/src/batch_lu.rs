@@ -1680,6 +1680,18 @@ mod tests {
         assert!(worst <= 1e-13, "worst backward error {worst:e}");
     }
 
+    /// A batch mixing `symmetric_matrix`'s three kinds of lane.
+    const MIXED_KINDS: [&str; LANES] = [
+        "dominant",
+        "late exchange",
+        "random",
+        "dominant",
+        "random",
+        "late exchange",
+        "dominant",
+        "random",
+    ];
+
     #[test]
     fn symmetric_lanes_get_what_they_would_get_alone() {
         // Lanes that never move rows (mirrored throughout), move them half-way, or from the
@@ -1687,16 +1699,7 @@ mod tests {
         // lane factored alone.
         let n = 9;
         let mut seed = 0xa11_u64;
-        let kinds = [
-            "dominant",
-            "late exchange",
-            "random",
-            "dominant",
-            "random",
-            "late exchange",
-            "dominant",
-            "random",
-        ];
+        let kinds = MIXED_KINDS;
         let mats: Vec<Mat<c64>> = kinds.iter().map(|k| symmetric_matrix(n, k, &mut seed)).collect();
         let rhs: Vec<Lanes> = (0..n).map(|i| [1.0 + i as f64; LANES]).collect();
         let run = |lanes: &[&Mat<c64>]| {
@@ -1732,18 +1735,13 @@ mod tests {
         // NaN below the diagonal changes no bit of the factors' use, whether the lanes keep
         // their rows, exchange them half-way or from the start, or mix all three.
         let mut seed = 0x0ff_u64;
-        let mixed = [
-            "dominant",
-            "late exchange",
-            "random",
-            "dominant",
-            "random",
-            "late exchange",
-            "dominant",
-            "random",
-        ];
         for n in [1, 2, 5, 9, 20] {
-            for kinds in [["dominant"; LANES], ["late exchange"; LANES], ["random"; LANES], mixed] {
+            for kinds in [
+                ["dominant"; LANES],
+                ["late exchange"; LANES],
+                ["random"; LANES],
+                MIXED_KINDS,
+            ] {
                 let mut full = BatchLu::new(n);
                 for (l, kind) in kinds.iter().enumerate() {
                     load(&mut full, l, &symmetric_matrix(n, kind, &mut seed));
@@ -1754,7 +1752,7 @@ mod tests {
                         upper.set_lanes(i, j, [f64::NAN; LANES], [f64::NAN; LANES]);
                     }
                 }
-                let what = format!("n = {n}, {}", kinds[1]);
+                let what = format!("n = {n}, {}", if kinds == MIXED_KINDS { "mixed" } else { kinds[0] });
                 let (rc_full, rc_upper) = (full.factor_symmetric(), upper.factor_symmetric());
                 assert_eq!(rc_full.map(bits), rc_upper.map(bits), "{what}: rcond");
                 assert_eq!(full.perm, upper.perm, "{what}: pivots");
