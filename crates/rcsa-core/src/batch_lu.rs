@@ -84,9 +84,10 @@ pub struct BatchLu {
     /// it (its adjoint solves go through L and U), so it is filled in only at a batch's first
     /// row exchange.
     lt_filled: bool,
-    /// Whether the strictly lower triangle holds the matrix's entries. [`BatchLu::factor_symmetric`]
-    /// reads the upper triangle only, so a caller need not store each entry twice: the lower
-    /// one is copied from it at the first row exchange, the one step that needs it.
+    /// Whether the strictly lower triangle holds the matrix's entries.
+    /// [`BatchLu::factor_symmetric`] reads the upper triangle only, so a caller need not store
+    /// each entry twice: the lower one is copied from it at the first row exchange, the one
+    /// step that needs it.
     lower_filled: bool,
     /// The adjoint solve's copy of x, for the lanes that take the other path.
     s_re: Vec<Line>,
@@ -240,8 +241,8 @@ impl BatchLu {
         self.lt_filled = !symmetric;
         self.lower_filled = !symmetric;
         if symmetric {
-            // Column 0 is the first reduced column: read below, until the first exchange, in
-            // place of the original column.
+            // Column 0 below the diagonal is read as it is (by the first pivot search and as
+            // the first row of U), so it is copied from row 0.
             for i in 1..n {
                 self.re[i * n] = self.re[i];
                 self.im[i * n] = self.im[i];
