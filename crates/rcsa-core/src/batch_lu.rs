@@ -80,15 +80,12 @@ pub struct BatchLu {
     /// Per lane: factored by [`BatchLu::factor_symmetric`] without a row exchange, so that
     /// A = L D Lᵀ with D the diagonal of U ([`BatchLu::ldlt_lanes`]).
     ldlt: [bool; LANES],
-    /// Whether Lᵀ holds L's columns. A batch that keeps its rows in every lane has no use for
-    /// it (its adjoint solves go through L and U), so it is filled in only at a batch's first
-    /// row exchange.
-    lt_filled: bool,
-    /// Whether the strictly lower triangle holds the matrix's entries.
-    /// [`BatchLu::factor_symmetric`] reads the upper triangle only, so a caller need not store
-    /// each entry twice: the lower one is copied from it at the first row exchange, the one
-    /// step that needs it.
-    lower_filled: bool,
+    /// Whether the strictly lower triangle holds the matrix's entries and Lᵀ holds L's
+    /// columns. [`BatchLu::factor_symmetric`] needs neither until a lane exchanges rows: it
+    /// reads the upper triangle only, so a caller need not store each entry twice, and a batch
+    /// that keeps its rows solves its adjoint through L and U. Both are filled in at the first
+    /// row exchange ([`BatchLu::fill_for_exchange`]).
+    filled: bool,
     /// The adjoint solve's copy of x, for the lanes that take the other path.
     s_re: Vec<Line>,
     s_im: Vec<Line>,
@@ -120,8 +117,7 @@ impl BatchLu {
             perm: vec![[0; LANES]; n],
             perm_uniform: true,
             ldlt: [false; LANES],
-            lt_filled: true,
-            lower_filled: true,
+            filled: true,
             s_re: v(),
             s_im: v(),
             weight: v(),
@@ -238,8 +234,7 @@ impl BatchLu {
         let mut spread = ZERO;
         // Per lane: whether its reduced matrix is still symmetric (no row has moved yet).
         let mut unmoved = [symmetric; LANES];
-        self.lt_filled = !symmetric;
-        self.lower_filled = !symmetric;
+        self.filled = !symmetric;
         if symmetric {
             // Column 0 below the diagonal is read as it is (by the first pivot search and as
             // the first row of U), so it is copied from row 0.
@@ -304,17 +299,6 @@ impl BatchLu {
                     self.store_lower::<FUSED>(j, k, cr.0, ci.0, (ir, ii), &mut spread);
                 }
             } else {
-                if !self.lt_filled {
-                    // The first row exchange: columns 0 .. k of L, whose rows `pivot` has just
-                    // exchanged, into Lᵀ.
-                    for j in 0..k {
-                        for i in j + 1..n {
-                            self.lt_re[j * n + i] = self.re[i * n + j];
-                            self.lt_im[j * n + i] = self.im[i * n + j];
-                        }
-                    }
-                    self.lt_filled = true;
-                }
                 let mut j = k + 1;
                 while j < n {
                     j += if j + TILE <= n {
@@ -372,7 +356,7 @@ impl BatchLu {
         *spread = add(*spread, zero_times(lr, li));
         self.re[i * n + k] = Line(lr);
         self.im[i * n + k] = Line(li);
-        if self.lt_filled {
+        if self.filled {
             self.lt_re[k * n + i] = Line(lr);
             self.lt_im[k * n + i] = Line(li);
         }
@@ -387,11 +371,7 @@ impl BatchLu {
         let (mut z, mut lower) = (([ZERO; T], [ZERO; T]), [(&[][..], &[][..]); T]);
         for t in 0..T {
             // Until the lower triangle is filled in, a_ik of the symmetric matrix is a_ki.
-            let at = if self.lower_filled {
-                (i0 + t) * n + k
-            } else {
-                k * n + i0 + t
-            };
+            let at = if self.filled { (i0 + t) * n + k } else { k * n + i0 + t };
             z.0[t] = re[at].0;
             z.1[t] = im[at].0;
             lower[t] = span(re, im, (i0 + t) * n, k);
@@ -447,8 +427,8 @@ impl BatchLu {
                 singular[l] = true;
             }
         }
-        if !self.lower_filled && piv.iter().any(|&q| q != k) {
-            self.fill_lower(k);
+        if !self.filled && piv.iter().any(|&q| q != k) {
+            self.fill_for_exchange(k);
         }
         let p = piv[0];
         if piv.iter().all(|&q| q == p) {
@@ -486,12 +466,13 @@ impl BatchLu {
         piv
     }
 
-    /// The first row exchange of [`BatchLu::factor_symmetric`], at step k: the rows it moves
-    /// need their entries below the diagonal, so the columns right of k, still the original
-    /// matrix's, get them from the upper triangle. (Columns 0 .. k hold L, column k the reduced
-    /// column.)
+    /// The first row exchange of [`BatchLu::factor_symmetric`], at step k, before the rows
+    /// move: the rows it moves need their entries below the diagonal, so the columns right of
+    /// k, still the original matrix's, get them from the upper triangle (columns 0 .. k hold
+    /// L, column k the reduced column); and Lᵀ gets L's columns 0 .. k, which the exchange
+    /// then keeps in step.
     #[inline(always)]
-    fn fill_lower(&mut self, k: usize) {
+    fn fill_for_exchange(&mut self, k: usize) {
         let n = self.n;
         for j in k + 1..n {
             for i in j + 1..n {
@@ -499,7 +480,13 @@ impl BatchLu {
                 self.im[i * n + j] = self.im[j * n + i];
             }
         }
-        self.lower_filled = true;
+        for j in 0..k {
+            for i in j + 1..n {
+                self.lt_re[j * n + i] = self.re[i * n + j];
+                self.lt_im[j * n + i] = self.im[i * n + j];
+            }
+        }
+        self.filled = true;
     }
 
     /// Per lane: whether the last factorisation was [`BatchLu::factor_symmetric`]'s without
@@ -666,7 +653,7 @@ impl BatchLu {
     /// x ← A⁻ᴴ x through P A = L U and the copies Uᵀ and Lᵀ.
     #[inline(always)]
     fn solve_adjoint_lu<const FUSED: bool>(&mut self) {
-        debug_assert!(self.lt_filled);
+        debug_assert!(self.filled);
         let n = self.n;
         {
             let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
@@ -1793,25 +1780,21 @@ mod tests {
             .map(|l| symmetric_matrix(n, if l % 3 == 1 { "random" } else { "dominant" }, &mut sym_seed))
             .collect();
         // Uniform and per-lane permutations both: all lanes alike, then all different.
-        let cases: [(Vec<&Mat<c64>>, bool); 4] = [
-            (vec![&mats[0]; LANES], false),
-            (mats.iter().collect(), false),
-            (dominant.iter().collect(), true),
-            (mixed.iter().collect(), true),
+        // With `factor_symmetric`, how many lanes factor as L D Lᵀ.
+        let cases: [(Vec<&Mat<c64>>, Option<usize>); 4] = [
+            (vec![&mats[0]; LANES], None),
+            (mats.iter().collect(), None),
+            (dominant.iter().collect(), Some(LANES)),
+            (mixed.iter().collect(), Some(LANES - 3)),
         ];
-        for (lanes, symmetric) in cases {
+        for (lanes, ldlt_count) in cases {
             let mut lu = BatchLu::new(n);
             for (l, a) in lanes.iter().enumerate() {
                 load(&mut lu, l, a);
             }
-            if symmetric {
+            if let Some(expected) = ldlt_count {
                 lu.factor_symmetric();
                 let ldlt = lu.ldlt_lanes();
-                let expected = if std::ptr::eq(lanes[0], &dominant[0]) {
-                    LANES
-                } else {
-                    LANES - 3
-                };
                 assert_eq!(ldlt.iter().filter(|&&l| l).count(), expected, "{ldlt:?}");
             } else {
                 lu.factor();
