@@ -95,10 +95,6 @@ pub struct BatchLu {
     /// Reciprocals of U's diagonal: divisions dominate tiny solves otherwise.
     inv_re: Vec<Line>,
     inv_im: Vec<Line>,
-    /// The right-hand sides of [`BatchLu::solve_in_place`], one column after the other, so
-    /// that their sweeps run together ([`triangular`]); grown to the callers' column count.
-    cols_re: Vec<Line>,
-    cols_im: Vec<Line>,
     /// Estimator probe and scratch vectors.
     x_re: Vec<Line>,
     x_im: Vec<Line>,
@@ -127,8 +123,6 @@ impl BatchLu {
             weight: v(),
             inv_re: v(),
             inv_im: v(),
-            cols_re: Vec::new(),
-            cols_im: Vec::new(),
             x_re: v(),
             x_im: v(),
             t_re: v(),
@@ -547,33 +541,32 @@ impl BatchLu {
     ) {
         let n = self.n;
         debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
-        if n == 0 || k == 0 {
-            return;
-        }
-        self.columns_for(k);
-        // Column c's entries at c·n .. (c + 1)·n, permuted.
         for c in 0..k {
             for i in 0..n {
-                let at = c * n + i;
                 if self.perm_uniform {
                     let src = self.perm[i][0] * k + c;
-                    self.cols_re[at] = Line(rhs_re[src]);
-                    self.cols_im[at] = Line(rhs_im[src]);
+                    self.x_re[i] = Line(rhs_re[src]);
+                    self.x_im[i] = Line(rhs_im[src]);
                     continue;
                 }
                 for l in 0..LANES {
                     let src = self.perm[i][l] * k + c;
-                    self.cols_re[at].0[l] = rhs_re[src][l];
-                    self.cols_im[at].0[l] = rhs_im[src][l];
+                    self.x_re[i].0[l] = rhs_re[src][l];
+                    self.x_im[i].0[l] = rhs_im[src][l];
                 }
             }
-        }
-        let (xr, xi) = (&mut self.cols_re[..n * k], &mut self.cols_im[..n * k]);
-        triangular::<FUSED, false>(xr, xi, k, Sweep::Forward { zeros: 0 }, (&self.re, &self.im), None);
-        for c in 0..k {
+            let (re, im) = (&self.re[..], &self.im[..]);
+            triangular::<FUSED, false>(
+                &mut self.x_re,
+                &mut self.x_im,
+                Sweep::Forward { zeros: 0 },
+                (re, im),
+                None,
+            );
+            // Column c's own entries only: the other columns' gathers are unaffected.
             for i in 0..n {
-                rhs_re[i * k + c] = xr[c * n + i].0;
-                rhs_im[i * k + c] = xi[c * n + i].0;
+                rhs_re[i * k + c] = self.x_re[i].0;
+                rhs_im[i * k + c] = self.x_im[i].0;
             }
         }
     }
@@ -588,34 +581,18 @@ impl BatchLu {
     ) {
         let n = self.n;
         debug_assert!(rhs_re.len() == n * k && rhs_im.len() == n * k);
-        if n == 0 || k == 0 {
-            return;
-        }
-        self.columns_for(k);
         for c in 0..k {
             for i in 0..n {
-                self.cols_re[c * n + i] = Line(rhs_re[i * k + c]);
-                self.cols_im[c * n + i] = Line(rhs_im[i * k + c]);
+                self.x_re[i] = Line(rhs_re[i * k + c]);
+                self.x_im[i] = Line(rhs_im[i * k + c]);
             }
-        }
-        let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
-        let (xr, xi) = (&mut self.cols_re[..n * k], &mut self.cols_im[..n * k]);
-        triangular::<FUSED, false>(xr, xi, k, Sweep::Backward, (&self.re, &self.im), pivots);
-        for c in 0..k {
+            let pivots = Some((&self.inv_re[..], &self.inv_im[..]));
+            let (re, im) = (&self.re[..], &self.im[..]);
+            triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Backward, (re, im), pivots);
             for i in 0..n {
-                rhs_re[i * k + c] = xr[c * n + i].0;
-                rhs_im[i * k + c] = xi[c * n + i].0;
+                rhs_re[i * k + c] = self.x_re[i].0;
+                rhs_im[i * k + c] = self.x_im[i].0;
             }
-        }
-    }
-
-    /// Grows the column buffers of the multi-column sweeps to k columns (once: callers solve
-    /// the same number of right-hand sides batch after batch).
-    fn columns_for(&mut self, k: usize) {
-        let len = self.n * k;
-        if self.cols_re.len() < len {
-            self.cols_re.resize(len, ZERO_LINE);
-            self.cols_im.resize(len, ZERO_LINE);
         }
     }
 
@@ -627,15 +604,8 @@ impl BatchLu {
         // L and U share the storage: L x' = x reads row i left of L's unit diagonal, U x = x'
         // reads it right of the diagonal and then applies the reciprocal pivot.
         let (re, im) = (&self.re[..], &self.im[..]);
-        triangular::<FUSED, false>(
-            &mut self.x_re,
-            &mut self.x_im,
-            1,
-            Sweep::Forward { zeros },
-            (re, im),
-            None,
-        );
-        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, 1, Sweep::Backward, (re, im), pivots);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Forward { zeros }, (re, im), None);
+        triangular::<FUSED, false>(&mut self.x_re, &mut self.x_im, Sweep::Backward, (re, im), pivots);
     }
 
     /// x ← A⁻ᴴ x. A lane factored as A = L D Lᵀ ([`BatchLu::ldlt_lanes`]) takes
@@ -690,8 +660,8 @@ impl BatchLu {
             // Row i of Uᴴ (of Lᴴ) is row i of Uᵀ (of Lᵀ), conjugated.
             let (ut, lt) = ((&self.ut_re[..], &self.ut_im[..]), (&self.lt_re[..], &self.lt_im[..]));
             let forward = Sweep::Forward { zeros: 0 };
-            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, 1, forward, ut, pivots);
-            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, 1, Sweep::Backward, lt, None);
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, forward, ut, pivots);
+            triangular::<FUSED, true>(&mut self.x_re, &mut self.x_im, Sweep::Backward, lt, None);
         }
         // Undo the row permutation: A⁻ᴴ x = Pᵀ z, i.e. entry perm[i] takes z_i.
         let (xr, xi) = (&mut self.x_re[..n], &mut self.x_im[..n]);
@@ -954,21 +924,15 @@ enum Sweep {
     Backward,
 }
 
-/// Solves a triangular system in place for `columns` right-hand sides, [`TILE`] rows at a
-/// time. `xr`/`xi` hold the columns one after the other (n entries each). Row i of `rows`
-/// (n × n, row-major, conjugated when `CONJ`) holds the triangle's entries left of the
-/// diagonal ([`Sweep::Forward`]) or right of it. The diagonal is the unit one, or with `pivots`
-/// the reciprocals of its entries (conjugated when `CONJ`). Each tile is done for every column
-/// before the next tile: one column's tiles wait on each other (a sweep of one 20-row column
-/// took about four times its arithmetic), the columns' do not, so the CPU overlaps them. Each
-/// column gets the same operations, in the same order, as alone. Closures would do as well as
-/// the tile functions, but LLVM compiled some outside the dispatched kernel, without FMA
-/// instructions.
+/// Solves a triangular system in place, [`TILE`] rows at a time. Row i of `rows` (n × n,
+/// row-major, conjugated when `CONJ`) holds the triangle's entries left of the diagonal
+/// ([`Sweep::Forward`]) or right of it. The diagonal is the unit one, or with `pivots` the
+/// reciprocals of its entries (conjugated when `CONJ`). Closures would do as well, but LLVM
+/// compiled some outside the dispatched kernel, without FMA instructions.
 #[inline(always)]
 fn triangular<const FUSED: bool, const CONJ: bool>(
     xr: &mut [Line],
     xi: &mut [Line],
-    columns: usize,
     sweep: Sweep,
     rows: (&[Line], &[Line]),
     pivots: Option<(&[Line], &[Line])>,
@@ -980,8 +944,7 @@ fn triangular<const FUSED: bool, const CONJ: bool>(
     // Only a unit-diagonal forward sweep leaves leading zeros zero; whole tiles keep every
     // other row's order of summation.
     debug_assert!(skip == 0 || (pivots.is_none() && skip % TILE == 0));
-    debug_assert!(columns > 0 && xr.len().is_multiple_of(columns) && xi.len() == xr.len());
-    let n = xr.len() / columns;
+    let n = xr.len();
     let mut done = 0;
     while done < n - skip {
         let tile = TILE.min(n - skip - done);
@@ -997,15 +960,13 @@ fn triangular<const FUSED: bool, const CONJ: bool>(
             first,
             done,
         };
-        for (xr, xi) in xr.chunks_exact_mut(n).zip(xi.chunks_exact_mut(n)) {
-            // One instance per tile size, so that every index into the tile is a constant and
-            // its sums stay in registers: with a run-time size they went through the stack.
-            match tile {
-                TILE => triangular_tile::<TILE, FUSED, CONJ>(xr, xi, at, rows, pivots),
-                3 => triangular_tile::<3, FUSED, CONJ>(xr, xi, at, rows, pivots),
-                2 => triangular_tile::<2, FUSED, CONJ>(xr, xi, at, rows, pivots),
-                _ => triangular_tile::<1, FUSED, CONJ>(xr, xi, at, rows, pivots),
-            }
+        // One instance per tile size, so that every index into the tile is a constant and its
+        // sums stay in registers: with a run-time size they went through the stack.
+        match tile {
+            TILE => triangular_tile::<TILE, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            3 => triangular_tile::<3, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            2 => triangular_tile::<2, FUSED, CONJ>(xr, xi, at, rows, pivots),
+            _ => triangular_tile::<1, FUSED, CONJ>(xr, xi, at, rows, pivots),
         }
         done += tile;
     }
@@ -1961,65 +1922,6 @@ mod tests {
         assert_eq!(rcond[5], 0.0);
         for l in [0, 1, 2, 4, 6, 7] {
             assert_eq!(rcond[l], 1.0, "lane {l}");
-        }
-    }
-
-    /// The right-hand sides of one solve are swept together, tile by tile: each column gets
-    /// the bits it gets solved alone, with rows that every lane exchanges alike, rows that
-    /// each lane exchanges its own way, and in the backward half alone.
-    #[test]
-    fn columns_solved_together_get_their_bits_alone() {
-        let mut seed = 31;
-        for n in [1, 2, 3, 4, 5, 7, 9, 20] {
-            for dominant in [false, true] {
-                let mut lu = random_batch(n, &mut seed);
-                if dominant {
-                    for i in 0..n {
-                        lu.re[i * n + i].0 = [4.0 + n as f64; LANES];
-                    }
-                }
-                lu.factor();
-                // Both gathers are exercised: random lanes of 20 rows pivot apart.
-                assert!(lu.perm_uniform == dominant || n < 20, "n = {n}");
-                let k = 3;
-                let (re0, im0) = (random_lanes(n * k, &mut seed), random_lanes(n * k, &mut seed));
-                let column = |v: &[Lanes], c: usize| -> Vec<Lanes> { (0..n).map(|i| v[i * k + c]).collect() };
-                let (mut re, mut im) = (re0.clone(), im0.clone());
-                lu.solve_in_place(&mut re, &mut im, k);
-                let (mut back_re, mut back_im) = (re0.clone(), im0.clone());
-                crate::simd::dispatch_fused(
-                    (&mut lu, &mut back_re, &mut back_im),
-                    |(lu, re, im)| lu.backward_in_place_inline::<true>(re, im, k),
-                    |(lu, re, im)| lu.backward_in_place_inline::<false>(re, im, k),
-                );
-                for c in 0..k {
-                    let (mut cr, mut ci) = (column(&re0, c), column(&im0, c));
-                    lu.solve_in_place(&mut cr, &mut ci, 1);
-                    let (mut br, mut bi) = (column(&re0, c), column(&im0, c));
-                    crate::simd::dispatch_fused(
-                        (&mut lu, &mut br, &mut bi),
-                        |(lu, re, im)| lu.backward_in_place_inline::<true>(re, im, 1),
-                        |(lu, re, im)| lu.backward_in_place_inline::<false>(re, im, 1),
-                    );
-                    for i in 0..n {
-                        for l in 0..LANES {
-                            let at = i * k + c;
-                            assert_eq!(
-                                bits(re[at][l]),
-                                bits(cr[i][l]),
-                                "n = {n}, column {c}, row {i}, lane {l}"
-                            );
-                            assert_eq!(
-                                bits(im[at][l]),
-                                bits(ci[i][l]),
-                                "n = {n}, column {c}, row {i}, lane {l}"
-                            );
-                            assert_eq!(bits(back_re[at][l]), bits(br[i][l]), "backward, n = {n}, column {c}");
-                            assert_eq!(bits(back_im[at][l]), bits(bi[i][l]), "backward, n = {n}, column {c}");
-                        }
-                    }
-                }
-            }
         }
     }
 }

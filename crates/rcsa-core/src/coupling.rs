@@ -134,31 +134,7 @@ fn neg(x: Lanes) -> Lanes {
     std::array::from_fn(|l| -x[l])
 }
 
-/// A direct sum's term with its block's layout resolved: `coef · Y_component[at]`, `at` the
-/// entry's index in the block as the batch stores it ([`Term`]'s `at`, `upper` or `packed`).
-#[derive(Debug, Clone, Copy)]
-struct ResolvedTerm {
-    component: usize,
-    at: usize,
-    coef: f64,
-}
-
-impl ResolvedTerm {
-    fn new(t: &Term, layouts: &[Layout]) -> Self {
-        let at = match layouts[t.component] {
-            Layout::Full => t.at,
-            Layout::Upper => t.upper,
-            Layout::Packed => t.packed,
-        };
-        Self {
-            component: t.component,
-            at,
-            coef: t.coef,
-        }
-    }
-}
-
-/// Σ coef · Y over a direct sum's resolved terms.
+/// Σ coef · Y over a direct sum's terms, each block read as `layouts` says.
 /// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
 /// 2-wide vectors.
 ///
@@ -170,14 +146,19 @@ impl ResolvedTerm {
 /// not there (per-batch gathers) the hint costs two instructions per term and changes no
 /// result.
 #[inline(always)]
-fn sum_terms(blocks: &[LaneBlock<'_>], terms: &[ResolvedTerm]) -> (Lanes, Lanes) {
+fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
     for t in terms {
         let b = &blocks[t.component];
-        zr = axpy(zr, b.re[t.at], t.coef);
-        zi = axpy(zi, b.im[t.at], t.coef);
-        prefetch_l2(b.re.as_ptr().wrapping_add(b.re.len() + t.at));
-        prefetch_l2(b.im.as_ptr().wrapping_add(b.im.len() + t.at));
+        let at = match layouts[t.component] {
+            Layout::Full => t.at,
+            Layout::Upper => t.upper,
+            Layout::Packed => t.packed,
+        };
+        zr = axpy(zr, b.re[at], t.coef);
+        zi = axpy(zi, b.im[at], t.coef);
+        prefetch_l2(b.re.as_ptr().wrapping_add(b.re.len() + at));
+        prefetch_l2(b.im.as_ptr().wrapping_add(b.im.len() + at));
     }
     (zr, zi)
 }
@@ -488,7 +469,6 @@ impl CouplingPlan {
         let nblock = *self.block_offsets.last().unwrap_or(&0);
         CouplingWorkspace {
             layouts: vec![Layout::Full; self.required.len()],
-            resolved: Vec::new(),
             y_re: vec![ZERO; nblock],
             y_im: vec![ZERO; nblock],
             // Only the B Y path uses these.
@@ -932,30 +912,20 @@ impl CouplingPlan {
     ) {
         let nr = self.rows.len();
         let no = self.outputs.len();
-        // The layouts are the same batch after batch, so the terms are resolved only when one
-        // changes: with the layout chosen per term, the sums took twice the instructions.
-        let mut stale = ws.resolved.is_empty();
-        for (c, (layout, b)) in ws.layouts.iter_mut().zip(blocks).enumerate() {
-            let now = if b.re.len() != self.required[c].len().pow(2) {
+        let mut layouts = std::mem::take(&mut ws.layouts);
+        for (c, (layout, b)) in layouts.iter_mut().zip(blocks).enumerate() {
+            *layout = if b.re.len() != self.required[c].len().pow(2) {
                 Layout::Packed
             } else if symmetric {
                 Layout::Upper
             } else {
                 Layout::Full
             };
-            stale |= *layout != now;
-            *layout = now;
         }
-        if stale {
-            let layouts = &ws.layouts;
-            ws.resolved.clear();
-            ws.resolved
-                .extend(d.z.iter().chain(&d.rhs).map(|t| ResolvedTerm::new(t, layouts)));
-        }
-        let (z_terms, rhs_terms) = ws.resolved.split_at(d.z.len());
         for r in 0..nr {
             for s in if symmetric { r..nr } else { 0..nr } {
-                let (mut zr, mut zi) = sum_terms(blocks, &z_terms[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
+                let (mut zr, mut zi) =
+                    sum_terms(blocks, &layouts, &d.z[d.z_start[r * nr + s]..d.z_start[r * nr + s + 1]]);
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
@@ -963,11 +933,16 @@ impl CouplingPlan {
                 ws.lu.set_lanes(r, s, zr, zi);
             }
             for k in 0..no {
-                let (br, bi) = sum_terms(blocks, &rhs_terms[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]]);
+                let (br, bi) = sum_terms(
+                    blocks,
+                    &layouts,
+                    &d.rhs[d.rhs_start[r * no + k]..d.rhs_start[r * no + k + 1]],
+                );
                 ws.rhs_re[r * no + k] = neg(br);
                 ws.rhs_im[r * no + k] = neg(bi);
             }
         }
+        ws.layouts = layouts;
     }
 
     /// Z and the right-hand sides through B Y over all required DOFs (only same-component
@@ -1214,9 +1189,6 @@ impl Default for CouplingOptions {
 pub struct CouplingWorkspace {
     /// How the direct sums read each component's block in the current batch.
     layouts: Vec<Layout>,
-    /// The plan's direct Z terms, then its right-hand side terms, resolved for `layouts`
-    /// (empty until the first batch that sums them).
-    resolved: Vec<ResolvedTerm>,
     /// The components' required receptance blocks, row-major one after the other.
     y_re: Vec<Lanes>,
     y_im: Vec<Lanes>,
@@ -1497,20 +1469,6 @@ mod tests {
         let (out, rc) = run(&plan, &lanes);
         assert_eq!(coupled.receptance.data(), &out[..]);
         assert_eq!(coupled.rcond, rc);
-        // One workspace through batches whose blocks change layout (packed, full, packed,
-        // full): its terms are resolved again at each change, and each batch gets the bits of
-        // a fresh workspace.
-        let packed: Vec<LaneBlocks> = (0..5).map(|c| plan.gather_lanes(c, &frfs[c]).unwrap()).collect();
-        let mut shared = plan.workspace();
-        for set in [&packed, &lanes, &packed, &lanes] {
-            let blocks: Vec<LaneBlock<'_>> = set.iter().map(|l| l.batch(0)).collect();
-            let solve = |ws: &mut CouplingWorkspace| {
-                let (mut out, mut rc) = (vec![c64::new(0.0, 0.0); LANES * 9], vec![0.0; LANES]);
-                plan.solve_batch(&omegas[..LANES], &blocks, ws, &mut out, &mut rc);
-                (out, rc)
-            };
-            assert_eq!(solve(&mut shared), solve(&mut plan.workspace()));
-        }
     }
 
     #[test]
