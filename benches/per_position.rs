@@ -99,11 +99,17 @@ fn case(kind: PointKind) -> Case {
     let grid = FrequencyGrid::linear(1.0, 2000.0, LINES).unwrap();
     let (column, rail) = column(&mut seed);
     let housing = housing(&mut seed, kind);
+    let started = std::time::Instant::now();
     let column_factors = ModalFactors::compressed(&column, &grid, COMPRESSION).unwrap();
+    let ranks: Vec<String> = column_factors
+        .ranks()
+        .map(|(lines, rank)| format!("{}..{}: {rank}", lines.start, lines.end))
+        .collect();
     eprintln!(
-        "{kind:?} points: column factors compressed to {} terms of {} modes",
-        column_factors.rank(),
-        column_factors.nmodes()
+        "{kind:?} points: column factors of {} modes compressed in {:.0} ms to [{}] terms",
+        column_factors.nmodes(),
+        started.elapsed().as_secs_f64() * 1e3,
+        ranks.join(", ")
     );
     let pairs: Vec<ContactPair> = (0..4)
         .map(|k| ContactPair {

@@ -8,11 +8,13 @@
 //! chunk did the same flops but needed a second pass to regroup its output by batch
 //! (the 6-DOF benchmark's synthesis stage, run alternately: 1.4–1.5 ms then, 1.2–1.4 ms now).
 //!
-//! [`ModalFactors::compressed`] also factors the modal factors into a low-rank product
-//! H ≈ W G. Modes far above the band contribute smooth, nearly static terms whose factors span
-//! only a few functions of ω, so a 150-mode model on a 2 kHz band typically needs 30–45 basis
-//! functions at 1e-12: the per-position sums shrink by that ratio while W and G are computed
-//! once per sweep.
+//! [`ModalFactors::compressed`] also factors the modal factors into low-rank products
+//! H ≈ W_s G_s, one per segment s of consecutive lines. Modes far from a segment contribute
+//! smooth, nearly static terms whose factors span only a few functions of ω there, so a
+//! 150-mode model on a 2 kHz band needs 30 basis functions on the whole band at 1e-12, and
+//! 14–20 on each of eight 256-line segments (the benchmark's column): the per-position sums
+//! shrink by that ratio, for one small product Σ_r φ_ir φ_jr W_s per segment and position,
+//! while the W_s and G_s are computed once per sweep.
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
@@ -35,17 +37,38 @@ pub const CHUNK_LINES: usize = 512;
 /// track patches at a new position).
 #[derive(Debug, Clone)]
 pub struct ModalFactors {
-    /// The factors (exact), or the basis G of the low-rank form H ≈ W G, batch-major: term k
-    /// of batch b is `lanes[2(b·rank + k)]` (real parts) and `lanes[2(b·rank + k) + 1]`
-    /// (imaginary parts).
+    /// Per segment, its factors (exact) or the basis G_s of its low-rank form H ≈ W_s G_s,
+    /// batch-major: term k of the segment's batch b is `lanes[offset + 2(b·rank + k)]` (real
+    /// parts) and `lanes[offset + 2(b·rank + k) + 1]` (imaginary parts).
     lanes: Vec<Lanes>,
-    /// Terms per entry: the modes, or the rank of the low-rank form.
-    rank: usize,
-    /// W (`nmodes × rank`) of the low-rank form.
-    weights: Option<Mat<f64>>,
+    /// The runs of batches sharing terms, in order, covering every batch.
+    segments: Vec<Segment>,
     nmodes: usize,
     nlines: usize,
 }
+
+/// Consecutive batches of [`ModalFactors`] that share their terms.
+#[derive(Debug, Clone)]
+struct Segment {
+    /// Its first batch.
+    first: usize,
+    /// Its number of batches.
+    batches: usize,
+    /// Terms per entry: the modes, or the rank of its low-rank form.
+    rank: usize,
+    /// Start of its terms in [`ModalFactors::lanes`].
+    offset: usize,
+    /// W_s (`nmodes × rank`) of its low-rank form; `None` for exact factors.
+    weights: Option<Mat<f64>>,
+}
+
+/// A segment as [`ModalFactors::compressed`] plans it: first batch, batches, and its low-rank
+/// form (W, G) if it has one.
+type PlannedSegment = (usize, usize, Option<(Mat<f64>, Mat<f64>)>);
+
+/// Segment lengths [`ModalFactors::compressed`] tries, in batches (the whole grid is always
+/// tried too): 1024 down to 128 lines.
+const SEGMENT_BATCHES: [usize; 4] = [128, 64, 32, 16];
 
 /// Reusable buffers for [`ModalFactors::synthesize_symmetric`]; allocate once per sweep.
 #[derive(Debug, Clone)]
@@ -55,11 +78,13 @@ pub struct SynthesisWorkspace {
     /// Residual flexibility per (i, j) pair (zeros without one).
     residual: Vec<f64>,
     products: Mat<f64>,
-    /// `products · W` when the factors are compressed.
+    /// `products · W_s` of a compressed segment.
     reduced: Mat<f64>,
-    /// The synthesis terms (`products` or `reduced`) of each tile of pairs the kernel sums
-    /// together, term-major within the tile: term k of pair p0 + t at `p0 · rank + k · T + t`.
+    /// Per segment, the synthesis terms (`products` or `reduced`) of each tile of pairs the
+    /// kernel sums together, term-major within the tile: term k of pair p0 + t at
+    /// `term_offsets[s] + p0 · rank + k · T + t`.
     terms: Vec<f64>,
+    term_offsets: Vec<usize>,
     /// One chunk's packed lanes, for [`ModalFactors::synthesize_symmetric`].
     chunk_re: Vec<Lanes>,
     chunk_im: Vec<Lanes>,
@@ -74,6 +99,7 @@ impl Default for SynthesisWorkspace {
             products: Mat::zeros(0, 0),
             reduced: Mat::zeros(0, 0),
             terms: Vec::new(),
+            term_offsets: Vec::new(),
             chunk_re: Vec::new(),
             chunk_im: Vec::new(),
             pairs: Vec::new(),
@@ -85,7 +111,19 @@ impl ModalFactors {
     /// Computes the factors; fails if the grid holds 0 Hz and the model has rigid-body modes.
     pub fn new(model: &ModalModel, grid: &FrequencyGrid) -> Result<Self> {
         let h = Self::factor_matrix(model, grid)?;
-        Ok(Self::from_matrix(&h, None, grid.len()))
+        let batches = h.ncols() / (2 * LANES);
+        Ok(Self {
+            lanes: batch_major(&h),
+            segments: vec![Segment {
+                first: 0,
+                batches,
+                rank: h.nrows(),
+                offset: 0,
+                weights: None,
+            }],
+            nmodes: h.nrows(),
+            nlines: grid.len(),
+        })
     }
 
     /// The factors as a matrix, `nmodes × 2·LANES·batches`, lane-blocked: per batch of
@@ -108,27 +146,22 @@ impl ModalFactors {
         }))
     }
 
-    /// Factors stored from `h` (a [`ModalFactors::factor_matrix`], or the basis G of a
-    /// low-rank form with its `weights` W).
-    fn from_matrix(h: &Mat<f64>, weights: Option<Mat<f64>>, nlines: usize) -> Self {
-        Self {
-            nmodes: weights.as_ref().map_or(h.nrows(), |w| w.nrows()),
-            lanes: batch_major(h),
-            rank: h.nrows(),
-            weights,
-            nlines,
-        }
-    }
-
-    /// As [`ModalFactors::new`], stored as a low-rank product H ≈ W G when that has fewer
-    /// terms than modes.
+    /// As [`ModalFactors::new`], stored segment by segment as low-rank products H ≈ W_s G_s
+    /// wherever that has fewer terms than modes.
     ///
-    /// Each mode's factor row is scaled to a largest entry of 1; a column-pivoted QR picks the
-    /// basis, and the attained error is checked, so every factor h_r(ω) is reproduced to within
-    /// `tolerance` times its own largest value on the grid, and each synthesised receptance to
-    /// within `tolerance · Σ_r |φ_ir φ_jr| max_ω |h_r(ω)|` plus rounding. 1e-12 keeps results
-    /// equal to the exact synthesis far below any modal data's accuracy. Costs a QR of the
-    /// `2·lines × modes` factors, once per model and grid.
+    /// Each mode's factor row is scaled to a largest entry of 1 over the whole grid; per
+    /// segment, a pivoted Gram–Schmidt picks the basis until the attained error meets the
+    /// tolerance (see `compress_segment`), so
+    /// every factor h_r(ω) is reproduced to within `tolerance` times its own largest value on
+    /// the grid, and each synthesised receptance to within
+    /// `tolerance · Σ_r |φ_ir φ_jr| max_ω |h_r(ω)|` plus rounding. 1e-12 keeps results equal to
+    /// the exact synthesis far below any modal data's accuracy.
+    ///
+    /// The segment length is the one of the whole grid and 1024, 512, 256 or 128 lines whose
+    /// synthesis costs least: per pair of DOFs and position, Σ_s rank_s · (2 · modes + 4 ·
+    /// lines_s) flops (the product with W_s, then the sums). Costs about 6 · rank · modes ·
+    /// 2·lines flops per length tried, once per model and grid: 0.4–0.5 s for the benchmark's
+    /// 150-mode column on 2000 lines.
     ///
     /// Fails as [`ModalFactors::new`] does, or if `tolerance` is not in (0, 1).
     pub fn compressed(model: &ModalModel, grid: &FrequencyGrid, tolerance: f64) -> Result<Self> {
@@ -139,53 +172,73 @@ impl ModalFactors {
                 reason: format!("compression tolerance {tolerance} must lie in (0, 1)"),
             });
         }
+        let exact = Self::new(model, grid)?;
         let h = Self::factor_matrix(model, grid)?;
-        let nlines = grid.len();
-        let exact = || Self::from_matrix(&h, None, nlines);
         let (m, cols) = (h.nrows(), h.ncols());
         if m < 2 {
-            return Ok(exact());
+            return Ok(exact);
         }
         let peak: Vec<f64> = (0..m)
             .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
             .collect();
         if peak.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
-            return Ok(exact()); // nothing to scale by; the exact factors are always valid
+            return Ok(exact); // nothing to scale by; the exact factors are always valid
         }
-        // Column-pivoted QR of the tall scaled factors H̃ᵀ (lines × modes): H̃ᵀ P = Q R with
-        // |R_kk| non-increasing, and every row of H̃ lies within |R_kk| (2-norm) of the span of
-        // Q's first k columns. (faer's SVD reconstructed this matrix only to ~5e-11, so it
-        // cannot honour tolerances near 1e-12; the QR is accurate to rounding.)
-        let scaled = Mat::from_fn(cols, m, |c, r| h[(r, c)] / peak[r]);
-        let qr = scaled.col_piv_qr();
-        let r_diag = qr.thin_R().diagonal().column_vector().to_owned();
-        let q = qr.compute_thin_Q();
-        // With fewer factor columns (2 · lines) than modes, Q has only that many columns, and
-        // they span every row exactly.
-        let most = m.min(cols);
-        let mut rank = (0..most).take_while(|&k| r_diag[k].abs() > tolerance).count();
-        // The bound holds up to rounding: check the error actually attained and add terms
-        // until it meets the tolerance (or compression stops paying).
-        let (weights, basis) = loop {
-            if rank >= m {
-                return Ok(exact());
+        let batches = cols / (2 * LANES);
+        // Flops per pair and position of a segment of `lines` lines with `rank` terms.
+        let cost =
+            |rank: usize, compressed: bool, lines: usize| rank * (if compressed { 2 * m } else { 0 } + 4 * lines);
+        let mut best: Option<(usize, Vec<PlannedSegment>)> = None;
+        let lengths = std::iter::once(batches).chain(SEGMENT_BATCHES.into_iter().filter(|&l| l < batches));
+        for length in lengths {
+            let mut plan = Vec::new();
+            let mut total = 0;
+            for first in (0..batches).step_by(length) {
+                let len = length.min(batches - first);
+                let low = compress_segment(&h, &peak, first, len, tolerance);
+                total += match &low {
+                    Some((w, _)) => cost(w.ncols(), true, len * LANES),
+                    None => cost(m, false, len * LANES),
+                };
+                plan.push((first, len, low));
             }
-            let basis = q.subcols(0, rank);
-            let coef = scaled.transpose() * basis;
-            let rebuilt = &coef * basis.transpose();
-            let err = (0..m)
-                .flat_map(|r| (0..cols).map(move |c| (r, c)))
-                .fold(0.0f64, |a, (r, c)| a.max((rebuilt[(r, c)] - scaled[(c, r)]).abs()));
-            if err <= tolerance {
-                let weights = Mat::from_fn(m, rank, |r, k| peak[r] * coef[(r, k)]);
-                break (weights, basis.transpose().to_owned());
+            if best.as_ref().is_none_or(|(c, _)| total < *c) {
+                best = Some((total, plan));
             }
-            if rank == most {
-                return Ok(exact());
-            }
-            rank = most.min(rank + 1 + rank / 8);
+        }
+        let Some((_, plan)) = best else {
+            return Ok(exact); // no batches
         };
-        Ok(Self::from_matrix(&basis, Some(weights), nlines))
+        if plan.iter().all(|(_, _, low)| low.is_none()) {
+            return Ok(exact);
+        }
+        let (mut lanes, mut segments) = (Vec::new(), Vec::new());
+        for (first, len, low) in plan {
+            let offset = lanes.len();
+            let (rank, weights) = match low {
+                Some((weights, basis)) => {
+                    lanes.extend(batch_major(&basis));
+                    (weights.ncols(), Some(weights))
+                }
+                None => {
+                    lanes.extend_from_slice(&exact.lanes[2 * first * m..2 * (first + len) * m]);
+                    (m, None)
+                }
+            };
+            segments.push(Segment {
+                first,
+                batches: len,
+                rank,
+                offset,
+                weights,
+            });
+        }
+        Ok(Self {
+            lanes,
+            segments,
+            nmodes: m,
+            nlines: grid.len(),
+        })
     }
 
     /// Number of modes.
@@ -193,20 +246,42 @@ impl ModalFactors {
         self.nmodes
     }
 
-    /// Number of terms each synthesised entry costs: the modes, or the rank of the low-rank
-    /// form of [`ModalFactors::compressed`].
+    /// The most terms a synthesised entry costs on any line: the modes, or the largest rank
+    /// of the low-rank forms of [`ModalFactors::compressed`] (see [`ModalFactors::ranks`]).
     pub fn rank(&self) -> usize {
-        self.rank
+        self.segments.iter().map(|s| s.rank).max().unwrap_or(self.nmodes)
     }
 
-    /// The stored factors back as [`ModalFactors::factor_matrix`] lays them out (tests).
-    #[cfg(test)]
-    fn matrix(&self) -> Mat<f64> {
-        let batches = self.lanes.len() / (2 * self.rank).max(1);
-        Mat::from_fn(self.rank, 2 * LANES * batches, |k, c| {
-            let (b, within) = (c / (2 * LANES), c % (2 * LANES));
-            self.lanes[2 * (b * self.rank + k) + within / LANES][within % LANES]
+    /// Per segment, its lines and the terms each of its entries costs.
+    pub fn ranks(&self) -> impl Iterator<Item = (std::ops::Range<usize>, usize)> + '_ {
+        self.segments.iter().map(|s| {
+            let start = s.first * LANES;
+            (start..((s.first + s.batches) * LANES).min(self.nlines), s.rank)
         })
+    }
+
+    /// The factors the stored terms give back (W_s G_s, or the exact ones), laid out as
+    /// [`ModalFactors::factor_matrix`] is (tests).
+    #[cfg(test)]
+    fn rebuilt(&self) -> Mat<f64> {
+        let batches = self.segments.iter().map(|s| s.batches).sum::<usize>();
+        let mut out = Mat::zeros(self.nmodes, 2 * LANES * batches);
+        for s in &self.segments {
+            let basis = Mat::from_fn(s.rank, 2 * LANES * s.batches, |k, c| {
+                let (b, within) = (c / (2 * LANES), c % (2 * LANES));
+                self.lanes[s.offset + 2 * (b * s.rank + k) + within / LANES][within % LANES]
+            });
+            let part = match &s.weights {
+                Some(w) => w * &basis,
+                None => basis,
+            };
+            for c in 0..part.ncols() {
+                for r in 0..self.nmodes {
+                    out[(r, 2 * LANES * s.first + c)] = part[(r, c)];
+                }
+            }
+        }
+        out
     }
 
     /// Number of frequency lines.
@@ -278,32 +353,36 @@ impl ModalFactors {
                 ws.products[(p, r)] = shapes[(i, r)] * shapes[(j, r)];
             }
         }
-        if let Some(w) = &self.weights {
-            if ws.reduced.nrows() != np || ws.reduced.ncols() != w.ncols() {
-                ws.reduced = Mat::zeros(np, w.ncols());
-            }
-            matmul(
-                ws.reduced.as_mut(),
-                Accum::Replace,
-                ws.products.as_ref(),
-                w.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-        }
-        let terms = match &self.weights {
-            Some(_) => ws.reduced.as_ref(),
-            None => ws.products.as_ref(),
-        };
-        // Tile by tile as the kernel sums them: each tile's terms are one contiguous run.
         ws.terms.clear();
-        let mut p0 = 0;
-        while p0 < np {
-            let tile = pair_tile(p0, np);
-            for k in 0..terms.ncols() {
-                ws.terms.extend((p0..p0 + tile).map(|p| terms[(p, k)]));
+        ws.term_offsets.clear();
+        for s in &self.segments {
+            ws.term_offsets.push(ws.terms.len());
+            if let Some(w) = &s.weights {
+                if ws.reduced.nrows() != np || ws.reduced.ncols() != w.ncols() {
+                    ws.reduced = Mat::zeros(np, w.ncols());
+                }
+                matmul(
+                    ws.reduced.as_mut(),
+                    Accum::Replace,
+                    ws.products.as_ref(),
+                    w.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
             }
-            p0 += tile;
+            let terms = match &s.weights {
+                Some(_) => ws.reduced.as_ref(),
+                None => ws.products.as_ref(),
+            };
+            // Tile by tile as the kernel sums them: each tile's terms are one contiguous run.
+            let mut p0 = 0;
+            while p0 < np {
+                let tile = pair_tile(p0, np);
+                for k in 0..terms.ncols() {
+                    ws.terms.extend((p0..p0 + tile).map(|p| terms[(p, k)]));
+                }
+                p0 += tile;
+            }
         }
     }
 
@@ -371,26 +450,104 @@ impl ModalFactors {
         if len == 0 {
             return;
         }
-        let (first, rank) = (start / LANES, self.rank());
-        let h = &self.lanes[2 * first * rank..2 * (first + batches) * rank];
-        let mut out = Out {
-            re,
-            im,
-            pairs: &ws.pairs,
-            residual: &ws.residual,
-            n,
-            block,
-            packed,
-        };
-        let terms = &ws.terms[..];
-        dispatch_fused(
-            &mut out,
-            #[inline(always)]
-            |out| synthesize_batches::<true>(h, batches, terms, out),
-            #[inline(always)]
-            |out| synthesize_batches::<false>(h, batches, terms, out),
-        );
+        let (first, np) = (start / LANES, ws.pairs.len());
+        // Batch by batch of the range, segment by segment: each run shares its terms.
+        for (s, &terms_at) in self.segments.iter().zip(&ws.term_offsets) {
+            let (b0, b1) = (s.first.max(first), (s.first + s.batches).min(first + batches));
+            if b0 >= b1 {
+                continue;
+            }
+            let rank = s.rank;
+            let h = &self.lanes[s.offset + 2 * (b0 - s.first) * rank..s.offset + 2 * (b1 - s.first) * rank];
+            let at = (b0 - first) * block;
+            let mut out = Out {
+                re: &mut re[at..],
+                im: &mut im[at..],
+                pairs: &ws.pairs,
+                residual: &ws.residual,
+                n,
+                block,
+                packed,
+            };
+            let terms = &ws.terms[terms_at..terms_at + np * rank];
+            dispatch_fused(
+                &mut out,
+                #[inline(always)]
+                |out| synthesize_batches::<true>(h, rank, b1 - b0, terms, out),
+                #[inline(always)]
+                |out| synthesize_batches::<false>(h, rank, b1 - b0, terms, out),
+            );
+        }
     }
+}
+
+/// The low-rank form (W, G) of the factors `h` on batches `first .. first + len`, each mode's
+/// row scaled by its `peak` over the whole grid, to within `tolerance`
+/// ([`ModalFactors::compressed`]); `None` where it would need as many terms as modes.
+///
+/// A row-pivoted Gram–Schmidt with the residual kept explicitly: each step takes the scaled
+/// row of largest residual norm as the next basis vector (orthogonalised twice), and it stops
+/// when no residual entry exceeds the tolerance. The residual is the attained error itself,
+/// so the bound is checked, not inferred. (With faer's column-pivoted QR, |R_kk| stopped
+/// decreasing below about 1e-10, probably because it downdates its column norms: on 256-line
+/// segments its diagonal test gave ranks whose error was 1e-10 to 1e-8.)
+fn compress_segment(
+    h: &Mat<f64>,
+    peak: &[f64],
+    first: usize,
+    len: usize,
+    tolerance: f64,
+) -> Option<(Mat<f64>, Mat<f64>)> {
+    let (m, c0, cols) = (h.nrows(), 2 * LANES * first, 2 * LANES * len);
+    let scaled = Mat::from_fn(m, cols, |r, c| h[(r, c0 + c)] / peak[r]);
+    let mut residual = scaled.clone();
+    // Orthonormal basis vectors of the row space, one per row of `basis`.
+    let most = m.min(cols);
+    let mut basis: Mat<f64> = Mat::zeros(most, cols);
+    let mut rank = 0;
+    loop {
+        let worst = (0..m)
+            .flat_map(|r| (0..cols).map(move |c| (r, c)))
+            .fold(0.0f64, |a, (r, c)| a.max(residual[(r, c)].abs()));
+        if worst <= tolerance {
+            break;
+        }
+        if rank == most || rank + 1 >= m {
+            return None;
+        }
+        let norm = |v: faer::RowRef<'_, f64>| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let pivot = (0..m)
+            .map(|r| (r, norm(residual.row(r))))
+            .fold((0, -1.0), |best, (r, v)| if v > best.1 { (r, v) } else { best });
+        let mut q = residual.row(pivot.0).to_owned();
+        for _ in 0..2 {
+            // q −= (q Bᵀ) B over the vectors so far.
+            let done = basis.subrows(0, rank);
+            let along = &q * done.transpose();
+            q -= &along * done;
+        }
+        let qn = norm(q.as_ref());
+        if !(qn > 0.0 && qn.is_finite()) {
+            return None;
+        }
+        q /= faer::Scale(qn);
+        // Residual −= (residual qᵀ) q.
+        let along = &residual * q.transpose();
+        residual -= &along * &q;
+        basis.row_mut(rank).copy_from(&q);
+        rank += 1;
+    }
+    let basis = basis.subrows(0, rank).to_owned();
+    let coef = &scaled * basis.transpose();
+    // The form as stored, checked once more: rounding in the updates must not hide an error.
+    let rebuilt = &coef * &basis;
+    let err = (0..m)
+        .flat_map(|r| (0..cols).map(move |c| (r, c)))
+        .fold(0.0f64, |a, (r, c)| a.max((rebuilt[(r, c)] - scaled[(r, c)]).abs()));
+    if !(err <= tolerance) {
+        return None;
+    }
+    Some((Mat::from_fn(m, rank, |r, k| peak[r] * coef[(r, k)]), basis))
 }
 
 /// A factor matrix's columns regrouped batch by batch (see [`ModalFactors::lanes`]).
@@ -416,12 +573,11 @@ const PAIR_TILE: usize = 4;
 /// Pairs summed together where vectors are 256 bits wide: 8 registers of sums.
 const NARROW_PAIRS: usize = 2;
 
-/// Y of every pair on `batches` batches whose terms `h` holds (2 · rank lanes each), into
+/// Y of every pair on `batches` batches whose `rank` terms `h` holds (2 · rank lanes each), into
 /// `out`: the sums Σ_k terms[k, p] · h_k with the term broadcast across the batch's lines.
 #[inline(always)]
-fn synthesize_batches<const FUSED: bool>(h: &[Lanes], batches: usize, terms: &[f64], out: &mut Out<'_>) {
+fn synthesize_batches<const FUSED: bool>(h: &[Lanes], rank: usize, batches: usize, terms: &[f64], out: &mut Out<'_>) {
     let np = out.pairs.len();
-    let rank = h.len() / batches.max(1) / 2;
     let narrow = crate::simd::narrow();
     for b in 0..batches {
         let h = &h[2 * rank * b..2 * rank * (b + 1)];
@@ -551,7 +707,7 @@ mod tests {
         let mut ws = SynthesisWorkspace::default();
         exact.synthesize_symmetric(model.shapes(), None, &mut ws, &mut a);
         low.synthesize_symmetric(model.shapes(), None, &mut ws, &mut b);
-        let h = exact.matrix();
+        let h = exact.rebuilt();
         let peak: Vec<f64> = (0..exact.nmodes())
             .map(|r| (0..h.ncols()).fold(0.0f64, |acc, c| acc.max(h[(r, c)].abs())))
             .collect();
@@ -657,7 +813,7 @@ mod tests {
             block: n * (n + 1) / 2,
             packed: true,
         };
-        synthesize_batches::<false>(&factors.lanes, batches, &ws.terms, &mut out);
+        synthesize_batches::<false>(&factors.lanes, factors.rank(), batches, &ws.terms, &mut out);
         let scale = fused_re
             .iter()
             .chain(&fused_im)
@@ -697,8 +853,8 @@ mod tests {
     fn worst_factor_error(model: &ModalModel, grid: &FrequencyGrid, tol: f64) -> f64 {
         let exact = ModalFactors::new(model, grid).unwrap();
         let low = ModalFactors::compressed(model, grid, tol).unwrap();
-        let w = low.weights.as_ref().expect("compressed");
-        let (rebuilt, h) = (w * low.matrix(), exact.matrix());
+        assert!(low.segments.iter().any(|s| s.weights.is_some()), "compressed");
+        let (rebuilt, h) = (low.rebuilt(), exact.rebuilt());
         let mut worst = 0.0f64;
         for r in 0..h.nrows() {
             let peak = (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs()));
@@ -707,6 +863,95 @@ mod tests {
             }
         }
         worst
+    }
+
+    #[test]
+    fn segments_cut_the_terms_of_a_wide_band_and_keep_the_bound() {
+        // The benchmark's column: 150 modes from 60 Hz up, 2000 lines to 2 kHz.
+        let grid = FrequencyGrid::linear(1.0, 2000.0, 2000).unwrap();
+        let hz: Vec<f64> = (0..150).map(|r| 60.0 * (1.0 + r as f64).powf(1.3)).collect();
+        let m = model(&hz, 2);
+        let tol = 1e-12;
+        let low = ModalFactors::compressed(&m, &grid, tol).unwrap();
+        let ranks: Vec<_> = low.ranks().collect();
+        assert!(ranks.len() > 1, "one segment: {ranks:?}");
+        // The segments cover the grid in order.
+        assert_eq!(ranks[0].0.start, 0);
+        assert_eq!(ranks.last().unwrap().0.end, grid.len());
+        assert!(ranks.windows(2).all(|w| w[0].0.end == w[1].0.start), "{ranks:?}");
+        // Against the whole band in one piece: fewer terms on every segment, and fewer flops.
+        let h = ModalFactors::factor_matrix(&m, &grid).unwrap();
+        let peak: Vec<f64> = (0..h.nrows())
+            .map(|r| (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
+            .collect();
+        let batches = h.ncols() / (2 * LANES);
+        let (w, _) = compress_segment(&h, &peak, 0, batches, tol).expect("whole band compresses");
+        let whole = w.ncols();
+        assert!(
+            ranks.iter().all(|(_, r)| *r < whole),
+            "whole band {whole}, segments {ranks:?}"
+        );
+        let flops = |rank: usize, lines: usize| rank * (2 * 150 + 4 * lines);
+        let segmented: usize = ranks.iter().map(|(l, r)| flops(*r, l.len())).sum();
+        // About 0.75 of the whole band's on this model (ranks 14–20 on 256-line segments
+        // against 30): at most 0.8.
+        assert!(
+            5 * segmented < 4 * flops(whole, grid.len()),
+            "{segmented} flops per pair"
+        );
+        // The guarantees hold segment by segment.
+        let factor_err = worst_factor_error(&m, &grid, tol);
+        assert!(factor_err <= tol, "factor error {factor_err:.2e}");
+        let (err, _) = worst_scaled_error(&m, &grid, tol);
+        assert!(err <= tol + 1e-13, "scaled error {err:.2e}");
+    }
+
+    #[test]
+    fn a_range_across_segments_gives_each_batch_its_own_bits() {
+        // Chunks need not line up with segments: a range starting inside one segment and
+        // ending inside the next gives the bits of aligned calls.
+        let grid = FrequencyGrid::linear(1.0, 2000.0, 2000).unwrap();
+        let hz: Vec<f64> = (0..60).map(|r| 60.0 * (1.0 + r as f64).powf(1.3)).collect();
+        let m = model(&hz, 2);
+        let low = ModalFactors::compressed(&m, &grid, 1e-12).unwrap();
+        let ranks: Vec<_> = low.ranks().collect();
+        assert!(ranks.len() > 1, "one segment: {ranks:?}");
+        let boundary = ranks[0].0.end;
+        let mut ws = SynthesisWorkspace::default();
+        low.load_shapes(m.shapes(), None, &mut ws);
+        let n = m.dofs().len();
+        let upper = n * (n + 1) / 2;
+        let synth = |ws: &mut SynthesisWorkspace, start: usize, len: usize| {
+            let size = len.div_ceil(LANES) * upper;
+            let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
+            low.synthesize_lanes_packed(ws, start, len, &mut re, &mut im);
+            (re, im)
+        };
+        let (start, len) = (boundary - 3 * LANES, 5 * LANES + 3);
+        let (across_re, across_im) = synth(&mut ws, start, len);
+        let (before_re, before_im) = synth(&mut ws, start, 3 * LANES);
+        let (after_re, after_im) = synth(&mut ws, boundary, 2 * LANES + 3);
+        let joined_re: Vec<Lanes> = before_re.into_iter().chain(after_re).collect();
+        let joined_im: Vec<Lanes> = before_im.into_iter().chain(after_im).collect();
+        let bits = |v: &[Lanes]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&across_re), bits(&joined_re));
+        assert_eq!(bits(&across_im), bits(&joined_im));
+        // And they are the receptances: against the exact synthesis of the same lines.
+        let exact = ModalFactors::new(&m, &grid).unwrap();
+        let mut wx = SynthesisWorkspace::default();
+        exact.load_shapes(m.shapes(), None, &mut wx);
+        let size = len.div_ceil(LANES) * upper;
+        let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
+        exact.synthesize_lanes_packed(&mut wx, start, len, &mut re, &mut im);
+        let scale = re.iter().chain(&im).flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        for (got, want) in across_re
+            .iter()
+            .chain(&across_im)
+            .flatten()
+            .zip(re.iter().chain(&im).flatten())
+        {
+            assert!((got - want).abs() <= 1e-10 * scale, "{got} vs {want}");
+        }
     }
 
     #[test]
