@@ -110,20 +110,23 @@ impl Default for SynthesisWorkspace {
 impl ModalFactors {
     /// Computes the factors; fails if the grid holds 0 Hz and the model has rigid-body modes.
     pub fn new(model: &ModalModel, grid: &FrequencyGrid) -> Result<Self> {
-        let h = Self::factor_matrix(model, grid)?;
-        let batches = h.ncols() / (2 * LANES);
-        Ok(Self {
-            lanes: batch_major(&h),
+        Ok(Self::exact(&Self::factor_matrix(model, grid)?, grid.len()))
+    }
+
+    /// The exact factors `h` (a [`ModalFactors::factor_matrix`] of `nlines` lines), one segment.
+    fn exact(h: &Mat<f64>, nlines: usize) -> Self {
+        Self {
+            lanes: batch_major(h),
             segments: vec![Segment {
                 first: 0,
-                batches,
+                batches: h.ncols() / (2 * LANES),
                 rank: h.nrows(),
                 offset: 0,
                 weights: None,
             }],
             nmodes: h.nrows(),
-            nlines: grid.len(),
-        })
+            nlines,
+        }
     }
 
     /// The factors as a matrix, `nmodes × 2·LANES·batches`, lane-blocked: per batch of
@@ -172,8 +175,8 @@ impl ModalFactors {
                 reason: format!("compression tolerance {tolerance} must lie in (0, 1)"),
             });
         }
-        let exact = Self::new(model, grid)?;
         let h = Self::factor_matrix(model, grid)?;
+        let exact = Self::exact(&h, grid.len());
         let (m, cols) = (h.nrows(), h.ncols());
         if m < 2 {
             return Ok(exact);
