@@ -953,7 +953,9 @@ mod tests {
             .flatten()
             .zip(re.iter().chain(&im).flatten())
         {
-            assert!((got - want).abs() <= 1e-10 * scale, "{got} vs {want}");
+            // The bound allows 1e-12 · Σ_r |φ_ir φ_jr| max_ω |h_r| per entry, which may exceed
+            // 1e-12 of these lines' largest entry; the error measured 4e-15 of that entry.
+            assert!((got - want).abs() <= 1e-12 * scale, "{got} vs {want}");
         }
     }
 
