@@ -181,37 +181,36 @@ impl ModalFactors {
         if m < 2 {
             return Ok(exact);
         }
-        let peak: Vec<f64> = (0..m)
-            .map(|r| (0..cols).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
-            .collect();
+        let peak = row_peaks(&h);
         if peak.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
             return Ok(exact); // nothing to scale by; the exact factors are always valid
         }
+        // A non-empty grid has at least one batch, so every length below is at least 1.
         let batches = cols / (2 * LANES);
-        // Flops per pair and position of a segment of `lines` lines with `rank` terms.
-        let cost =
-            |rank: usize, compressed: bool, lines: usize| rank * (if compressed { 2 * m } else { 0 } + 4 * lines);
-        let mut best: Option<(usize, Vec<PlannedSegment>)> = None;
-        let lengths = std::iter::once(batches).chain(SEGMENT_BATCHES.into_iter().filter(|&l| l < batches));
-        for length in lengths {
-            let mut plan = Vec::new();
+        // Segments of `length` batches and their flops per pair and position.
+        let plan_for = |length: usize| -> (usize, Vec<PlannedSegment>) {
             let mut total = 0;
+            let mut plan = Vec::new();
             for first in (0..batches).step_by(length) {
                 let len = length.min(batches - first);
                 let low = compress_segment(&h, &peak, first, len, tolerance);
                 total += match &low {
-                    Some((w, _)) => cost(w.ncols(), true, len * LANES),
-                    None => cost(m, false, len * LANES),
+                    Some((w, _)) => synthesis_flops(w.ncols(), Some(m), len * LANES),
+                    None => synthesis_flops(m, None, len * LANES),
                 };
                 plan.push((first, len, low));
             }
-            if best.as_ref().is_none_or(|(c, _)| total < *c) {
-                best = Some((total, plan));
+            (total, plan)
+        };
+        // The whole grid first: a shorter length must cost strictly less to be kept.
+        let mut best = plan_for(batches);
+        for length in SEGMENT_BATCHES.into_iter().filter(|&l| l < batches) {
+            let candidate = plan_for(length);
+            if candidate.0 < best.0 {
+                best = candidate;
             }
         }
-        let Some((_, plan)) = best else {
-            return Ok(exact); // no batches
-        };
+        let plan = best.1;
         if plan.iter().all(|(_, _, low)| low.is_none()) {
             return Ok(exact);
         }
@@ -509,10 +508,7 @@ fn compress_segment(
     let mut basis: Mat<f64> = Mat::zeros(most, cols);
     let mut rank = 0;
     loop {
-        let worst = (0..m)
-            .flat_map(|r| (0..cols).map(move |c| (r, c)))
-            .fold(0.0f64, |a, (r, c)| a.max(residual[(r, c)].abs()));
-        if worst <= tolerance {
+        if residual.norm_max() <= tolerance {
             break;
         }
         if rank == most || rank + 1 >= m {
@@ -543,14 +539,25 @@ fn compress_segment(
     let basis = basis.subrows(0, rank).to_owned();
     let coef = &scaled * basis.transpose();
     // The form as stored, checked once more: rounding in the updates must not hide an error.
-    let rebuilt = &coef * &basis;
-    let err = (0..m)
-        .flat_map(|r| (0..cols).map(move |c| (r, c)))
-        .fold(0.0f64, |a, (r, c)| a.max((rebuilt[(r, c)] - scaled[(r, c)]).abs()));
+    let err = (&coef * &basis - &scaled).norm_max();
     if !(err <= tolerance) {
         return None;
     }
     Some((Mat::from_fn(m, rank, |r, k| peak[r] * coef[(r, k)]), basis))
+}
+
+/// Flops per pair of DOFs and position to synthesise `lines` lines from `rank` terms: the sums
+/// (4 per term and line), and for a low-rank form over `modes` modes the product with its W
+/// (2 per mode and term); `None` for exact factors, which need no product.
+fn synthesis_flops(rank: usize, modes: Option<usize>, lines: usize) -> usize {
+    rank * (2 * modes.unwrap_or(0) + 4 * lines)
+}
+
+/// Each row's largest magnitude: the peak of each mode's factors on the grid.
+fn row_peaks(h: &Mat<f64>) -> Vec<f64> {
+    (0..h.nrows())
+        .map(|r| (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
+        .collect()
 }
 
 /// A factor matrix's columns regrouped batch by batch (see [`ModalFactors::lanes`]).
@@ -710,10 +717,7 @@ mod tests {
         let mut ws = SynthesisWorkspace::default();
         exact.synthesize_symmetric(model.shapes(), None, &mut ws, &mut a);
         low.synthesize_symmetric(model.shapes(), None, &mut ws, &mut b);
-        let h = exact.rebuilt();
-        let peak: Vec<f64> = (0..exact.nmodes())
-            .map(|r| (0..h.ncols()).fold(0.0f64, |acc, c| acc.max(h[(r, c)].abs())))
-            .collect();
+        let peak = row_peaks(&exact.rebuilt());
         let phi = model.shapes();
         let mut worst = 0.0f64;
         for f in 0..grid.len() {
@@ -858,9 +862,9 @@ mod tests {
         let low = ModalFactors::compressed(model, grid, tol).unwrap();
         assert!(low.segments.iter().any(|s| s.weights.is_some()), "compressed");
         let (rebuilt, h) = (low.rebuilt(), exact.rebuilt());
+        let peak = row_peaks(&h);
         let mut worst = 0.0f64;
-        for r in 0..h.nrows() {
-            let peak = (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs()));
+        for (r, peak) in peak.iter().enumerate() {
             for c in 0..h.ncols() {
                 worst = worst.max((rebuilt[(r, c)] - h[(r, c)]).abs() / peak);
             }
@@ -884,9 +888,7 @@ mod tests {
         assert!(ranks.windows(2).all(|w| w[0].0.end == w[1].0.start), "{ranks:?}");
         // Against the whole band in one piece: fewer terms on every segment, and fewer flops.
         let h = ModalFactors::factor_matrix(&m, &grid).unwrap();
-        let peak: Vec<f64> = (0..h.nrows())
-            .map(|r| (0..h.ncols()).fold(0.0f64, |a, c| a.max(h[(r, c)].abs())))
-            .collect();
+        let peak = row_peaks(&h);
         let batches = h.ncols() / (2 * LANES);
         let (w, _) = compress_segment(&h, &peak, 0, batches, tol).expect("whole band compresses");
         let whole = w.ncols();
@@ -894,7 +896,7 @@ mod tests {
             ranks.iter().all(|(_, r)| *r < whole),
             "whole band {whole}, segments {ranks:?}"
         );
-        let flops = |rank: usize, lines: usize| rank * (2 * 150 + 4 * lines);
+        let flops = |rank: usize, lines: usize| synthesis_flops(rank, Some(150), lines);
         let segmented: usize = ranks.iter().map(|(l, r)| flops(*r, l.len())).sum();
         // About 0.75 of the whole band's on this model (ranks 14–20 on 256-line segments
         // against 30): at most 0.8.
