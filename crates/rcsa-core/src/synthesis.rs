@@ -163,7 +163,7 @@ impl ModalFactors {
     /// The segment length is the one of the whole grid and 1024, 512, 256 or 128 lines whose
     /// synthesis costs least: per pair of DOFs and position, Σ_s rank_s · (2 · modes + 4 ·
     /// lines_s) flops (the product with W_s, then the sums). Costs about 6 · rank · modes ·
-    /// 2·lines flops per length tried, once per model and grid: 0.4–0.5 s for the benchmark's
+    /// 2·lines flops per length tried, once per model and grid: 0.22 s for the benchmark's
     /// 150-mode column on 2000 lines.
     ///
     /// Fails as [`ModalFactors::new`] does, or if `tolerance` is not in (0, 1).
