@@ -2,17 +2,33 @@
 //! the conversions (accelerance, negative directions, units) and the errors for bad files.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
 use rcsa_io::{read_frf_matrix, write_uff58};
 
-fn dir(name: &str) -> PathBuf {
+/// A scratch directory of one test, removed when the test ends (passed or failed).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn dir(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("rcsa-frf-matrix-{name}-{}", std::process::id()));
     // A directory left by an earlier run with the same process id would hold its files.
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 /// A 2-DOF receptance-like array (not symmetric, so reciprocity filling shows).

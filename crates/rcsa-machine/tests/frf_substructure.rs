@@ -71,12 +71,28 @@ fn with_head(source: &str) -> String {
     format!("{}{source}\n{}", &text[..start], &text[end..])
 }
 
-fn scratch(name: &str) -> PathBuf {
+/// A scratch directory of one test, removed when the test ends (passed or failed).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("rcsa-frf-sub-{name}-{}", std::process::id()));
     // A directory left by an earlier run with the same process id would hold its files.
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
 }
 
 /// Writes the FE head's receptances at the nodes the machine uses (carriage patches and the
