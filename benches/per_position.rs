@@ -8,7 +8,9 @@
 //! once, as a sweep would. Both sides' blocks are symmetric, stored as packed upper triangles.
 //! Synthesis and coupling are fused per chunk of [`CHUNK`] lines, so the
 //! column's receptances go from the GEMM to the coupling kernel through cache, and the column's
-//! modal factors are compressed to 1e-12 ([`ModalFactors::compressed`]).
+//! modal factors are compressed to 1e-12 ([`ModalFactors::compressed`]). The pipeline is
+//! timed with the default condition estimate (Hager–Higham) and again with
+//! [`ConditionEstimate::FirstProbe`]; the setup prints how the two estimates compare.
 //!
 //! Run: `cargo bench --bench per_position`.
 
@@ -161,6 +163,20 @@ struct Buffers {
     rcond: Vec<f64>,
 }
 
+/// The sweep's buffers, with `coupling` as the coupling workspace.
+fn buffers(c: &Case, coupling: coupling::CouplingWorkspace) -> Buffers {
+    let all_lines = LINES.div_ceil(batch_lu::LANES) * packed_block(c);
+    Buffers {
+        synth: SynthesisWorkspace::default(),
+        coupling,
+        column_re: vec![[0.0; batch_lu::LANES]; all_lines],
+        column_im: vec![[0.0; batch_lu::LANES]; all_lines],
+        omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),
+        out: vec![c64::new(0.0, 0.0); LINES * 9],
+        rcond: vec![0.0; LINES],
+    }
+}
+
 /// Entries of one batch's column block: the upper triangle of the required DOFs, packed
 /// (`synthesize_lanes_packed`), as the housing's gathered blocks are.
 fn packed_block(c: &Case) -> usize {
@@ -253,16 +269,7 @@ fn bench(cr: &mut Criterion) {
         ("6-DOF points", PointKind::Rigid),
     ] {
         let c = case(kind);
-        let all_lines = LINES.div_ceil(batch_lu::LANES) * packed_block(&c);
-        let mut b = Buffers {
-            synth: SynthesisWorkspace::default(),
-            coupling: c.plan.workspace().outputs_only(),
-            column_re: vec![[0.0; batch_lu::LANES]; all_lines],
-            column_im: vec![[0.0; batch_lu::LANES]; all_lines],
-            omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),
-            out: vec![c64::new(0.0, 0.0); LINES * 9],
-            rcond: vec![0.0; LINES],
-        };
+        let mut b = buffers(&c, c.plan.workspace().outputs_only());
         // A benchmark of wrong work measures nothing: the result must be finite and every
         // line's interface regular (the lane path's accuracy is tested in
         // rcsa-core/tests/lane_pipeline.rs and property 8).
@@ -272,6 +279,23 @@ fn bench(cr: &mut Criterion) {
             "{label}: non-finite result"
         );
         assert!(b.rcond.iter().all(|&r| r > 1e-13), "{label}: singular interface line");
+        // The first-probe estimate on the same lines, against Hager–Higham's.
+        let hager = b.rcond.clone();
+        let mut first = buffers(
+            &c,
+            c.plan
+                .workspace()
+                .outputs_only()
+                .with_condition_estimate(ConditionEstimate::FirstProbe),
+        );
+        position(&c, 0.3, &mut first);
+        assert!(first.out == b.out, "{label}: the estimate changed the outputs");
+        let equal = first.rcond.iter().zip(&hager).filter(|(f, h)| f == h).count();
+        let above = first.rcond.iter().zip(&hager).map(|(f, h)| f / h).fold(1.0, f64::max);
+        eprintln!(
+            "{label}: first-probe rcond equal to Hager–Higham's on {equal} of {LINES} lines, \
+             at most {above:.2}× it"
+        );
         let mut z = 0.1;
         cr.bench_function(
             &format!("per-position pipeline, {label}, 4 pairs, 150+150 modes, 2000 lines"),
@@ -279,6 +303,15 @@ fn bench(cr: &mut Criterion) {
                 bch.iter(|| {
                     z = if z > 0.6 { 0.1 } else { z + 0.02 };
                     position(&c, z, &mut b);
+                })
+            },
+        );
+        cr.bench_function(
+            &format!("per-position pipeline, {label}, first-probe condition estimate"),
+            |bch| {
+                bch.iter(|| {
+                    z = if z > 0.6 { 0.1 } else { z + 0.02 };
+                    position(&c, z, &mut first);
                 })
             },
         );

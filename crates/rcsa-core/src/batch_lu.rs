@@ -52,6 +52,27 @@ pub const PIVOT_THRESHOLD: f64 = 0.1;
 
 const ZERO: Lanes = [0.0; LANES];
 
+/// How [`BatchLu::factor`] estimates ‖A⁻¹‖ for the reciprocal condition number it returns.
+///
+/// Both are lower bounds on ‖A⁻¹‖ (each is the norm of a column of A⁻¹), so both reciprocal
+/// estimates are at least the true reciprocal condition number, as LAPACK's are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ConditionEstimate {
+    /// Hager's (1984) iteration as Higham (1988) refined it, LAPACK's `dlacn2`: from the column
+    /// of the smallest pivot, adjoint solves climb to a local maximum of ‖A⁻¹x‖ over the
+    /// unit ball's vertices. Two to ten solves per batch (2.8 on the 6-DOF benchmark).
+    #[default]
+    HagerHigham,
+    /// The iteration's first step only: the norm of A⁻¹'s column at the smallest pivot, one
+    /// solve whose forward sweep mostly runs over zeros. Never larger than
+    /// [`ConditionEstimate::HagerHigham`]'s, and equal to it wherever that converges at its
+    /// first vertex (78 % of the 6-DOF benchmark's lines). For sweeps where the estimate only
+    /// screens for singular interfaces: a near-singular interface has a tiny pivot, and its
+    /// column of A⁻¹ is the large one. How far below the true norm it can fall is tested
+    /// against exact inverses.
+    FirstProbe,
+}
+
 /// One entry's lanes, on a 64-byte boundary (one cache line).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
@@ -95,6 +116,8 @@ pub struct BatchLu {
     /// Reciprocals of U's diagonal: divisions dominate tiny solves otherwise.
     inv_re: Vec<Line>,
     inv_im: Vec<Line>,
+    /// How `factor` estimates ‖A⁻¹‖.
+    estimate: ConditionEstimate,
     /// Estimator probe and scratch vectors.
     x_re: Vec<Line>,
     x_im: Vec<Line>,
@@ -123,6 +146,7 @@ impl BatchLu {
             weight: v(),
             inv_re: v(),
             inv_im: v(),
+            estimate: ConditionEstimate::default(),
             x_re: v(),
             x_im: v(),
             t_re: v(),
@@ -133,6 +157,16 @@ impl BatchLu {
     /// The system size n.
     pub fn size(&self) -> usize {
         self.n
+    }
+
+    /// Chooses how later factorisations estimate ‖A⁻¹‖ (Hager–Higham unless set).
+    pub fn set_condition_estimate(&mut self, estimate: ConditionEstimate) {
+        self.estimate = estimate;
+    }
+
+    /// How factorisations estimate ‖A⁻¹‖.
+    pub fn condition_estimate(&self) -> ConditionEstimate {
+        self.estimate
     }
 
     /// Sets entry (i, j) of lane `lane`'s matrix (before [`BatchLu::factor`]).
@@ -717,7 +751,8 @@ impl BatchLu {
     /// Hager (1984) / Higham (1988) estimator of ‖A⁻¹‖ in the norm of [`BatchLu::factor`]
     /// (the iteration of LAPACK's real `dlacn2` on A as a real 2n × 2n operator), using solves
     /// with A and Aᴴ (whose real form is the transpose), run on all lanes at once; a lane that
-    /// has converged keeps its estimate while the others go on.
+    /// has converged keeps its estimate while the others go on. With
+    /// [`ConditionEstimate::FirstProbe`] it stops after the first solve.
     ///
     /// `dlacn2` starts from the centroid e/2n, whose first step only picks a unit vector to go
     /// to. Here the iteration starts at a unit vector: the real part of the unknown with the
@@ -765,6 +800,9 @@ impl BatchLu {
                         estimate[l] = y_norm[l];
                     }
                 }
+            }
+            if self.estimate == ConditionEstimate::FirstProbe {
+                break;
             }
             // The adjoint solve below only feeds the next iteration: skip it once every lane
             // has converged (the estimates are final).
@@ -1274,6 +1312,91 @@ mod tests {
             worst <= 3.0 && mean <= 1.25,
             "rcond over the exact: worst {worst}×, mean {mean}×"
         );
+    }
+
+    /// Each lane's rcond, factored together by `factor_symmetric` with `estimate`.
+    fn rcond_by(mats: &[Mat<c64>], estimate: ConditionEstimate) -> [f64; LANES] {
+        let mut lu = BatchLu::new(mats[0].nrows());
+        lu.set_condition_estimate(estimate);
+        for (l, a) in mats.iter().enumerate() {
+            load(&mut lu, l, a);
+        }
+        lu.factor_symmetric()
+    }
+
+    #[test]
+    fn first_probe_is_hagers_first_step() {
+        use faer::linalg::solvers::DenseSolveCore;
+        // The first probe's estimate is the norm of one column of A⁻¹: a lower bound on
+        // ‖A⁻¹‖ (rcond at least the exact value), never above Hager–Higham's (which only
+        // climbs from it), and equal to it where that converges at its first vertex. On these
+        // 64 interface-like lines it equals Hager–Higham's on 39 and comes within 4.1× of the
+        // exact ‖A⁻¹‖ (geometric mean 1.39×; Hager–Higham's 2.05× and 1.11×, see above).
+        let n = 20;
+        let mut seed = 77_u64;
+        let (mut worst, mut log_sum, mut count, mut equal) = (1.0_f64, 0.0, 0, 0);
+        for batch in 0..8 {
+            let mats: Vec<Mat<c64>> = (0..LANES)
+                .map(|l| {
+                    let omega = 100.0 * (1.0 + (batch * LANES + l) as f64 * 0.9);
+                    interface_like(n, omega, &mut seed)
+                })
+                .collect();
+            let first = rcond_by(&mats, ConditionEstimate::FirstProbe);
+            let hager = rcond_by(&mats, ConditionEstimate::HagerHigham);
+            for (l, a) in mats.iter().enumerate() {
+                let exact = 1.0 / (real_norm1(a) * real_norm1(&a.partial_piv_lu().inverse()));
+                assert!(
+                    first[l] >= hager[l],
+                    "batch {batch} lane {l}: {} < {}",
+                    first[l],
+                    hager[l]
+                );
+                assert!(
+                    first[l] >= exact * (1.0 - 1e-12),
+                    "batch {batch} lane {l}: below the exact"
+                );
+                equal += usize::from(first[l] == hager[l]);
+                worst = worst.max(first[l] / exact);
+                log_sum += (first[l] / exact).ln();
+                count += 1;
+            }
+        }
+        let mean = (log_sum / count as f64).exp();
+        assert!(equal >= 32, "equal to Hager–Higham's on {equal} of {count} lines");
+        assert!(
+            worst <= 5.0 && mean <= 1.5,
+            "first probe's rcond over the exact: worst {worst}×, mean {mean}×"
+        );
+    }
+
+    #[test]
+    fn first_probe_changes_only_the_estimate() {
+        // Same factors and solutions bit for bit; a singular lane is still flagged with 0.
+        let n = 12;
+        let mut seed = 5_u64;
+        let mut hager = random_batch(n, &mut seed);
+        for j in 0..n {
+            // Lane 3 singular: its last row zero, so its last pivot is exactly zero.
+            hager.re[(n - 1) * n + j].0[3] = 0.0;
+            hager.im[(n - 1) * n + j].0[3] = 0.0;
+        }
+        let mut first = hager.clone();
+        first.set_condition_estimate(ConditionEstimate::FirstProbe);
+        assert_eq!(first.condition_estimate(), ConditionEstimate::FirstProbe);
+        let (rc_hager, rc_first) = (hager.factor(), first.factor());
+        assert_eq!(rc_first[3], 0.0, "the singular lane");
+        assert_eq!(rc_hager[3], 0.0, "the singular lane");
+        let (mut br, mut bi) = (random_lanes(n, &mut seed), random_lanes(n, &mut seed));
+        let (mut cr, mut ci) = (br.clone(), bi.clone());
+        hager.solve_in_place(&mut br, &mut bi, 1);
+        first.solve_in_place(&mut cr, &mut ci, 1);
+        for l in (0..LANES).filter(|&l| l != 3) {
+            assert!(rc_first[l] >= rc_hager[l] && rc_first[l] > 0.0, "lane {l}");
+            for e in 0..n {
+                assert_eq!((br[e][l], bi[e][l]), (cr[e][l], ci[e][l]), "lane {l} entry {e}");
+            }
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@
 
 use faer::{MatMut, MatRef};
 
-use crate::batch_lu::{BatchLu, LANES};
+use crate::batch_lu::{BatchLu, ConditionEstimate, LANES};
 use crate::c64;
 use crate::dof::{Direction, Dof, DofSet};
 use crate::error::{CoreError, Result};
@@ -1027,7 +1027,7 @@ impl CouplingPlan {
                 ))
             })
             .collect::<Result<_>>()?;
-        let mut ws = self.workspace();
+        let mut ws = self.workspace().with_condition_estimate(options.condition_estimate);
         let (mut y_re, mut y_im) = (std::mem::take(&mut ws.y_re), std::mem::take(&mut ws.y_im));
         let no = self.outputs.len();
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
@@ -1170,6 +1170,8 @@ pub struct CouplingOptions {
     pub keep_a: bool,
     /// Reciprocal condition at or below which the interface counts as singular.
     pub singular_rcond: f64,
+    /// How each line's reciprocal condition number is estimated.
+    pub condition_estimate: ConditionEstimate,
 }
 
 impl Default for CouplingOptions {
@@ -1179,6 +1181,7 @@ impl Default for CouplingOptions {
         Self {
             keep_a: false,
             singular_rcond: 1e-13,
+            condition_estimate: ConditionEstimate::HagerHigham,
         }
     }
 }
@@ -1224,6 +1227,15 @@ impl CouplingWorkspace {
     /// those lanes, and still do not depend on a lane's batch-mates.
     pub fn outputs_only(mut self) -> Self {
         self.outputs_only = true;
+        self
+    }
+
+    /// This workspace with the interface's condition estimated as `estimate` says
+    /// ([`ConditionEstimate::HagerHigham`] unless set). [`ConditionEstimate::FirstProbe`]
+    /// takes one solve per batch instead of 2.8 on the 6-DOF benchmark, whose pipeline it
+    /// made 7–25 % faster (docs/performance.md).
+    pub fn with_condition_estimate(mut self, estimate: ConditionEstimate) -> Self {
+        self.lu.set_condition_estimate(estimate);
         self
     }
 

@@ -22,6 +22,7 @@ pub mod vpt;
 #[allow(non_camel_case_types)]
 pub type c64 = num_complex::Complex<f64>;
 
+pub use batch_lu::ConditionEstimate;
 pub use coupling::{
     ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, LaneBlock, LaneBlocks, OutputRef, PointMap, PointRef,
 };

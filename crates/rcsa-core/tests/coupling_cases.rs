@@ -386,3 +386,65 @@ fn point_map_equals_projection_about_the_joint() {
         }
     }
 }
+
+/// `CouplingOptions::condition_estimate`: the first-probe estimate changes no coupled
+/// receptance (bit for bit), is never below Hager–Higham's reciprocal condition (it estimates
+/// ‖Z⁻¹‖ by one of the columns the full iteration also looks at first), equals it on most lines
+/// of a 9 × 9 interface, and a singular interface is still refused.
+#[test]
+fn first_probe_estimate_changes_only_rcond() {
+    let grid = FrequencyGrid::linear(5.0, 900.0, 5 * batch_lu::LANES + 3).unwrap();
+    let points = [1, 2, 3];
+    let component = |name: &str, offset: u64, seed: f64| {
+        let ids: Vec<u64> = points.iter().map(|p| p + offset).collect();
+        let dofs = DofSet::of_points(&ids, &Direction::TRANSLATIONS, name).unwrap();
+        let modes = 12;
+        let hz: Vec<f64> = (0..modes).map(|r| 40.0 * (1.0 + r as f64).powf(1.4)).collect();
+        let shapes = Mat::from_fn(9, modes, |i, r| ((i * 5 + r * 3) as f64 * 0.37 + seed).sin());
+        let model = ModalModel::from_hz(name, dofs.clone(), shapes, &hz, vec![0.02; modes], vec![1.0; modes]).unwrap();
+        model.receptance(&grid, dofs.as_slice()).unwrap()
+    };
+    let (ya, yb) = (component("a", 0, 0.1), component("b", 10, 1.3));
+    let law = JointDirection::flexible(2e7, 300.0);
+    let pairs: Vec<ContactPair> = points
+        .iter()
+        .map(|&p| ContactPair {
+            name: format!("j{p}"),
+            a: PointRef { component: 0, point: p },
+            b: PointRef {
+                component: 1,
+                point: p + 10,
+            },
+            joint: Joint::axis_aligned("j", vec![law; 3]).unwrap(),
+        })
+        .collect();
+    let outputs = [OutputRef {
+        component: 0,
+        dof: ux(1),
+    }];
+    let plan = CouplingPlan::new(&[ya.outputs(), yb.outputs()], &pairs, &outputs).unwrap();
+    let hager = plan.couple(&[&ya, &yb], &CouplingOptions::default()).unwrap();
+    let options = CouplingOptions {
+        condition_estimate: ConditionEstimate::FirstProbe,
+        ..Default::default()
+    };
+    let first = plan.couple(&[&ya, &yb], &options).unwrap();
+    let mut equal = 0;
+    for f in 0..grid.len() {
+        assert_eq!(first.receptance.get(f, 0, 0), hager.receptance.get(f, 0, 0), "line {f}");
+        assert!(first.rcond[f] >= hager.rcond[f], "line {f}");
+        equal += usize::from(first.rcond[f] == hager.rcond[f]);
+    }
+    assert!(2 * equal > grid.len(), "equal on {equal} of {} lines", grid.len());
+
+    // The singular case of `singular_interface_names_frequency_and_pair`, first probe only.
+    let two = FrequencyGrid::from_hz(vec![10.0, 20.0]).unwrap();
+    let dofs = |p| DofSet::of_points(&[p], &Direction::TRANSLATIONS, "p").unwrap();
+    let (za, zb) = (
+        FrfArray::zeros(two.clone(), dofs(1), dofs(1)),
+        FrfArray::zeros(two.clone(), dofs(2), dofs(2)),
+    );
+    let rigid = CouplingPlan::new(&[za.outputs(), zb.outputs()], &[pair(JointDirection::Rigid)], &outputs).unwrap();
+    let e = rigid.couple(&[&za, &zb], &options).unwrap_err();
+    assert!(matches!(e, CoreError::SingularInterface { index: 0, .. }), "{e}");
+}
