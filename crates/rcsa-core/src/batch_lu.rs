@@ -1286,21 +1286,29 @@ mod tests {
         z
     }
 
+    /// Eight batches of 20 × 20 interface-like systems on lines between, near and at the
+    /// modes' frequencies.
+    fn interface_batches() -> Vec<Vec<Mat<c64>>> {
+        let mut seed = 77_u64;
+        (0..8)
+            .map(|batch| {
+                (0..LANES)
+                    .map(|l| {
+                        let omega = 100.0 * (1.0 + (batch * LANES + l) as f64 * 0.9);
+                        interface_like(20, omega, &mut seed)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     #[test]
     fn estimate_is_close_for_interface_like_systems() {
         // Lines between, near and at the modes' frequencies. These 64 come within 2.05× of the
         // exact ‖A⁻¹‖ (geometric mean 1.11×); the bounds are the worst and mean seen on 320 such
         // systems per size, n = 4 … 40 (2.9×, 1.20×), rounded up.
-        let n = 20;
-        let mut seed = 77_u64;
         let (mut worst, mut log_sum, mut count) = (1.0_f64, 0.0, 0);
-        for batch in 0..8 {
-            let mats: Vec<Mat<c64>> = (0..LANES)
-                .map(|l| {
-                    let omega = 100.0 * (1.0 + (batch * LANES + l) as f64 * 0.9);
-                    interface_like(n, omega, &mut seed)
-                })
-                .collect();
+        for mats in interface_batches() {
             for ratio in rcond_over_exact(&mats, true) {
                 worst = worst.max(ratio);
                 log_sum += ratio.ln();
@@ -1332,16 +1340,8 @@ mod tests {
         // climbs from it), and equal to it where that converges at its first vertex. On these
         // 64 interface-like lines it equals Hager–Higham's on 39 and comes within 4.1× of the
         // exact ‖A⁻¹‖ (geometric mean 1.39×; Hager–Higham's 2.05× and 1.11×, see above).
-        let n = 20;
-        let mut seed = 77_u64;
         let (mut worst, mut log_sum, mut count, mut equal) = (1.0_f64, 0.0, 0, 0);
-        for batch in 0..8 {
-            let mats: Vec<Mat<c64>> = (0..LANES)
-                .map(|l| {
-                    let omega = 100.0 * (1.0 + (batch * LANES + l) as f64 * 0.9);
-                    interface_like(n, omega, &mut seed)
-                })
-                .collect();
+        for (batch, mats) in interface_batches().into_iter().enumerate() {
             let first = rcond_by(&mats, ConditionEstimate::FirstProbe);
             let hager = rcond_by(&mats, ConditionEstimate::HagerHigham);
             for (l, a) in mats.iter().enumerate() {
