@@ -297,24 +297,17 @@ fn bench(cr: &mut Criterion) {
              at most {above:.2}× it"
         );
         let mut z = 0.1;
-        cr.bench_function(
-            &format!("per-position pipeline, {label}, 4 pairs, 150+150 modes, 2000 lines"),
-            |bch| {
+        for (variant, buffers) in [
+            ("4 pairs, 150+150 modes, 2000 lines", &mut b),
+            ("first-probe condition estimate", &mut first),
+        ] {
+            cr.bench_function(&format!("per-position pipeline, {label}, {variant}"), |bch| {
                 bch.iter(|| {
                     z = if z > 0.6 { 0.1 } else { z + 0.02 };
-                    position(&c, z, &mut b);
+                    position(&c, z, buffers);
                 })
-            },
-        );
-        cr.bench_function(
-            &format!("per-position pipeline, {label}, first-probe condition estimate"),
-            |bch| {
-                bch.iter(|| {
-                    z = if z > 0.6 { 0.1 } else { z + 0.02 };
-                    position(&c, z, &mut first);
-                })
-            },
-        );
+            });
+        }
         cr.bench_function(&format!("stage 1 re-project track, {label}"), |bch| {
             bch.iter(|| project(&c, 0.3))
         });
