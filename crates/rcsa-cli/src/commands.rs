@@ -16,7 +16,7 @@ use rcsa_machine::sweep::{poses, sweep};
 use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose};
 use rcsa_machine::{load_machine, Machine};
 
-use crate::report::{Channel, Metrics, Report};
+use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
 use crate::write::{write_atomic, AtomicFile};
 use crate::{plots, say, BadInput, VerificationFailed};
 
@@ -368,6 +368,18 @@ pub fn run(args: &RunArgs) -> Result<()> {
         writeln!(w.writer(), "{}", header.join(","))?;
         csvs.push(w);
     }
+    // Per pose and stage: the interface's worst line.
+    let mut conditioning = AtomicFile::create(&out.join("conditioning.csv"))?;
+    {
+        let mut header: Vec<String> = axes.clone();
+        header.extend(
+            ["stage", "contacts", "min_rcond", "at_hz"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        writeln!(conditioning.writer(), "{}", header.join(","))?;
+    }
+    let stage_contacts: Vec<String> = plan.stages.iter().map(|s| s.contact_names.join(" ")).collect();
     let bode_poses = spread(list.len(), 6);
     let lines: HashMap<String, Vec<usize>> = axes
         .iter()
@@ -381,6 +393,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
         channels: channels.clone(),
         poses: Vec::with_capacity(list.len()),
         ks,
+        stages: plan
+            .stages
+            .iter()
+            .map(|s| StageLabel {
+                contacts: s.contact_names.join(", "),
+                position_invariant: s.depends_on.is_empty(),
+            })
+            .collect(),
+        conditions: Vec::with_capacity(list.len()),
     };
     let progress = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let pb = indicatif::ProgressBar::new(list.len() as u64);
@@ -438,6 +459,18 @@ pub fn run(args: &RunArgs) -> Result<()> {
                         .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
                         .collect::<Vec<_>>()
                         .join(",");
+                    if o == 0 {
+                        for c in &r.conditions {
+                            writeln!(
+                                conditioning.writer(),
+                                "{pose_cols},{},{},{:e},{}",
+                                c.stage + 1,
+                                csv_field(&stage_contacts[c.stage]),
+                                c.rcond,
+                                c.hz
+                            )?;
+                        }
+                    }
                     for (fi, fhz) in hz.iter().enumerate() {
                         let g = frf.at(fi);
                         for (i, di) in spec.directions.iter().enumerate() {
@@ -493,6 +526,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 curves.insert(r.index, series);
             }
             report.poses.push((r.pose.clone(), metrics));
+            report.conditions.push(r.conditions);
             Ok(())
         },
         &|done, _| {
@@ -512,6 +546,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     for w in csvs {
         w.finish()?;
     }
+    conditioning.finish()?;
     for w in npy_writers {
         w.finish().context("finishing a .npy file")?;
     }
@@ -590,6 +625,16 @@ pub fn run(args: &RunArgs) -> Result<()> {
         "outputs": outputs.iter().map(|o| serde_json::json!({ "name": o.name, "csv": format!("{}.csv", o.name) })).collect::<Vec<_>>(),
         "plots": plot_files.iter().filter_map(|p| p.file_name().and_then(|n| n.to_str())).collect::<Vec<_>>(),
         "report": "report.md",
+        "interface_conditioning": {
+            "csv": "conditioning.csv",
+            "stages": report.worst_conditions().iter().map(|w| serde_json::json!({
+                "stage": w.condition.stage + 1,
+                "contacts": plan.stages[w.condition.stage].contact_names,
+                "worst_rcond": w.condition.rcond,
+                "at_hz": w.condition.hz,
+                "pose": report.poses[w.pose].0,
+            })).collect::<Vec<_>>(),
+        },
         "threads": rayon::current_num_threads(),
     });
     write_atomic(
@@ -599,6 +644,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
             .as_bytes(),
     )?;
 
+    if args.quiet {
+        // Quiet leaves out the report, not the warnings.
+        for (w, line) in report.worst_conditions().iter().zip(report.conditioning()) {
+            if w.condition.rcond < WARN_RCOND {
+                eprintln!("{line}");
+            }
+        }
+    }
     if !args.quiet {
         say!(
             "{f}: {} poses × {} lines in {t_swept:.2} s ({:.1} ms per pose; build {t_built:.2} s, plots {t_plotted:.2} s) → {}",
@@ -618,6 +671,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
         for line in report.axis_changes() {
             say!("{line}");
         }
+        for line in report.conditioning() {
+            say!("{line}");
+        }
         if let Some(first) = channels.first() {
             if list.len() <= 40 {
                 say!("\n{}\n{}", first.label(), report.table(0));
@@ -627,6 +683,15 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A CSV field, quoted (RFC 4180) when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// The d-th direct entry of an output's receptance, on every line.

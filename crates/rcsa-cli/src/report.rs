@@ -1,9 +1,16 @@
 //! The position-dependence report: per pose the dominant modes, dynamic stiffness 1/max|G|,
 //! min Re G and the limiting depth of cut b_lim = −1/(2 K_s min Re G); per axis the change of
-//! the dominant mode and of the dynamic stiffness over its stroke (the paper's headline figure).
+//! the dominant mode and of the dynamic stiffness over its stroke (the paper's headline figure);
+//! per coupling stage the worst-conditioned interface over the sweep.
 
 use rcsa_core::c64;
 use rcsa_machine::pose::Pose;
+use rcsa_machine::stages::StageCondition;
+
+/// Reciprocal condition estimate below which the run warns: about ten of double precision's
+/// sixteen digits may be lost to the interface solve there, which leaves fewer than six, and
+/// measured receptances rarely carry more than three or four to begin with.
+pub const WARN_RCOND: f64 = 1e-10;
 
 /// Figures of one direct receptance G(ω) at one pose.
 #[derive(Debug, Clone)]
@@ -88,6 +95,28 @@ pub struct Report {
     pub poses: Vec<(Pose, Vec<Metrics>)>,
     /// Cutting coefficient (N/m²), if known.
     pub ks: Option<f64>,
+    /// Per stage of the plan, for printing.
+    pub stages: Vec<StageLabel>,
+    /// Per pose (sweep order, as `poses`): each stage's worst-conditioned line.
+    pub conditions: Vec<Vec<StageCondition>>,
+}
+
+/// What the report says of a coupling stage.
+#[derive(Debug, Clone)]
+pub struct StageLabel {
+    /// The contacts it couples, comma separated.
+    pub contacts: String,
+    /// Whether its result is the same at every pose (it depends on no axis).
+    pub position_invariant: bool,
+}
+
+/// A stage's worst-conditioned line over the sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorstCondition {
+    /// The pose (index into [`Report::poses`]).
+    pub pose: usize,
+    /// The stage's figures there.
+    pub condition: StageCondition,
 }
 
 fn pose_text(axes: &[String], pose: &Pose) -> String {
@@ -212,6 +241,54 @@ impl Report {
         out
     }
 
+    /// Per stage, in stage order: the pose and line of its smallest reciprocal condition
+    /// estimate over the sweep (the first of equals).
+    pub fn worst_conditions(&self) -> Vec<WorstCondition> {
+        let mut worst: Vec<WorstCondition> = Vec::new();
+        for (pose, conditions) in self.conditions.iter().enumerate() {
+            for &c in conditions {
+                match worst.iter_mut().find(|w| w.condition.stage == c.stage) {
+                    Some(w) if c.rcond < w.condition.rcond => *w = WorstCondition { pose, condition: c },
+                    Some(_) => {}
+                    None => worst.push(WorstCondition { pose, condition: c }),
+                }
+            }
+        }
+        worst.sort_by_key(|w| w.condition.stage);
+        worst
+    }
+
+    /// One sentence per stage: its worst reciprocal condition estimate, where, and a warning
+    /// when it is below [`WARN_RCOND`].
+    pub fn conditioning(&self) -> Vec<String> {
+        self.worst_conditions()
+            .iter()
+            .map(|w| {
+                let c = w.condition;
+                let digits = (-c.rcond.log10()).max(0.0).round();
+                let label = self.stages.get(c.stage);
+                let at = if label.is_some_and(|l| l.position_invariant) {
+                    "every pose".to_string()
+                } else {
+                    pose_text(&self.axes, &self.poses[w.pose].0)
+                };
+                let mut line = format!(
+                    "interface of stage {} (contacts {}): worst reciprocal condition {:.2e}, at {at} and {:.1} Hz",
+                    c.stage + 1,
+                    label.map_or("?", |l| l.contacts.as_str()),
+                    c.rcond,
+                    c.hz
+                );
+                if c.rcond < WARN_RCOND {
+                    line.push_str(&format!(
+                        ". Warning: the coupled receptance there may have lost about {digits} of its 16 digits to the interface solve; check the joints and contact windows of this stage"
+                    ));
+                }
+                line
+            })
+            .collect()
+    }
+
     /// The whole report as Markdown.
     pub fn markdown(&self, machine: &str) -> String {
         let mut s = format!("# Position-dependence report: {machine}\n\n");
@@ -229,6 +306,14 @@ impl Report {
             s.push_str("No axis takes more than one value in this sweep.\n");
         }
         for c in changes {
+            s.push_str(&format!("- {c}\n"));
+        }
+        s.push_str(
+            "\n## Interface conditioning\n\nThe smallest reciprocal condition estimate of each stage's interface system over \
+             every pose and frequency line (1: perfectly conditioned; about 10⁻ᵏ: about k digits lost). \
+             Per pose in `conditioning.csv`.\n\n",
+        );
+        for c in self.conditioning() {
             s.push_str(&format!("- {c}\n"));
         }
         for (c, ch) in self.channels.iter().enumerate() {
@@ -270,6 +355,65 @@ mod tests {
     }
 
     #[test]
+    fn conditioning_names_each_stages_worst_pose_and_warns_below_the_threshold() {
+        let pose = |z: f64| Pose::from([("z".to_string(), z)]);
+        let cond = |stage: usize, rcond: f64, hz: f64| StageCondition { stage, rcond, hz };
+        let r = Report {
+            axes: vec!["z".into()],
+            poses: vec![
+                (pose(0.1), Vec::new()),
+                (pose(0.4), Vec::new()),
+                (pose(0.7), Vec::new()),
+            ],
+            stages: vec![
+                StageLabel {
+                    contacts: "bolts".into(),
+                    position_invariant: true,
+                },
+                StageLabel {
+                    contacts: "z_guides".into(),
+                    position_invariant: false,
+                },
+            ],
+            conditions: vec![
+                vec![cond(0, 1e-3, 50.0), cond(1, 2e-4, 80.0)],
+                vec![cond(0, 1e-3, 50.0), cond(1, 3e-12, 812.5)],
+                // A later equal value does not displace the first.
+                vec![cond(0, 1e-3, 50.0), cond(1, 3e-12, 900.0)],
+            ],
+            ..Default::default()
+        };
+        let worst = r.worst_conditions();
+        assert_eq!(
+            worst,
+            [
+                WorstCondition {
+                    pose: 0,
+                    condition: cond(0, 1e-3, 50.0)
+                },
+                WorstCondition {
+                    pose: 1,
+                    condition: cond(1, 3e-12, 812.5)
+                },
+            ]
+        );
+        let lines = r.conditioning();
+        assert_eq!(
+            lines[0],
+            "interface of stage 1 (contacts bolts): worst reciprocal condition 1.00e-3, at every pose and 50.0 Hz"
+        );
+        assert!(!lines[0].contains("Warning"));
+        // 3e-12: log10 gives 11.5 digits lost, rounded to 12.
+        assert!(
+            lines[1].starts_with("interface of stage 2 (contacts z_guides): worst reciprocal condition 3.00e-12, at z=0.4 and 812.5 Hz. Warning:")
+                && lines[1].contains("about 12 of its 16 digits"),
+            "{}",
+            lines[1]
+        );
+        assert!(r.markdown("m").contains("## Interface conditioning"));
+    }
+
+    #[test]
     fn axis_change_reports_the_spread_between_equal_ends() {
         // A symmetric stroke: both ends alike, the middle twice as stiff.
         let metrics = |k: f64| Metrics {
@@ -290,6 +434,7 @@ mod tests {
                 (pose(1.0), vec![metrics(1e6)]),
             ],
             ks: Some(1e9),
+            ..Default::default()
         };
         let lines = r.axis_changes();
         assert_eq!(lines.len(), 1);

@@ -278,6 +278,34 @@ fn run_the_three_axis_example_with_positions_override() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
     assert_eq!(summary["positions"], 2);
+    // Interface conditioning: a row per pose and stage, the summary's worst per stage the
+    // smallest of its rows, and the report's section.
+    let stages = summary["plan"]["stages"].as_array().unwrap().len();
+    let csv = std::fs::read_to_string(dir.join("conditioning.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(rows.next().unwrap(), "x,y,z,stage,contacts,min_rcond,at_hz");
+    let rows: Vec<Vec<String>> = rows.map(|r| r.split(',').map(String::from).collect()).collect();
+    assert_eq!(rows.len(), 2 * stages);
+    let worst = summary["interface_conditioning"]["stages"].as_array().unwrap();
+    assert_eq!(worst.len(), stages);
+    for (s, w) in worst.iter().enumerate() {
+        assert_eq!(w["stage"], s + 1);
+        let smallest = rows
+            .iter()
+            .filter(|r| r[3] == (s + 1).to_string())
+            .map(|r| r[5].parse::<f64>().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        let reported = w["worst_rcond"].as_f64().unwrap();
+        assert!(smallest > 0.0 && smallest <= 1.0, "{smallest}");
+        // The CSV prints all of a double's digits (`{:e}`), so the two are the same number.
+        assert_eq!(reported, smallest, "stage {}", s + 1);
+        assert!(w["pose"]["z"].is_number() && w["at_hz"].as_f64().unwrap() > 0.0, "{w}");
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("## Interface conditioning") && report.contains("interface of stage 1 (contacts "),
+        "{report}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

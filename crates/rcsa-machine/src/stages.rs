@@ -33,8 +33,39 @@ use crate::validate::Machine;
 
 /// A stage index and the bit patterns of the values of the axes it depends on.
 type StageKey = (usize, Vec<u64>);
-/// A cached stage result, filled once.
+/// A cached projection, filled once.
 type Slot = Arc<Mutex<Option<Arc<FrfArray>>>>;
+/// A stage's result and the conditioning of the stages that made it.
+type StageResult = (Arc<FrfArray>, Vec<StageCondition>);
+/// A cached stage result, filled once.
+type StageSlot = Arc<Mutex<Option<StageResult>>>;
+
+/// How well conditioned one stage's interface system was at a pose: its worst frequency line.
+///
+/// The reciprocal condition estimate is the coupling's (see [`rcsa_core::CoupledFrf::rcond`]):
+/// near 1 for a well-posed interface, and about 10⁻ᵏ where the coupled receptance has lost about
+/// k significant digits to the interface solve. Stages at or below
+/// [`CouplingOptions::singular_rcond`] are refused as singular and never reported here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageCondition {
+    /// Index into the plan's stages.
+    pub stage: usize,
+    /// The smallest reciprocal condition estimate over the stage's frequency lines.
+    pub rcond: f64,
+    /// The first line with that estimate (Hz).
+    pub hz: f64,
+}
+
+/// Adds `from`'s entries to `into`, one per stage, in stage order. Two inputs of a stage may
+/// share an earlier stage; at one pose it is the same evaluation, so its entry is kept once.
+fn merge_conditions(into: &mut Vec<StageCondition>, from: &[StageCondition]) {
+    for c in from {
+        if !into.iter().any(|d| d.stage == c.stage) {
+            into.push(*c);
+        }
+    }
+    into.sort_by_key(|c| c.stage);
+}
 /// A stage index, the input stage it projects with that stage's key, and per contact the track
 /// labels its window holds.
 type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>);
@@ -54,7 +85,7 @@ pub struct StageCache {
     /// One slot per key; a slot's own lock makes other threads wait for a result being computed
     /// instead of computing it again. Stages only wait on lower-numbered stages, so locks are
     /// always taken in decreasing stage order and cannot deadlock.
-    map: Mutex<HashMap<StageKey, Slot>>,
+    map: Mutex<HashMap<StageKey, StageSlot>>,
     hits: AtomicUsize,
     misses: AtomicUsize,
     /// Projections of kept track nodes onto windows, same locking scheme as `map`.
@@ -582,10 +613,12 @@ impl Ctx<'_> {
             .collect()
     }
 
-    fn stage(&self, i: usize, cache: &StageCache) -> Result<Arc<FrfArray>> {
+    /// Stage `i`'s result and the conditioning of it and every stage it was built from.
+    fn stage(&self, i: usize, cache: &StageCache) -> Result<StageResult> {
         if i + 1 == self.plan.stages.len() {
             cache.misses.fetch_add(1, Ordering::Relaxed);
-            return self.compute_stage(i, cache).map(Arc::new);
+            let (frf, conditions) = self.compute_stage(i, cache)?;
+            return Ok((Arc::new(frf), conditions));
         }
         let slot = {
             let mut map = cache.map.lock().unwrap_or_else(|e| e.into_inner());
@@ -597,12 +630,13 @@ impl Ctx<'_> {
             return Ok(hit.clone());
         }
         cache.misses.fetch_add(1, Ordering::Relaxed);
-        let result = Arc::new(self.compute_stage(i, cache)?);
+        let (frf, conditions) = self.compute_stage(i, cache)?;
+        let result = (Arc::new(frf), conditions);
         *guard = Some(result.clone());
         Ok(result)
     }
 
-    fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<FrfArray> {
+    fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<(FrfArray, Vec<StageCondition>)> {
         let f = &self.m.file;
         let stage = &self.plan.stages[i];
         let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
@@ -621,9 +655,14 @@ impl Ctx<'_> {
             }
         }
         let mut frfs: Vec<Arc<FrfArray>> = Vec::new();
+        let mut conditions: Vec<StageCondition> = Vec::new();
         for (prev, members) in &inputs {
             let frf = match prev {
-                Some(j) => self.stage(*j, cache)?,
+                Some(j) => {
+                    let (frf, upstream) = self.stage(*j, cache)?;
+                    merge_conditions(&mut conditions, &upstream);
+                    frf
+                }
                 None => Arc::new(self.raw(*members.iter().next().expect("one member"))?),
             };
             frfs.push(frf);
@@ -746,12 +785,54 @@ impl Ctx<'_> {
         let sets: Vec<&DofSet> = frfs.iter().map(|x| x.outputs()).collect();
         let plan = CouplingPlan::with_point_maps(&sets, &pairs, &outputs, &maps)?;
         let refs: Vec<&FrfArray> = frfs.iter().map(|a| a.as_ref()).collect();
-        Ok(plan.couple(&refs, &CouplingOptions::default())?.receptance)
+        let coupled = plan.couple(&refs, &CouplingOptions::default())?;
+        // The first line of the smallest estimate; `couple` has refused NaN and singular lines.
+        let (worst, rcond) =
+            coupled.rcond.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |best, (l, &r)| if r < best.1 { (l, r) } else { best },
+            );
+        merge_conditions(
+            &mut conditions,
+            &[StageCondition {
+                stage: i,
+                rcond,
+                hz: self.grid.hz()[worst],
+            }],
+        );
+        Ok((coupled.receptance, conditions))
+    }
+}
+
+/// The outcome of coupling a pose stage by stage.
+#[derive(Debug, Clone)]
+pub struct StagedCoupling {
+    /// The coupled receptance at every named point's x, y, z (labels as in
+    /// [`crate::pose::NamedPoint::labels`]).
+    pub receptance: FrfArray,
+    /// The named points, in the description's order.
+    pub named: Vec<NamedPoint>,
+    /// One entry per stage of the plan, in stage order: how well conditioned its interface
+    /// system was at this pose (a cached stage reports its own evaluation's figures).
+    pub conditions: Vec<StageCondition>,
+}
+
+impl StagedCoupling {
+    /// The worst-conditioned stage (smallest reciprocal condition estimate; the first of equals).
+    pub fn worst_condition(&self) -> Option<StageCondition> {
+        self.conditions
+            .iter()
+            .copied()
+            .fold(None, |w: Option<StageCondition>, c| match w {
+                Some(w) if w.rcond <= c.rcond => Some(w),
+                _ => Some(c),
+            })
     }
 }
 
 /// The coupled receptance at every named point's x, y, z (labels as in
-/// [`crate::pose::NamedPoint::labels`]), coupling stage by stage with `cache`.
+/// [`crate::pose::NamedPoint::labels`]), coupling stage by stage with `cache`. The same as
+/// [`couple_stages`] without the stages' conditioning.
 pub fn couple_staged(
     m: &Machine,
     subs: &[Substructure],
@@ -761,6 +842,21 @@ pub fn couple_staged(
     cache: &StageCache,
     file: &str,
 ) -> Result<(FrfArray, Vec<NamedPoint>)> {
+    let c = couple_stages(m, subs, plan, pose, grid, cache, file)?;
+    Ok((c.receptance, c.named))
+}
+
+/// Couples a pose stage by stage with `cache`: the receptance at the named points and each
+/// stage's conditioning.
+pub fn couple_stages(
+    m: &Machine,
+    subs: &[Substructure],
+    plan: &Plan,
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    cache: &StageCache,
+    file: &str,
+) -> Result<StagedCoupling> {
     let Layout {
         stage_of,
         carriage_sub,
@@ -783,15 +879,19 @@ pub fn couple_staged(
         reachable: cache.reachable.as_deref(),
     };
     let last = plan.stages.len() - 1;
-    let all = ctx.stage(last, cache)?;
+    let (all, conditions) = ctx.stage(last, cache)?;
     let labels: Vec<Dof> = ctx.named.iter().flat_map(|np| np.labels).collect();
     // The last stage is never cached, so its result is usually ours alone and, when it holds
     // exactly the named DOFs in order, needs no copy.
     let exact = |a: &FrfArray| a.outputs().as_slice() == labels.as_slice() && a.inputs() == a.outputs();
-    let selected = match Arc::try_unwrap(all) {
+    let receptance = match Arc::try_unwrap(all) {
         Ok(a) if exact(&a) => a,
         Ok(a) => a.select(&labels, &labels)?,
         Err(shared) => shared.select(&labels, &labels)?,
     };
-    Ok((selected, ctx.named))
+    Ok(StagedCoupling {
+        receptance,
+        named: ctx.named,
+        conditions,
+    })
 }

@@ -13,7 +13,7 @@ use crate::error::{MachineError, Problem, Result};
 use crate::plan::Plan;
 use crate::pose::{NamedPoint, Pose};
 use crate::schema::MachineFile;
-use crate::stages::{couple_staged, StageCache};
+use crate::stages::{couple_stages, StageCache, StageCondition};
 use crate::validate::Machine;
 
 fn problem(file: &str, path: &str, message: String) -> MachineError {
@@ -162,6 +162,8 @@ pub struct PoseOutputs {
     pub pose: Pose,
     /// Output name and receptance, in the description's order.
     pub outputs: Vec<(String, FrfArray)>,
+    /// Per stage of the plan, in stage order: its interface's worst line at this pose.
+    pub conditions: Vec<StageCondition>,
 }
 
 /// Figures of a finished sweep.
@@ -198,13 +200,14 @@ pub fn sweep(
             .par_iter()
             .enumerate()
             .map(|(i, pose)| {
-                let (coupled, named) = couple_staged(m, subs, plan, pose, grid, &cache, file)?;
-                let outs = outputs(&m.file, &coupled, &named)?;
+                let staged = couple_stages(m, subs, plan, pose, grid, &cache, file)?;
+                let outs = outputs(&m.file, &staged.receptance, &staged.named)?;
                 on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 Ok(PoseOutputs {
                     index: c * chunk.max(1) + i,
                     pose: pose.clone(),
                     outputs: outs,
+                    conditions: staged.conditions,
                 })
             })
             .collect();

@@ -1,0 +1,121 @@
+//! Each stage's reported interface conditioning at a pose: one entry per stage, the smallest of
+//! the coupling's per-line estimates at the line it names (checked against every line coupled on
+//! its own), and the same whether the stage came from the cache or was computed afresh.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::{build_all, Substructure};
+use rcsa_machine::plan::{plan, Plan};
+use rcsa_machine::stages::{couple_stages, StageCache};
+use rcsa_machine::sweep::sweep;
+use rcsa_machine::{load_machine, Machine};
+
+fn example() -> (Machine, Vec<Substructure>, Plan) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let m = load_machine(&text, "three_axis_column.yaml").unwrap();
+    let p = plan(&m).unwrap();
+    let subs = build_all(&m, "t").unwrap();
+    (m, subs, p)
+}
+
+fn pose(x: f64, z: f64) -> BTreeMap<String, f64> {
+    [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into()
+}
+
+/// Relative agreement for estimates recomputed on another grid: the lane kernel gives every line
+/// the one-line algorithm's bits, but the synthesis may round a line differently in another
+/// batch; 1e-9 is far below the difference between neighbouring lines' estimates.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+#[test]
+fn each_stage_reports_its_smallest_line_estimate() {
+    let (m, subs, p) = example();
+    let grid = FrequencyGrid::linear(40.0, 1200.0, 8).unwrap();
+    let at = pose(0.1, 0.35);
+    let full = couple_stages(&m, &subs, &p, &at, &grid, &StageCache::default(), "t").unwrap();
+    assert_eq!(
+        full.conditions.iter().map(|c| c.stage).collect::<Vec<_>>(),
+        (0..p.stages.len()).collect::<Vec<_>>(),
+        "one entry per stage, in stage order"
+    );
+    for c in &full.conditions {
+        assert!(c.rcond > 0.0 && c.rcond <= 1.0 + 1e-12, "{c:?}");
+        assert!(grid.hz().contains(&c.hz), "{c:?} names a line of the grid");
+    }
+    // Every line on its own: the reported figure is the smallest, found at the line it names.
+    let mut smallest = vec![f64::INFINITY; p.stages.len()];
+    for &hz in grid.hz() {
+        let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
+        let single = couple_stages(&m, &subs, &p, &at, &one, &StageCache::default(), "t").unwrap();
+        for (s, c) in single.conditions.iter().enumerate() {
+            assert_eq!(c.hz, hz);
+            smallest[s] = smallest[s].min(c.rcond);
+            if hz == full.conditions[s].hz {
+                assert!(
+                    close(c.rcond, full.conditions[s].rcond),
+                    "stage {s} at {hz} Hz: {} alone, {} in the sweep",
+                    c.rcond,
+                    full.conditions[s].rcond
+                );
+            }
+        }
+    }
+    for (s, c) in full.conditions.iter().enumerate() {
+        assert!(
+            close(smallest[s], c.rcond),
+            "stage {s}: smallest line {} vs reported {c:?}",
+            smallest[s]
+        );
+    }
+    // Estimates vary over the band, so the check above is not one of equal numbers.
+    let spread: Vec<f64> = grid
+        .hz()
+        .iter()
+        .map(|&hz| {
+            let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
+            couple_stages(&m, &subs, &p, &at, &one, &StageCache::default(), "t")
+                .unwrap()
+                .conditions[0]
+                .rcond
+        })
+        .collect();
+    assert!(spread.iter().any(|&r| !close(r, spread[0])), "{spread:?}");
+    let worst = full.worst_condition().unwrap();
+    assert!(full.conditions.iter().all(|c| c.rcond >= worst.rcond));
+}
+
+#[test]
+fn cached_stages_report_the_conditions_they_were_computed_with() {
+    let (m, subs, p) = example();
+    let grid = FrequencyGrid::linear(40.0, 1200.0, 6).unwrap();
+    let poses = [pose(0.0, 0.1), pose(0.0, 0.35), pose(0.2, 0.35), pose(0.2, 0.6)];
+    let mut swept = Vec::new();
+    let stats = sweep(
+        &m,
+        &subs,
+        &p,
+        &poses,
+        &grid,
+        "t",
+        2,
+        |r| {
+            swept.push(r);
+            Ok(())
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    assert!(stats.cache_hits > 0, "the sweep reuses stages: {stats:?}");
+    assert_eq!(swept.len(), poses.len());
+    for (r, at) in swept.iter().zip(&poses) {
+        let fresh = couple_stages(&m, &subs, &p, at, &grid, &StageCache::default(), "t").unwrap();
+        assert_eq!(r.conditions, fresh.conditions, "pose {at:?}");
+    }
+    // The position-invariant first stage is the same evaluation at every pose.
+    assert!(swept.iter().all(|r| r.conditions[0] == swept[0].conditions[0]));
+}
