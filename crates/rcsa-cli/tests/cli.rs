@@ -29,11 +29,12 @@ fn example(name: &str) -> String {
     root().join("examples/machines").join(name).display().to_string()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rcsa-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch directory of one test, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-cli-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
@@ -67,7 +68,8 @@ fn validate_and_plan_the_examples() {
 /// Broken variants of the three-axis example: (replace, with, message that must appear).
 #[test]
 fn broken_inputs_exit_2_with_their_message() {
-    let dir = scratch("broken");
+    let tmp = scratch("broken");
+    let dir = tmp.path();
     let base = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
     let cases: &[(&str, &str, &str)] = &[
         (
@@ -103,7 +105,7 @@ fn broken_inputs_exit_2_with_their_message() {
         assert!(base.contains(from), "case {i}: `{from}` not in the example");
         let path = dir.join(format!("broken_{i}.yaml"));
         std::fs::write(&path, base.replacen(from, to, 1)).unwrap();
-        let o = rcsa(&["validate", path.to_str().unwrap()], &dir);
+        let o = rcsa(&["validate", path.to_str().unwrap()], dir);
         let t = text(&o);
         assert_eq!(o.status.code(), Some(2), "case {i} ({message}): {t}");
         assert!(
@@ -114,13 +116,12 @@ fn broken_inputs_exit_2_with_their_message() {
     }
     // Not YAML at all, and a missing file.
     std::fs::write(dir.join("garbage.yaml"), "name: [unclosed\n  - : :").unwrap();
-    let o = rcsa(&["validate", "garbage.yaml"], &dir);
+    let o = rcsa(&["validate", "garbage.yaml"], dir);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("garbage.yaml:"), "{}", text(&o));
-    let o = rcsa(&["run", "missing.yaml"], &dir);
+    let o = rcsa(&["run", "missing.yaml"], dir);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("missing.yaml"), "{}", text(&o));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -161,15 +162,16 @@ fn is_png(p: &Path) -> bool {
 
 #[test]
 fn init_then_run_writes_every_file() {
-    let dir = scratch("init");
-    let o = rcsa(&["init", "."], &dir);
+    let tmp = scratch("init");
+    let dir = tmp.path();
+    let o = rcsa(&["init", "."], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let again = rcsa(&["init", "."], &dir);
+    let again = rcsa(&["init", "."], dir);
     assert_eq!(again.status.code(), Some(2));
     assert!(text(&again).contains("not overwriting"));
-    let o = rcsa(&["validate", "machine.yaml"], &dir);
+    let o = rcsa(&["validate", "machine.yaml"], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let o = rcsa(&["run", "machine.yaml", "--out", "result"], &dir);
+    let o = rcsa(&["run", "machine.yaml", "--out", "result"], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let t = text(&o);
     assert!(
@@ -222,7 +224,7 @@ fn init_then_run_writes_every_file() {
             "--tol",
             "10",
         ],
-        &dir,
+        dir,
     );
     let t = text(&o);
     assert_eq!(o.status.code(), Some(0), "{t}");
@@ -241,16 +243,16 @@ fn init_then_run_writes_every_file() {
             "--tol",
             "1e-9",
         ],
-        &dir,
+        dir,
     );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("FAILED"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn run_the_three_axis_example_with_positions_override() {
-    let dir = scratch("three");
+    let tmp = scratch("three");
+    let dir = tmp.path();
     let o = rcsa(
         &[
             "run",
@@ -306,7 +308,6 @@ fn run_the_three_axis_example_with_positions_override() {
         report.contains("## Interface conditioning") && report.contains("interface of stage 1 (contacts "),
         "{report}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// `rcsa inspect --json` on every real UFF sample gives what the independent reader found
@@ -345,22 +346,23 @@ fn inspect_matches_the_independent_reader_on_the_samples() {
         assert_eq!(o.status.code(), Some(0));
         assert!(text(&o).contains("datasets"), "{}", text(&o));
     }
-    let scratch = scratch("inspect");
+    let tmp_scratch = scratch("inspect");
+    let scratch = tmp_scratch.path();
     std::fs::write(scratch.join("notes.uff"), "just some text\n").unwrap();
-    let o = rcsa(&["inspect", "notes.uff"], &scratch);
+    let o = rcsa(&["inspect", "notes.uff"], scratch);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o).contains("notes.uff") && text(&o).contains("no UFF dataset"),
         "{}",
         text(&o)
     );
-    std::fs::remove_dir_all(&scratch).unwrap();
 }
 
 #[test]
 fn run_writes_uff58_that_reads_back() {
-    let dir = scratch("uffout");
-    assert_eq!(rcsa(&["init", "."], &dir).status.code(), Some(0));
+    let tmp = scratch("uffout");
+    let dir = tmp.path();
+    assert_eq!(rcsa(&["init", "."], dir).status.code(), Some(0));
     let o = rcsa(
         &[
             "run",
@@ -372,11 +374,11 @@ fn run_writes_uff58_that_reads_back() {
             "--uff",
             "--quiet",
         ],
-        &dir,
+        dir,
     );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let first = dir.join("r/uff/tool_point_pose00000.uff");
-    let o = rcsa(&["inspect", "--json", first.to_str().unwrap()], &dir);
+    let o = rcsa(&["inspect", "--json", first.to_str().unwrap()], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let sets: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     // x, y response × x, y reference; 300 lines each, FRF type.
@@ -387,15 +389,15 @@ fn run_writes_uff58_that_reads_back() {
         assert_eq!(s["points"], 300);
     }
     assert!(dir.join("r/uff/tool_point_pose00001.uff").is_file());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// `rcsa run --npy`: a NumPy file per output, complex128 `(poses, lines, n, n)` in C order,
 /// whose values equal the CSV's.
 #[test]
 fn run_writes_npy_matching_the_csv() {
-    let dir = scratch("npy");
-    assert_eq!(rcsa(&["init", "."], &dir).status.code(), Some(0));
+    let tmp = scratch("npy");
+    let dir = tmp.path();
+    assert_eq!(rcsa(&["init", "."], dir).status.code(), Some(0));
     let o = rcsa(
         &[
             "run",
@@ -407,7 +409,7 @@ fn run_writes_npy_matching_the_csv() {
             "--npy",
             "--quiet",
         ],
-        &dir,
+        dir,
     );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let b = std::fs::read(dir.join("r/tool_point.npy")).unwrap();
@@ -433,14 +435,14 @@ fn run_writes_npy_matching_the_csv() {
         let (a, bb) = value(k);
         assert!(a == re && bb == im, "row {k}: npy ({a}, {bb}) vs csv ({re}, {im})");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// `inspect` on a CSV of FRFs: DOFs, grid and how many entries were measured; a bad CSV is
 /// bad input (exit 2) naming the file and line.
 #[test]
 fn inspect_summarises_an_frf_csv() {
-    let dir = scratch("inspect-csv");
+    let tmp = scratch("inspect-csv");
+    let dir = tmp.path();
     let mut csv = String::from("frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im\n");
     for (r, rd, f, fd) in [(1, "ux", 1, "ux"), (2, "uz", 1, "ux"), (2, "uz", 2, "uz")] {
         for hz in [10.0, 20.0, 30.0] {
@@ -448,7 +450,7 @@ fn inspect_summarises_an_frf_csv() {
         }
     }
     std::fs::write(dir.join("frfs.csv"), &csv).unwrap();
-    let o = rcsa(&["inspect", "--json", "frfs.csv"], &dir);
+    let o = rcsa(&["inspect", "--json", "frfs.csv"], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["dofs"], serde_json::json!(["1:ux", "2:uz"]));
@@ -456,19 +458,18 @@ fn inspect_summarises_an_frf_csv() {
         (v["lines"].as_u64(), v["pairs_measured"].as_u64(), v["direct"].as_u64()),
         (Some(3), Some(4), Some(2))
     );
-    let o = rcsa(&["inspect", "frfs.csv"], &dir);
+    let o = rcsa(&["inspect", "frfs.csv"], dir);
     assert!(
         text(&o).contains("2 DOFs (1:ux 2:uz), 3 lines 10.000–30.000 Hz, 4 of 4 entries"),
         "{}",
         text(&o)
     );
     std::fs::write(dir.join("bad.csv"), csv.replace("1e-6", "x")).unwrap();
-    let o = rcsa(&["inspect", "bad.csv"], &dir);
+    let o = rcsa(&["inspect", "bad.csv"], dir);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o).contains("bad.csv") && text(&o).contains("line 2"),
         "{}",
         text(&o)
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

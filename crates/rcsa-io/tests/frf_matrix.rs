@@ -2,33 +2,16 @@
 //! the conversions (accelerance, negative directions, units) and the errors for bad files.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
 use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
 use rcsa_io::{read_frf_matrix, write_uff58};
 
 /// A scratch directory of one test, removed when the test ends (passed or failed).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn dir(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("rcsa-frf-matrix-{name}-{}", std::process::id()));
-    // A directory left by an earlier run with the same process id would hold its files.
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    Scratch(d)
+fn dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-frf-matrix-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// A 2-DOF receptance-like array (not symmetric, so reciprocity filling shows).
@@ -56,7 +39,8 @@ fn worst(a: &FrfArray, b: &FrfArray, i: usize, j: usize) -> f64 {
 
 #[test]
 fn uff58_round_trip_and_reciprocity() {
-    let d = dir("uff");
+    let tmp = dir("uff");
+    let d = tmp.path();
     let a = sample();
     let path = d.join("frfs.uff");
     write_uff58(&path, &a, ("Displacement", "m")).unwrap();
@@ -80,7 +64,8 @@ fn uff58_round_trip_and_reciprocity() {
 
 #[test]
 fn accelerance_negative_directions_and_units_convert_to_si_receptance() {
-    let d = dir("conv");
+    let tmp = dir("conv");
+    let d = tmp.path();
     let a = sample();
     // The same data as accelerance −ω²Y in mm/s²/N, with node 8's z DOF (as response and as
     // reference) along −z.
@@ -120,7 +105,8 @@ fn accelerance_negative_directions_and_units_convert_to_si_receptance() {
 
 #[test]
 fn csv_reads_and_bad_files_name_the_culprit() {
-    let d = dir("csv");
+    let tmp = dir("csv");
+    let d = tmp.path();
     let a = sample();
     let mut csv = String::from("frequency_hz,response_node,response_dir,reference_node,reference_dir,re,im\n");
     for (i, o) in a.outputs().iter().enumerate() {

@@ -25,11 +25,9 @@ fn model() -> (ModalModel, Vec<(u64, [f64; 3])>) {
 
 #[test]
 fn round_trip_keeps_the_model() {
-    let dir = std::env::temp_dir().join(format!("rcsa-io-{}", std::process::id()));
-    // A directory left by an earlier run with the same process id would hold its files.
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("round.json");
+    // Removed when the test ends, passed or failed.
+    let dir = tempfile::Builder::new().prefix("rcsa-io-").tempdir().unwrap();
+    let path = dir.path().join("round.json");
     let (m, nodes) = model();
     write_modal_json(&path, &m, &nodes).unwrap();
     assert!(!path.with_extension("json.tmp").exists(), "temporary file left behind");
@@ -51,7 +49,6 @@ fn round_trip_keeps_the_model() {
     for (a, b) in y0.data().iter().zip(y1.data()) {
         assert!((a - b).norm() <= 1e-13 * a.norm().max(1e-30));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

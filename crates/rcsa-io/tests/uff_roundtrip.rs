@@ -6,12 +6,12 @@ use rcsa_core::{Direction, Dof, DofSet, FrequencyGrid, FrfArray, ModalModel};
 use rcsa_io::uff::{read_uff, DatasetData};
 use rcsa_io::{write_uff55, write_uff58};
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("rcsa-uff-{name}-{}", std::process::id()));
-    // A directory left by an earlier run with the same process id would hold its files.
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch directory of one test, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-uff-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
@@ -35,7 +35,8 @@ fn modal_model_round_trips_through_55() {
             vec![1.0, 2.0, 0.5],
         )
         .unwrap();
-        let dir = scratch("55");
+        let tmp = scratch("55");
+        let dir = tmp.path();
         let path = dir.join("modes.uff");
         write_uff55(&path, &m, &nodes).unwrap();
         let sets = read_uff(&path).unwrap();
@@ -72,7 +73,6 @@ fn modal_model_round_trips_through_55() {
                 }
             }
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 
@@ -92,7 +92,8 @@ fn frf_round_trips_through_58_on_linear_and_log_grids() {
             .map(|k| rcsa_core::c64::new((k as f64 * 0.71).sin() * 1e-7, (k as f64 * 0.37).cos() * -3e-8))
             .collect();
         let frf = FrfArray::from_data(grid.clone(), outs.clone(), ins.clone(), data).unwrap();
-        let dir = scratch(label);
+        let tmp = scratch(label);
+        let dir = tmp.path();
         let path = dir.join("frf.uff");
         write_uff58(&path, &frf, ("Receptance", "m/N")).unwrap();
         let sets = read_uff(&path).unwrap();
@@ -118,7 +119,6 @@ fn frf_round_trips_through_58_on_linear_and_log_grids() {
                 );
             }
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 
@@ -132,7 +132,8 @@ fn uff_modal_model_reads_back_in_si_units() {
     let dofs = DofSet::of_points(&[1, 2, 4], &Direction::TRANSLATIONS, "m").unwrap();
     let shapes = Mat::from_fn(9, 2, |i, r| ((i + 3 * r) as f64 * 0.9).cos() * 0.1);
     let m = ModalModel::from_hz("m", dofs, shapes, &[55.5, 321.0], vec![0.01, 0.03], vec![1.0, 1.0]).unwrap();
-    let dir = scratch("modal");
+    let tmp = scratch("modal");
+    let dir = tmp.path();
     let si = dir.join("si.uff");
     write_uff55(&si, &m, &nodes).unwrap();
     let back = read_uff_modal(&si, "m", 0.02).unwrap();
@@ -186,5 +187,4 @@ fn uff_modal_model_reads_back_in_si_units() {
             }
         }
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

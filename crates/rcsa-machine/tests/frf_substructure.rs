@@ -8,7 +8,7 @@ mod common;
 
 use common::worst_difference_at;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rcsa_core::{Direction, Dof, FrequencyGrid};
 use rcsa_machine::build::{build_all, in_region, Substructure};
@@ -72,27 +72,11 @@ fn with_head(source: &str) -> String {
 }
 
 /// A scratch directory of one test, removed when the test ends (passed or failed).
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!("rcsa-frf-sub-{name}-{}", std::process::id()));
-    // A directory left by an earlier run with the same process id would hold its files.
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    Scratch(dir)
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-frf-sub-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// Writes the FE head's receptances at the nodes the machine uses (carriage patches and the
@@ -153,10 +137,11 @@ const HEAD_FRF: &str = "    frf: { file: head.uff, nodes: head_nodes.csv }";
 
 #[test]
 fn frf_only_head_reproduces_the_fe_head() {
-    let dir = scratch("same");
-    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, None, &grid());
-    let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let tmp = scratch("same");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example()).unwrap();
+    export_head(dir, &fe, None, &grid());
+    let frf = build_at(dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let head = frf.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     assert!(head.frf.is_some() && head.modal.nmodes() == 0);
     for t in [0.0, 0.5, 1.0] {
@@ -168,10 +153,11 @@ fn frf_only_head_reproduces_the_fe_head() {
 
 #[test]
 fn frf_only_head_errors_name_grid_pairs_and_settings() {
-    let dir = scratch("errors");
-    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, None, &grid());
-    let frf = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let tmp = scratch("errors");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example()).unwrap();
+    export_head(dir, &fe, None, &grid());
+    let frf = build_at(dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     // Another grid without `interpolate`.
     let other = FrequencyGrid::from_hz(vec![50.0, 300.0]).unwrap();
     let e = couple(&frf, 0.5, &other).unwrap_err();
@@ -183,7 +169,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     );
     // With it, lines inside the data's range interpolate, and lines outside it are refused.
     let interp = build_at(
-        &dir,
+        dir,
         "interp.yaml",
         &with_head("    frf: { file: head.uff, nodes: head_nodes.csv, interpolate: true }"),
     )
@@ -203,9 +189,10 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
         .unwrap()
         .0;
     let gap = (Dof::new(first, Direction::Ux), Dof::new(first, Direction::Uz));
-    let dir2 = scratch("gap");
-    export_head(&dir2, &fe, Some(&|a, b| (a, b) != gap && (b, a) != gap), &grid());
-    let holed = build_at(&dir2, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    let tmp2 = scratch("gap");
+    let dir2 = tmp2.path();
+    export_head(dir2, &fe, Some(&|a, b| (a, b) != gap && (b, a) != gap), &grid());
+    let holed = build_at(dir2, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let e = couple(&holed, 0.5, &grid()).unwrap_err();
     assert!(
         e.contains("has no FRF between") && e.contains(&format!("{first}:ux")) && e.contains("cross_estimate"),
@@ -213,10 +200,11 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     );
     // UFF keeps 6 digits of each abscissa: data written on a grid of 1000/3 Hz steps read back
     // a little off it and still count as that grid, without `interpolate`.
-    let dir3 = scratch("digits");
+    let tmp3 = scratch("digits");
+    let dir3 = tmp3.path();
     let thirds = FrequencyGrid::linear(1000.0 / 3.0, 2000.0, 6).unwrap();
-    export_head(&dir3, &fe, None, &thirds);
-    let digits = build_at(&dir3, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    export_head(dir3, &fe, None, &thirds);
+    let digits = build_at(dir3, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let stored = digits.subs[2].frf.as_ref().unwrap().receptance.grid().hz()[0];
     assert!(
         stored != thirds.hz()[0] && (stored - thirds.hz()[0]).abs() < 1e-3,
@@ -229,7 +217,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
         .fold(0.0, f64::max);
     assert!(d < 1e-9, "{d:e}");
     // No coordinates anywhere.
-    let e = build_at(&dir, "nonodes.yaml", &with_head("    frf: { file: head.uff }"))
+    let e = build_at(dir, "nonodes.yaml", &with_head("    frf: { file: head.uff }"))
         .err()
         .unwrap();
     assert!(
@@ -238,7 +226,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     );
     // Settings that cannot work are refused at validation, by path.
     let e = build_at(
-        &dir,
+        dir,
         "bad.yaml",
         &with_head(
             "    frf: { file: head.uff, nodes: head_nodes.csv, cross_estimate: { modes_hz: [], references: [{ node: 1, direction: uq }] } }\n    modes: { count: 3 }",
@@ -255,7 +243,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
         assert!(e.contains(want), "missing `{want}` in: {e}");
     }
     let e = build_at(
-        &dir,
+        dir,
         "two.yaml",
         &with_head(&format!("{HEAD_FRF}\n    modal: {{ json: x.json }}")),
     )
@@ -269,12 +257,13 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
 /// completes the file's matrix, with the substructure's damping and the listed reference.
 #[test]
 fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
-    let dir = scratch("estimate");
-    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    let tool = export_head(&dir, &fe, None, &grid());
+    let tmp = scratch("estimate");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example()).unwrap();
+    let tool = export_head(dir, &fe, None, &grid());
     let reference = Dof::new(tool, Direction::Uy);
     export_head(
-        &dir,
+        dir,
         &fe,
         Some(&|a, b| a == b || a == reference || b == reference),
         &grid(),
@@ -282,7 +271,7 @@ fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
     let source = format!(
         "    modal_damping: 0.03\n    frf:\n      file: head.uff\n      nodes: head_nodes.csv\n      cross_estimate: {{ modes_hz: [120, 480], references: [{{ node: {tool}, direction: uy }}] }}"
     );
-    let est = build_at(&dir, "est.yaml", &with_head(&source)).unwrap();
+    let est = build_at(dir, "est.yaml", &with_head(&source)).unwrap();
     let head = est.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     let data = head.frf.as_ref().unwrap();
     assert!(data.estimated && data.measured.iter().all(|&m| m));
@@ -295,7 +284,7 @@ fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
     // The completed head couples (the staged path needs every pair).
     couple(&est, 0.5, &grid()).unwrap();
     // Without the estimate the same file is refused, naming a missing pair.
-    let plain = build_at(&dir, "plain.yaml", &with_head(HEAD_FRF)).unwrap();
+    let plain = build_at(dir, "plain.yaml", &with_head(HEAD_FRF)).unwrap();
     let e = couple(&plain, 0.5, &grid()).unwrap_err();
     assert!(e.contains("has no FRF between") && e.contains("cross_estimate"), "{e}");
 }
@@ -306,9 +295,10 @@ fn cross_estimate_in_the_yaml_completes_the_matrix_like_the_core_estimate() {
 /// offset applied to one and not the other fails), give the FE-sourced machine response.
 #[test]
 fn file_frame_places_frf_data_written_in_another_frame() {
-    let dir = scratch("frame");
-    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    export_head(&dir, &fe, None, &grid());
+    let tmp = scratch("frame");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example()).unwrap();
+    export_head(dir, &fe, None, &grid());
     let data = rcsa_io::read_frf_matrix(&dir.join("head.uff")).unwrap();
     // x_machine = R x_file + t, so the file holds x_file = Rᵀ (x − t) and Rᵀ Y R.
     let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
@@ -329,7 +319,7 @@ fn file_frame_places_frf_data_written_in_another_frame() {
         }),
     );
     let frame = |extra: &str| format!("{HEAD_FRF}\n    file_frame: {{ rotation: {r:?}, translation: {t:?}{extra} }}");
-    let placed = build_at(&dir, "frf.yaml", &with_head(&frame(", node_offset: 5000"))).unwrap();
+    let placed = build_at(dir, "frf.yaml", &with_head(&frame(", node_offset: 5000"))).unwrap();
     assert!(placed.subs[2].solid_nodes.iter().all(|n| n.0 > 5000));
     for tp in [0.0, 1.0] {
         let d = worst_difference(&fe, &placed, tp);
@@ -338,7 +328,7 @@ fn file_frame_places_frf_data_written_in_another_frame() {
     // Without the rotation the data sit turned: the tool point is no longer where the machine
     // file says.
     let unturned = build_at(
-        &dir,
+        dir,
         "plain.yaml",
         &with_head(&format!("{HEAD_FRF}\n    file_frame: {{ translation: {t:?} }}")),
     );
@@ -350,7 +340,7 @@ fn file_frame_places_frf_data_written_in_another_frame() {
         "{e}"
     );
     let e = build_at(
-        &dir,
+        dir,
         "huge.yaml",
         &with_head(&frame(", node_offset: 18446744073709551615")),
     )
@@ -373,9 +363,10 @@ fn write_channels(dir: &Path, full: &rcsa_core::FrfArray, rt: &[[f64; 3]; 3], ke
 
 #[test]
 fn patches_use_whichever_translations_the_file_has() {
-    let dir = scratch("channels");
-    let fe = build_at(&dir, "fe.yaml", &example()).unwrap();
-    let tool = export_head(&dir, &fe, None, &grid());
+    let tmp = scratch("channels");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example()).unwrap();
+    let tool = export_head(dir, &fe, None, &grid());
     let full = rcsa_io::read_frf_matrix(&dir.join("head.uff")).unwrap().frf;
     // Uniaxial and biaxial sensors on the guide-block patches: uy missing at every other node,
     // ux at every third; the tool node keeps all three.
@@ -387,28 +378,29 @@ fn patches_use_whichever_translations_the_file_has() {
         None => false,
     };
     let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    write_channels(&dir, &full, &identity, &|d| !missing(d.point, d.dir));
-    let partial = build_at(&dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
+    write_channels(dir, &full, &identity, &|d| !missing(d.point, d.dir));
+    let partial = build_at(dir, "frf.yaml", &with_head(HEAD_FRF)).unwrap();
     let head = &partial.subs[2].frf.as_ref().unwrap().receptance;
     assert!(head.outputs().len() < full.outputs().len());
     // The same sensors, recorded in axes turned a quarter about z (file x = machine y, file
     // y = −machine x) and placed back by `file_frame`: the fit must see the same directions.
     let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
     let rt = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
-    let dir2 = scratch("channels-turned");
+    let tmp2 = scratch("channels-turned");
+    let dir2 = tmp2.path();
     let machine_dir = |d: Direction| match d {
         Direction::Ux => Direction::Uy,
         Direction::Uy => Direction::Ux,
         other => other,
     };
-    write_channels(&dir2, &full, &rt, &|d| !missing(d.point, machine_dir(d.dir)));
+    write_channels(dir2, &full, &rt, &|d| !missing(d.point, machine_dir(d.dir)));
     let nodes = rcsa_io::read_nodes_csv(&dir.join("head_nodes.csv")).unwrap();
     write_nodes(
         &dir2.join("head_nodes.csv"),
         nodes.into_iter().map(|(id, x)| (id, [x[1], -x[0], x[2]])),
     );
     let turned = build_at(
-        &dir2,
+        dir2,
         "frf.yaml",
         &with_head(&format!("{HEAD_FRF}\n    file_frame: {{ rotation: {r:?} }}")),
     )
@@ -428,8 +420,8 @@ fn patches_use_whichever_translations_the_file_has() {
     // A patch node with no translation at all, and a patch whose channels all point one way,
     // are reported by substructure, node, contact and motion.
     let first = patch_nodes[0];
-    write_channels(&dir, &full, &identity, &|d| d.point != first);
-    let e = build_at(&dir, "none.yaml", &with_head(HEAD_FRF))
+    write_channels(dir, &full, &identity, &|d| d.point != first);
+    let e = build_at(dir, "none.yaml", &with_head(HEAD_FRF))
         .and_then(|x| couple(&x, 0.5, &grid()))
         .unwrap_err();
     assert!(
@@ -438,8 +430,8 @@ fn patches_use_whichever_translations_the_file_has() {
             && e.contains("(carriage)"),
         "{e}"
     );
-    write_channels(&dir, &full, &identity, &|d| d.point == tool || d.dir == Direction::Uz);
-    let e = build_at(&dir, "normal.yaml", &with_head(HEAD_FRF))
+    write_channels(dir, &full, &identity, &|d| d.point == tool || d.dir == Direction::Uz);
+    let e = build_at(dir, "normal.yaml", &with_head(HEAD_FRF))
         .and_then(|x| couple(&x, 0.5, &grid()))
         .unwrap_err();
     assert!(
@@ -453,10 +445,11 @@ fn patches_use_whichever_translations_the_file_has() {
 /// are turned per pose; the coupled response equals the FE table's.
 #[test]
 fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
-    let dir = scratch("table");
+    let tmp = scratch("table");
+    let dir = tmp.path();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
     let text = std::fs::read_to_string(path).unwrap();
-    let fe = build_at(&dir, "fe.yaml", &text).unwrap();
+    let fe = build_at(dir, "fe.yaml", &text).unwrap();
     let table = fe.subs.iter().find(|s| s.name == "rotary_table").unwrap();
     let bearing = fe.m.file.contacts.iter().find(|c| c.name == "c_bearing").unwrap();
     let mut nodes: Vec<(u64, [f64; 3])> = table
@@ -482,7 +475,7 @@ fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
         &text[..start],
         &text[end..]
     );
-    let frf = build_at(&dir, "frf.yaml", &with_frf).unwrap();
+    let frf = build_at(dir, "frf.yaml", &with_frf).unwrap();
     assert!(frf.subs.iter().any(|s| s.name == "rotary_table" && s.frf.is_some()));
     // A at −15° and C at −90°, then A at +18° and C at +108°: general turns of the table.
     for t in [0.25, 0.8] {
@@ -499,7 +492,7 @@ fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
         ("Displacement", "m"),
     )
     .unwrap();
-    let e = build_at(&dir, "gap.yaml", &with_frf)
+    let e = build_at(dir, "gap.yaml", &with_frf)
         .and_then(|x| couple(&x, 0.25, &grid()))
         .unwrap_err();
     assert!(

@@ -6,7 +6,7 @@
 mod common;
 
 use common::worst_difference_at;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
 use rcsa_machine::build::{build_all, Substructure};
@@ -69,18 +69,19 @@ fn example() -> String {
     text
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rcsa-modal-file-{name}-{}", std::process::id()));
-    // A directory left by an earlier run with the same process id would hold its files.
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch directory of one test, removed when the test ends (passed or failed).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-modal-file-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
 fn exported_column_reproduces_the_fe_column() {
-    let dir = scratch("roundtrip");
-    let fe = build_at(&dir, "fe.yaml", &example());
+    let tmp = scratch("roundtrip");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example());
     let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     // Export every mode of the FE column; the YAML's selection picks the same ones again.
     rcsa_io::write_modal_json(&dir.join("column.modal.json"), &column.full_modal, &column.nodes).unwrap();
@@ -88,7 +89,7 @@ fn exported_column_reproduces_the_fe_column() {
         COLUMN_FE,
         "    modal: { json: column.modal.json }\n    modes: { up_to_hz: 6000 }",
     );
-    let file = build_at(&dir, "file.yaml", &text);
+    let file = build_at(dir, "file.yaml", &text);
     let column2 = file.subs.iter().find(|s| s.name == "column").unwrap();
     assert!(column2.fe.is_none());
     assert_eq!(column2.modal.nmodes(), column.modal.nmodes());
@@ -97,12 +98,12 @@ fn exported_column_reproduces_the_fe_column() {
         let worst = worst_difference(&fe, &file, t);
         assert!(worst <= 1e-11, "t = {t}: {worst:e}");
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn bad_modal_references_name_the_path() {
-    let dir = scratch("errors");
+    let tmp = scratch("errors");
+    let dir = tmp.path();
     let yaml = dir.join("m.yaml");
     let name = yaml.to_str().unwrap().to_string();
     let build = |source: &str| {
@@ -148,27 +149,26 @@ fn bad_modal_references_name_the_path() {
         e.contains("substructures[1]") && e.contains("needs a source: `fe`, `modal`, `matrices` or `frf`"),
         "{e}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The same column through UFF (datasets 2411 + 55, written by `rcsa_io::write_uff55`): the
 /// machine response matches the FE-sourced one to the six digits UFF 55 keeps.
 #[test]
 fn column_from_uff_reproduces_the_fe_column() {
-    let dir = scratch("uff");
-    let fe = build_at(&dir, "fe.yaml", &example());
+    let tmp = scratch("uff");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example());
     let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     rcsa_io::write_uff55(&dir.join("column.uff"), &column.full_modal, &column.nodes).unwrap();
     let text = example().replace(
         COLUMN_FE,
         "    modal: { uff: column.uff }\n    modes: { up_to_hz: 6000 }",
     );
-    let uff = build_at(&dir, "uff.yaml", &text);
+    let uff = build_at(dir, "uff.yaml", &text);
     assert_eq!(uff.subs[1].modal.nmodes(), column.modal.nmodes());
     // E13.5 keeps 6 significant digits of shapes and frequencies.
     let worst = worst_difference(&fe, &uff, 0.5);
     assert!(worst <= 1e-4, "UFF column vs FE column: {worst:e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The column's own stiffness and mass exported as Matrix Market files with a DOF map and node
@@ -178,8 +178,9 @@ fn column_from_uff_reproduces_the_fe_column() {
 #[test]
 fn column_from_matrix_market_reproduces_the_fe_column() {
     use std::fmt::Write as _;
-    let dir = scratch("mtx");
-    let fe = build_at(&dir, "fe.yaml", &example());
+    let tmp = scratch("mtx");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example());
     let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     let asm = column.fe.as_ref().unwrap().assemble().unwrap();
     let n = asm.nfree();
@@ -214,7 +215,7 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     std::fs::write(dir.join("nodes.csv"), nodes).unwrap();
     let source = "    matrices: { stiffness: K.mtx, mass: M.mtx, dofs: dofs.csv, nodes: nodes.csv }\n    modes: { up_to_hz: 6000 }";
     let text = example().replace(COLUMN_FE, source);
-    let mtx = build_at(&dir, "mtx.yaml", &text);
+    let mtx = build_at(dir, "mtx.yaml", &text);
     assert_eq!(mtx.subs[1].modal.nmodes(), column.modal.nmodes());
     // Same matrices and solver; only eigenvector signs and the order of equal sums differ.
     let worst = worst_difference(&fe, &mtx, 0.5);
@@ -246,7 +247,6 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     );
     std::fs::write(dir.join("K.mtx"), &k_text).unwrap();
     broken("dofs.csv", "row,node,direction\n1,1,ux\n", "has no DOF");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Data written in another frame and numbering (rotated 90° about z, shifted, node ids as the
@@ -256,8 +256,9 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
 fn file_frame_places_data_from_another_frame() {
     use faer::Mat;
     use rcsa_core::ModalModel;
-    let dir = scratch("frame");
-    let fe = build_at(&dir, "fe.yaml", &example());
+    let tmp = scratch("frame");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example());
     let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
     // Substructure frame = R · file frame + t, so the file holds Rᵀ (x − t) and Rᵀ u.
     let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
@@ -290,7 +291,7 @@ fn file_frame_places_data_from_another_frame() {
     .unwrap();
     rcsa_io::write_modal_json(&dir.join("turned.json"), &in_file, &nodes).unwrap();
     let source = "    modal: { json: turned.json }\n    file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]], translation: [0.5, -0.25, 0.1], node_offset: 5000 }\n    modes: { up_to_hz: 6000 }";
-    let placed = build_at(&dir, "placed.yaml", &example().replace(COLUMN_FE, source));
+    let placed = build_at(dir, "placed.yaml", &example().replace(COLUMN_FE, source));
     assert!(placed.subs[1].nodes.iter().all(|n| n.0 > 5000));
     let worst = worst_difference(&fe, &placed, 0.5);
     assert!(worst <= 1e-10, "placed column vs FE column: {worst:e}");
@@ -307,5 +308,4 @@ fn file_frame_places_data_from_another_frame() {
         e.contains("substructures[1].file_frame.rotation") && e.contains("not a rotation"),
         "{e}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
