@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use rcsa::core::FrequencyGrid;
+use rcsa::core::{CouplingOptions, FrequencyGrid};
 use rcsa::machine::build::build_all;
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
@@ -76,6 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &grid,
             path,
             64,
+            &CouplingOptions::default(),
             |r| {
                 // Touch the results so nothing is optimised away, as a writer would.
                 checksum += r.outputs.iter().map(|(_, y)| y.data()[0].norm()).sum::<f64>();

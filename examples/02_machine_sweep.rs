@@ -8,7 +8,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use rcsa::core::FrequencyGrid;
+use rcsa::core::{CouplingOptions, FrequencyGrid};
 use rcsa::machine::build::build_all;
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
@@ -75,6 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &grid,
         &path,
         8,
+        &CouplingOptions::default(),
         |r| {
             let values: Vec<String> = axes
                 .iter()

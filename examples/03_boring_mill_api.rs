@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 
-use rcsa::core::FrequencyGrid;
+use rcsa::core::{CouplingOptions, FrequencyGrid};
 use rcsa::machine::build::build_all;
 use rcsa::machine::plan::plan;
 use rcsa::machine::schema::*;
@@ -227,6 +227,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &grid,
         "boring mill (API)",
         4,
+        &CouplingOptions::default(),
         |r| {
             let g = &r.outputs[0].1;
             let peak = (0..grid.len())

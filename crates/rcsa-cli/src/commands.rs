@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rcsa_core::{c64, FrequencyGrid, FrfArray};
+use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray};
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::pose::{check_windows, pose_at, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
@@ -250,6 +250,37 @@ pub struct RunArgs {
     /// (poses, frequency lines, outputs, inputs).
     #[arg(long)]
     pub npy: bool,
+    /// How each interface's reciprocal condition number is estimated (`conditioning.csv`):
+    /// `hager-higham` (LAPACK's iteration, two to ten solves per batch of lines) or
+    /// `first-probe` (its first solve only: faster, never below hager-higham's figure).
+    /// The receptances are the same either way.
+    #[arg(long, value_enum, default_value_t = Estimate::HagerHigham)]
+    pub condition_estimate: Estimate,
+}
+
+/// `--condition-estimate`: [`ConditionEstimate`] for the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Estimate {
+    /// Hager's iteration as Higham refined it (the default).
+    HagerHigham,
+    /// The iteration's first step only.
+    FirstProbe,
+}
+
+impl Estimate {
+    fn core(self) -> ConditionEstimate {
+        match self {
+            Estimate::HagerHigham => ConditionEstimate::HagerHigham,
+            Estimate::FirstProbe => ConditionEstimate::FirstProbe,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Estimate::HagerHigham => "hager-higham",
+            Estimate::FirstProbe => "first-probe",
+        }
+    }
 }
 
 /// FNV-1a, 64 bit: a stable fingerprint of the inputs for the run summary.
@@ -402,6 +433,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             })
             .collect(),
         conditions: Vec::with_capacity(list.len()),
+        estimate: args.condition_estimate.name().into(),
     };
     let progress = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let pb = indicatif::ProgressBar::new(list.len() as u64);
@@ -439,6 +471,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
         std::fs::create_dir_all(&uff_dir).with_context(|| format!("cannot create {}", uff_dir.display()))?;
     }
     let hz = grid.hz().to_vec();
+    let options = CouplingOptions {
+        condition_estimate: args.condition_estimate.core(),
+        ..CouplingOptions::default()
+    };
     let t_sweep = Instant::now();
     let stats = sweep(
         &m,
@@ -448,29 +484,28 @@ pub fn run(args: &RunArgs) -> Result<()> {
         &grid,
         &f,
         64,
+        &options,
         |r| {
             let mut write = || -> Result<()> {
+                // The pose's columns, formatted once per pose rather than per line.
+                let pose_cols: String = axes
+                    .iter()
+                    .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
+                    .collect::<Vec<_>>()
+                    .join(",");
+                for c in &r.conditions {
+                    writeln!(
+                        conditioning.writer(),
+                        "{pose_cols},{},{},{:e},{}",
+                        c.stage + 1,
+                        csv_field(&stage_contacts[c.stage]),
+                        c.rcond,
+                        c.hz
+                    )?;
+                }
                 for (o, (_, frf)) in r.outputs.iter().enumerate() {
                     let spec = &outputs[o];
                     let w = csvs[o].writer();
-                    // The pose's columns, formatted once per pose rather than per line.
-                    let pose_cols: String = axes
-                        .iter()
-                        .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
-                        .collect::<Vec<_>>()
-                        .join(",");
-                    if o == 0 {
-                        for c in &r.conditions {
-                            writeln!(
-                                conditioning.writer(),
-                                "{pose_cols},{},{},{:e},{}",
-                                c.stage + 1,
-                                csv_field(&stage_contacts[c.stage]),
-                                c.rcond,
-                                c.hz
-                            )?;
-                        }
-                    }
                     for (fi, fhz) in hz.iter().enumerate() {
                         let g = frf.at(fi);
                         for (i, di) in spec.directions.iter().enumerate() {
@@ -627,6 +662,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         "report": "report.md",
         "interface_conditioning": {
             "csv": "conditioning.csv",
+            "estimate": args.condition_estimate.name(),
             "stages": report.worst_conditions().iter().map(|w| serde_json::json!({
                 "stage": w.condition.stage + 1,
                 "contacts": plan.stages[w.condition.stage].contact_names,

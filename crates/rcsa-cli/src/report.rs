@@ -99,6 +99,8 @@ pub struct Report {
     pub stages: Vec<StageLabel>,
     /// Per pose (sweep order, as `poses`): each stage's worst-conditioned line.
     pub conditions: Vec<Vec<StageCondition>>,
+    /// The condition estimate's name (`--condition-estimate`), for the report's text.
+    pub estimate: String,
 }
 
 /// What the report says of a coupling stage.
@@ -308,11 +310,16 @@ impl Report {
         for c in changes {
             s.push_str(&format!("- {c}\n"));
         }
-        s.push_str(
-            "\n## Interface conditioning\n\nThe smallest reciprocal condition estimate of each stage's interface system over \
-             every pose and frequency line (1: perfectly conditioned; about 10⁻ᵏ: about k digits lost). \
+        s.push_str(&format!(
+            "\n## Interface conditioning\n\nThe smallest reciprocal condition estimate{} of each stage's interface system \
+             over every pose and frequency line (1: perfectly conditioned; about 10⁻ᵏ: about k digits lost). \
              Per pose in `conditioning.csv`.\n\n",
-        );
+            if self.estimate.is_empty() {
+                String::new()
+            } else {
+                format!(" (`{}`)", self.estimate)
+            }
+        ));
         for c in self.conditioning() {
             s.push_str(&format!("- {c}\n"));
         }

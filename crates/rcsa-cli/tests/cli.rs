@@ -305,9 +305,63 @@ fn run_the_three_axis_example_with_positions_override() {
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(
-        report.contains("## Interface conditioning") && report.contains("interface of stage 1 (contacts "),
+        report.contains("## Interface conditioning")
+            && report.contains("estimate (`hager-higham`)")
+            && report.contains("interface of stage 1 (contacts "),
         "{report}"
     );
+    assert_eq!(summary["interface_conditioning"]["estimate"], "hager-higham");
+
+    // The first-probe estimate: the same receptances, and no stage's figure below the default's.
+    let tmp_fp = scratch("three-first-probe");
+    let fp = tmp_fp.path();
+    let o = rcsa(
+        &[
+            "run",
+            &example("three_axis_column.yaml"),
+            "--out",
+            fp.to_str().unwrap(),
+            "--positions",
+            "z=0.1:0.6:2,x=0",
+            "--quiet",
+            "--condition-estimate",
+            "first-probe",
+        ],
+        &root(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(
+        std::fs::read(fp.join("tool_point.csv")).unwrap(),
+        std::fs::read(dir.join("tool_point.csv")).unwrap()
+    );
+    let fp_csv = std::fs::read_to_string(fp.join("conditioning.csv")).unwrap();
+    let fp_rows: Vec<Vec<String>> = fp_csv
+        .lines()
+        .skip(1)
+        .map(|r| r.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(fp_rows.len(), rows.len());
+    for (a, b) in rows.iter().zip(&fp_rows) {
+        assert_eq!(a[..5], b[..5], "same pose and stage");
+        assert!(
+            b[5].parse::<f64>().unwrap() >= a[5].parse::<f64>().unwrap(),
+            "{a:?} vs {b:?}"
+        );
+    }
+    let fp_summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fp.join("run.json")).unwrap()).unwrap();
+    assert_eq!(fp_summary["interface_conditioning"]["estimate"], "first-probe");
+    let o = rcsa(
+        &[
+            "run",
+            &example("three_axis_column.yaml"),
+            "--condition-estimate",
+            "exact",
+        ],
+        &root(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("first-probe"), "{}", text(&o));
 }
 
 /// `rcsa inspect --json` on every real UFF sample gives what the independent reader found

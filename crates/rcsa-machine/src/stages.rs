@@ -1,5 +1,6 @@
 //! Staged coupling at a pose, with a cache of stage results keyed by the values of the axes each
-//! stage depends on, so a sweep recomputes only what its axes change.
+//! stage depends on, so a sweep recomputes only what its axes change. Each stage also reports its
+//! interface system's worst-conditioned line ([`StageCondition`]), cached with its result.
 //!
 //! All virtual points are built in the machine frame, and mode shapes are rotated into it, so
 //! results of different stages share one frame. A contact coupled after its track substructure
@@ -40,6 +41,17 @@ type StageResult = (Arc<FrfArray>, Vec<StageCondition>);
 /// A cached stage result, filled once.
 type StageSlot = Arc<Mutex<Option<StageResult>>>;
 
+/// A stage index, the input stage it projects with that stage's key, and per contact the track
+/// labels its window holds.
+type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>);
+
+/// The track nodes a window holds (label, machine-frame coordinates) and the window centre.
+type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
+
+/// Bytes of projected track windows the cache keeps; beyond it projections are computed and not
+/// stored, so a sweep whose windows keep meeting new node sets cannot grow memory without bound.
+const PROJECTION_CACHE_BYTES: usize = 512 << 20;
+
 /// How well conditioned one stage's interface system was at a pose: its worst frequency line.
 ///
 /// The reciprocal condition estimate is the coupling's (see [`rcsa_core::CoupledFrf::rcond`]):
@@ -50,7 +62,8 @@ type StageSlot = Arc<Mutex<Option<StageResult>>>;
 pub struct StageCondition {
     /// Index into the plan's stages.
     pub stage: usize,
-    /// The smallest reciprocal condition estimate over the stage's frequency lines.
+    /// The smallest reciprocal condition estimate over the stage's frequency lines, by the
+    /// cache's [`CouplingOptions::condition_estimate`].
     pub rcond: f64,
     /// The first line with that estimate (Hz).
     pub hz: f64,
@@ -66,16 +79,6 @@ fn merge_conditions(into: &mut Vec<StageCondition>, from: &[StageCondition]) {
     }
     into.sort_by_key(|c| c.stage);
 }
-/// A stage index, the input stage it projects with that stage's key, and per contact the track
-/// labels its window holds.
-type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>);
-
-/// The track nodes a window holds (label, machine-frame coordinates) and the window centre.
-type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
-
-/// Bytes of projected track windows the cache keeps; beyond it projections are computed and not
-/// stored, so a sweep whose windows keep meeting new node sets cannot grow memory without bound.
-const PROJECTION_CACHE_BYTES: usize = 512 << 20;
 
 /// Stage results kept across poses, shared between threads of a sweep. The last stage (which
 /// depends on every axis that changes anything) is never stored, so memory grows with the number
@@ -95,9 +98,29 @@ pub struct StageCache {
     /// Per contact, the track nodes some pose of the sweep puts in its window; earlier stages
     /// keep only these as nodal DOFs. `None`: every candidate (poses not known in advance).
     reachable: Option<Vec<Option<BTreeSet<u64>>>>,
+    /// How every stage is coupled. Part of the cache, so that its results all come from one
+    /// setting.
+    options: CouplingOptions,
 }
 
 impl StageCache {
+    /// The same cache, emptied, with stages coupled under `options` (the default is
+    /// [`CouplingOptions::default`]): the condition estimate the stages report and the
+    /// reciprocal condition at which an interface counts as singular. Stored results are
+    /// dropped, so that every result the cache serves comes from one setting.
+    pub fn with_options(self, options: CouplingOptions) -> Self {
+        Self {
+            options,
+            reachable: self.reachable,
+            ..Self::default()
+        }
+    }
+
+    /// How stages are coupled.
+    pub fn options(&self) -> &CouplingOptions {
+        &self.options
+    }
+
     /// A cache for a sweep over `poses`: stages carry only the track nodes these poses' windows
     /// reach, which shrinks the stored results and every stage that handles them. Results are
     /// then valid for these poses only (or any pose whose windows stay on those nodes); for
@@ -785,7 +808,7 @@ impl Ctx<'_> {
         let sets: Vec<&DofSet> = frfs.iter().map(|x| x.outputs()).collect();
         let plan = CouplingPlan::with_point_maps(&sets, &pairs, &outputs, &maps)?;
         let refs: Vec<&FrfArray> = frfs.iter().map(|a| a.as_ref()).collect();
-        let coupled = plan.couple(&refs, &CouplingOptions::default())?;
+        let coupled = plan.couple(&refs, &cache.options)?;
         // The first line of the smallest estimate; `couple` has refused NaN and singular lines.
         let (worst, rcond) =
             coupled.rcond.iter().enumerate().fold(

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use rcsa_core::{Direction, Dof, DofSet, FrequencyGrid, FrfArray};
+use rcsa_core::{CouplingOptions, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
 
 use crate::build::Substructure;
 use crate::error::{MachineError, Problem, Result};
@@ -179,8 +179,9 @@ pub struct SweepStats {
     pub projection_hits: usize,
 }
 
-/// Evaluates every pose. Results reach `on_result` in pose order; `on_progress(done, total)` is
-/// called as poses finish (from worker threads). At most `chunk` poses are held at once.
+/// Evaluates every pose, coupling every stage under `options`. Results reach `on_result` in
+/// pose order; `on_progress(done, total)` is called as poses finish (from worker threads). At
+/// most `chunk` poses are held at once.
 pub fn sweep(
     m: &Machine,
     subs: &[Substructure],
@@ -189,10 +190,11 @@ pub fn sweep(
     grid: &FrequencyGrid,
     file: &str,
     chunk: usize,
+    options: &CouplingOptions,
     mut on_result: impl FnMut(PoseOutputs) -> Result<()>,
     on_progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SweepStats> {
-    let cache = StageCache::for_poses(m, plan, subs, poses, file)?;
+    let cache = StageCache::for_poses(m, plan, subs, poses, file)?.with_options(options.clone());
     let done = AtomicUsize::new(0);
     let total = poses.len();
     for (c, block) in poses.chunks(chunk.max(1)).enumerate() {

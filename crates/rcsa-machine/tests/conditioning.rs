@@ -1,11 +1,12 @@
 //! Each stage's reported interface conditioning at a pose: one entry per stage, the smallest of
 //! the coupling's per-line estimates at the line it names (checked against every line coupled on
-//! its own), and the same whether the stage came from the cache or was computed afresh.
+//! its own), the same whether the stage came from the cache or was computed afresh, and only the
+//! conditioning changes with the condition estimate.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use rcsa_core::FrequencyGrid;
+use rcsa_core::{ConditionEstimate, CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::{plan, Plan};
 use rcsa_machine::stages::{couple_stages, StageCache};
@@ -103,6 +104,7 @@ fn cached_stages_report_the_conditions_they_were_computed_with() {
         &grid,
         "t",
         2,
+        &CouplingOptions::default(),
         |r| {
             swept.push(r);
             Ok(())
@@ -118,4 +120,56 @@ fn cached_stages_report_the_conditions_they_were_computed_with() {
     }
     // The position-invariant first stage is the same evaluation at every pose.
     assert!(swept.iter().all(|r| r.conditions[0] == swept[0].conditions[0]));
+}
+
+#[test]
+fn first_probe_changes_only_the_reported_conditioning() {
+    let (m, subs, p) = example();
+    let grid = FrequencyGrid::linear(5.0, 1500.0, 40).unwrap();
+    let poses = [pose(0.0, 0.1), pose(0.2, 0.35), pose(-0.2, 0.6)];
+    let run = |estimate: ConditionEstimate| {
+        let mut swept = Vec::new();
+        let options = CouplingOptions {
+            condition_estimate: estimate,
+            ..CouplingOptions::default()
+        };
+        sweep(
+            &m,
+            &subs,
+            &p,
+            &poses,
+            &grid,
+            "t",
+            3,
+            &options,
+            |r| {
+                swept.push(r);
+                Ok(())
+            },
+            &|_, _| {},
+        )
+        .unwrap();
+        swept
+    };
+    let (hager, first) = (run(ConditionEstimate::HagerHigham), run(ConditionEstimate::FirstProbe));
+    let (mut equal, mut above) = (0, 0);
+    for (h, f) in hager.iter().zip(&first) {
+        assert_eq!(
+            h.outputs, f.outputs,
+            "pose {:?}: the receptances are the same bits",
+            h.pose
+        );
+        for (a, b) in h.conditions.iter().zip(&f.conditions) {
+            // Every line's first probe is at least Hager–Higham's reciprocal estimate, so the
+            // smallest over the lines is too.
+            assert!(b.rcond >= a.rcond, "pose {:?}: {a:?} vs first probe {b:?}", h.pose);
+            if b.rcond == a.rcond {
+                equal += 1;
+            } else {
+                above += 1;
+            }
+        }
+    }
+    // Both happen on this band: the option reaches the coupling, and mostly agrees.
+    assert!(above >= 1 && equal > above, "{equal} equal, {above} above");
 }

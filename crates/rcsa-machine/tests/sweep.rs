@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use rcsa_core::FrequencyGrid;
+use rcsa_core::{CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
@@ -42,6 +42,7 @@ fn sweep_is_ordered_exact_and_cached() {
         &grid,
         "t",
         3,
+        &CouplingOptions::default(),
         |r| {
             got.push(r);
             Ok(())
