@@ -1,6 +1,7 @@
 //! Example 02: a whole machine from YAML — load and validate
 //! `examples/machines/three_axis_column.yaml`, build its FE substructures, print the coupling
-//! plan, sweep the file's positions (staged coupling with a cache, parallel over poses) and write
+//! plan, sweep the file's positions (staged coupling with a cache, parallel over poses), print
+//! each pose's tool-point peak, dynamic stiffness and least well conditioned interface, and write
 //! the tool-point and tool–workpiece receptances to `out/02_<file stem>.csv`.
 //!
 //! Run: `cargo run --release --example 02_machine_sweep [FILE.yaml]`.
@@ -63,8 +64,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         axes.join(",")
     )?;
     println!(
-        "\n{:>5} {:<28} {:>14} {:>18}",
-        "pose", "axes", "tool peak (Hz)", "1/max|G_yy| (N/µm)"
+        "\n{:>5} {:<28} {:>14} {:>18} {:>22}",
+        "pose", "axes", "tool peak (Hz)", "1/max|G_yy| (N/µm)", "worst rcond (stage)"
     );
     let t = Instant::now();
     let stats = sweep(
@@ -110,12 +111,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let peak = (0..grid.len())
                 .max_by(|&a, &b| tool.get(a, 1, 1).norm().total_cmp(&tool.get(b, 1, 1).norm()))
                 .unwrap_or(0);
+            // The least well conditioned interface of the pose: how many digits the coupling
+            // may have cost (about k for 10⁻ᵏ).
+            let worst = r
+                .conditions
+                .iter()
+                .min_by(|a, b| a.rcond.total_cmp(&b.rcond))
+                .map_or("–".to_string(), |c| format!("{:.1e} ({})", c.rcond, c.stage + 1));
             println!(
-                "{:>5} {:<28} {:>14.1} {:>18.2}",
+                "{:>5} {:<28} {:>14.1} {:>18.2} {:>22}",
                 r.index,
                 values.join(", "),
                 grid.hz()[peak],
-                1e-6 / tool.get(peak, 1, 1).norm()
+                1e-6 / tool.get(peak, 1, 1).norm(),
+                worst
             );
             Ok(())
         },
