@@ -275,11 +275,13 @@ impl Estimate {
         }
     }
 
-    fn name(self) -> &'static str {
-        match self {
-            Estimate::HagerHigham => "hager-higham",
-            Estimate::FirstProbe => "first-probe",
-        }
+    /// The name `--condition-estimate` takes, as clap spells it.
+    fn name(self) -> String {
+        use clap::ValueEnum;
+        self.to_possible_value()
+            .expect("no variant is skipped")
+            .get_name()
+            .to_string()
     }
 }
 
@@ -433,7 +435,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             })
             .collect(),
         conditions: Vec::with_capacity(list.len()),
-        estimate: args.condition_estimate.name().into(),
+        estimate: args.condition_estimate.name(),
     };
     let progress = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let pb = indicatif::ProgressBar::new(list.len() as u64);
@@ -682,13 +684,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
 
     if args.quiet {
         // Quiet leaves out the report, not the warnings.
-        for (w, line) in report.worst_conditions().iter().zip(report.conditioning()) {
-            if w.condition.rcond < WARN_RCOND {
-                eprintln!("{line}");
-            }
+        for w in report
+            .worst_conditions()
+            .iter()
+            .filter(|w| w.condition.rcond < WARN_RCOND)
+        {
+            eprintln!("{}", report.condition_line(w));
         }
-    }
-    if !args.quiet {
+    } else {
         say!(
             "{f}: {} poses × {} lines in {t_swept:.2} s ({:.1} ms per pose; build {t_built:.2} s, plots {t_plotted:.2} s) → {}",
             list.len(),

@@ -263,32 +263,33 @@ impl Report {
     /// One sentence per stage: its worst reciprocal condition estimate, where, and a warning
     /// when it is below [`WARN_RCOND`].
     pub fn conditioning(&self) -> Vec<String> {
-        self.worst_conditions()
-            .iter()
-            .map(|w| {
-                let c = w.condition;
-                let digits = (-c.rcond.log10()).max(0.0).round();
-                let label = self.stages.get(c.stage);
-                let at = if label.is_some_and(|l| l.position_invariant) {
-                    "every pose".to_string()
-                } else {
-                    pose_text(&self.axes, &self.poses[w.pose].0)
-                };
-                let mut line = format!(
-                    "interface of stage {} (contacts {}): worst reciprocal condition {:.2e}, at {at} and {:.1} Hz",
-                    c.stage + 1,
-                    label.map_or("?", |l| l.contacts.as_str()),
-                    c.rcond,
-                    c.hz
-                );
-                if c.rcond < WARN_RCOND {
-                    line.push_str(&format!(
-                        ". Warning: the coupled receptance there may have lost about {digits} of its 16 digits to the interface solve; check the joints and contact windows of this stage"
-                    ));
-                }
-                line
-            })
-            .collect()
+        self.worst_conditions().iter().map(|w| self.condition_line(w)).collect()
+    }
+
+    /// The sentence of [`Report::conditioning`] for one stage's worst line.
+    pub fn condition_line(&self, w: &WorstCondition) -> String {
+        let c = w.condition;
+        let digits = (-c.rcond.log10()).max(0.0).round();
+        let label = self.stages.get(c.stage);
+        let at = if label.is_some_and(|l| l.position_invariant) {
+            "every pose".to_string()
+        } else {
+            pose_text(&self.axes, &self.poses[w.pose].0)
+        };
+        let mut line = format!(
+            "interface of stage {} (contacts {}): worst reciprocal condition {:.2e}, at {at} and {:.1} Hz",
+            c.stage + 1,
+            label.map_or("?", |l| l.contacts.as_str()),
+            c.rcond,
+            c.hz
+        );
+        if c.rcond < WARN_RCOND {
+            line.push_str(&format!(
+                ". Warning: the coupled receptance there may have lost about {digits} of its 16 digits \
+                 to the interface solve; check the joints and contact windows of this stage"
+            ));
+        }
+        line
     }
 
     /// The whole report as Markdown.

@@ -846,10 +846,7 @@ impl StagedCoupling {
         self.conditions
             .iter()
             .copied()
-            .fold(None, |w: Option<StageCondition>, c| match w {
-                Some(w) if w.rcond <= c.rcond => Some(w),
-                _ => Some(c),
-            })
+            .min_by(|a, b| a.rcond.total_cmp(&b.rcond))
     }
 }
 

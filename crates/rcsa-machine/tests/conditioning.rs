@@ -10,7 +10,7 @@ use rcsa_core::{ConditionEstimate, CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::{plan, Plan};
 use rcsa_machine::stages::{couple_stages, StageCache};
-use rcsa_machine::sweep::sweep;
+use rcsa_machine::sweep::{sweep, PoseOutputs, SweepStats};
 use rcsa_machine::{load_machine, Machine};
 
 fn example() -> (Machine, Vec<Substructure>, Plan) {
@@ -20,6 +20,33 @@ fn example() -> (Machine, Vec<Substructure>, Plan) {
     let p = plan(&m).unwrap();
     let subs = build_all(&m, "t").unwrap();
     (m, subs, p)
+}
+
+/// Every pose's results, in order, and the sweep's figures.
+fn swept(
+    (m, subs, p): &(Machine, Vec<Substructure>, Plan),
+    poses: &[BTreeMap<String, f64>],
+    grid: &FrequencyGrid,
+    options: &CouplingOptions,
+) -> (Vec<PoseOutputs>, SweepStats) {
+    let mut results = Vec::new();
+    let stats = sweep(
+        m,
+        subs,
+        p,
+        poses,
+        grid,
+        "t",
+        2,
+        options,
+        |r| {
+            results.push(r);
+            Ok(())
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    (results, stats)
 }
 
 fn pose(x: f64, z: f64) -> BTreeMap<String, f64> {
@@ -50,9 +77,11 @@ fn each_stage_reports_its_smallest_line_estimate() {
     }
     // Every line on its own: the reported figure is the smallest, found at the line it names.
     let mut smallest = vec![f64::INFINITY; p.stages.len()];
+    let mut first_stage = Vec::new();
     for &hz in grid.hz() {
         let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
         let single = couple_stages(&m, &subs, &p, &at, &one, &StageCache::default(), "t").unwrap();
+        first_stage.push(single.conditions[0].rcond);
         for (s, c) in single.conditions.iter().enumerate() {
             assert_eq!(c.hz, hz);
             smallest[s] = smallest[s].min(c.rcond);
@@ -74,82 +103,42 @@ fn each_stage_reports_its_smallest_line_estimate() {
         );
     }
     // Estimates vary over the band, so the check above is not one of equal numbers.
-    let spread: Vec<f64> = grid
-        .hz()
-        .iter()
-        .map(|&hz| {
-            let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
-            couple_stages(&m, &subs, &p, &at, &one, &StageCache::default(), "t")
-                .unwrap()
-                .conditions[0]
-                .rcond
-        })
-        .collect();
-    assert!(spread.iter().any(|&r| !close(r, spread[0])), "{spread:?}");
+    assert!(
+        first_stage.iter().any(|&r| !close(r, first_stage[0])),
+        "{first_stage:?}"
+    );
     let worst = full.worst_condition().unwrap();
     assert!(full.conditions.iter().all(|c| c.rcond >= worst.rcond));
 }
 
 #[test]
 fn cached_stages_report_the_conditions_they_were_computed_with() {
-    let (m, subs, p) = example();
+    let machine = example();
+    let (m, subs, p) = &machine;
     let grid = FrequencyGrid::linear(40.0, 1200.0, 6).unwrap();
     let poses = [pose(0.0, 0.1), pose(0.0, 0.35), pose(0.2, 0.35), pose(0.2, 0.6)];
-    let mut swept = Vec::new();
-    let stats = sweep(
-        &m,
-        &subs,
-        &p,
-        &poses,
-        &grid,
-        "t",
-        2,
-        &CouplingOptions::default(),
-        |r| {
-            swept.push(r);
-            Ok(())
-        },
-        &|_, _| {},
-    )
-    .unwrap();
+    let (results, stats) = swept(&machine, &poses, &grid, &CouplingOptions::default());
     assert!(stats.cache_hits > 0, "the sweep reuses stages: {stats:?}");
-    assert_eq!(swept.len(), poses.len());
-    for (r, at) in swept.iter().zip(&poses) {
-        let fresh = couple_stages(&m, &subs, &p, at, &grid, &StageCache::default(), "t").unwrap();
+    assert_eq!(results.len(), poses.len());
+    for (r, at) in results.iter().zip(&poses) {
+        let fresh = couple_stages(m, subs, p, at, &grid, &StageCache::default(), "t").unwrap();
         assert_eq!(r.conditions, fresh.conditions, "pose {at:?}");
     }
     // The position-invariant first stage is the same evaluation at every pose.
-    assert!(swept.iter().all(|r| r.conditions[0] == swept[0].conditions[0]));
+    assert!(results.iter().all(|r| r.conditions[0] == results[0].conditions[0]));
 }
 
 #[test]
 fn first_probe_changes_only_the_reported_conditioning() {
-    let (m, subs, p) = example();
+    let machine = example();
     let grid = FrequencyGrid::linear(5.0, 1500.0, 40).unwrap();
     let poses = [pose(0.0, 0.1), pose(0.2, 0.35), pose(-0.2, 0.6)];
     let run = |estimate: ConditionEstimate| {
-        let mut swept = Vec::new();
         let options = CouplingOptions {
             condition_estimate: estimate,
             ..CouplingOptions::default()
         };
-        sweep(
-            &m,
-            &subs,
-            &p,
-            &poses,
-            &grid,
-            "t",
-            3,
-            &options,
-            |r| {
-                swept.push(r);
-                Ok(())
-            },
-            &|_, _| {},
-        )
-        .unwrap();
-        swept
+        swept(&machine, &poses, &grid, &options).0
     };
     let (hager, first) = (run(ConditionEstimate::HagerHigham), run(ConditionEstimate::FirstProbe));
     let (mut equal, mut above) = (0, 0);
