@@ -224,7 +224,7 @@ pub fn plan(file: &Path, json: bool) -> Result<()> {
 pub struct RunArgs {
     /// Machine description (YAML).
     pub file: PathBuf,
-    /// Output directory (default: out/<file stem>).
+    /// Output directory (default: `out/<file stem>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Override the file's positions: `axis=from:to:count` or `axis=value`, comma
