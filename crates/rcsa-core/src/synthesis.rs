@@ -17,7 +17,7 @@
 //! while the W_s and G_s are computed once per sweep.
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use crate::batch_lu::LANES;
 use crate::c64;
@@ -71,15 +71,18 @@ type PlannedSegment = (usize, usize, Option<(Mat<f64>, Mat<f64>)>);
 const SEGMENT_BATCHES: [usize; 4] = [128, 64, 32, 16];
 
 /// Reusable buffers for [`ModalFactors::synthesize_symmetric`]; allocate once per sweep.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct SynthesisWorkspace {
     /// DOFs of the loaded shapes.
     n: usize,
     /// Residual flexibility per (i, j) pair (zeros without one).
     residual: Vec<f64>,
-    products: Mat<f64>,
-    /// `products · W_s` of a compressed segment.
-    reduced: Mat<f64>,
+    /// φ_ir φ_jr per pair p = (i, j) and mode r, column-major (pairs × modes).
+    products: Vec<f64>,
+    /// `products · W_s` of a compressed segment, column-major (pairs × rank).
+    reduced: Vec<f64>,
+    /// One mode's shape at the loaded DOFs, contiguous.
+    shape: Vec<f64>,
     /// Per segment, the synthesis terms (`products` or `reduced`) of each tile of pairs the
     /// kernel sums together, term-major within the tile: term k of pair p0 + t at
     /// `term_offsets[s] + p0 · rank + k · T + t`.
@@ -89,22 +92,6 @@ pub struct SynthesisWorkspace {
     chunk_re: Vec<Lanes>,
     chunk_im: Vec<Lanes>,
     pairs: Vec<(usize, usize)>,
-}
-
-impl Default for SynthesisWorkspace {
-    fn default() -> Self {
-        Self {
-            n: 0,
-            residual: Vec::new(),
-            products: Mat::zeros(0, 0),
-            reduced: Mat::zeros(0, 0),
-            terms: Vec::new(),
-            term_offsets: Vec::new(),
-            chunk_re: Vec::new(),
-            chunk_im: Vec::new(),
-            pairs: Vec::new(),
-        }
-    }
 }
 
 impl ModalFactors {
@@ -347,41 +334,47 @@ impl ModalFactors {
         ws.residual.clear();
         ws.residual
             .extend(ws.pairs.iter().map(|&(i, j)| residual.map_or(0.0, |r| r[(i, j)])));
-        if ws.products.nrows() != np || ws.products.ncols() != m {
-            ws.products = Mat::zeros(np, m);
-        }
-        for (p, &(i, j)) in ws.pairs.iter().enumerate() {
-            for r in 0..m {
-                ws.products[(p, r)] = shapes[(i, r)] * shapes[(j, r)];
+        // Column by column over contiguous slices: indexed entry by entry, these two copies took
+        // 7 % of the 6-DOF benchmark's synthesis stage (half the GEMM's share), now 2 %.
+        // (`max(1)`: no DOFs, no pairs, no chunks.)
+        ws.products.resize(np * m, 0.0);
+        for (r, products) in ws.products.chunks_exact_mut(np.max(1)).enumerate() {
+            ws.shape.clear();
+            ws.shape.extend(shapes.col(r).iter());
+            let mut rest = products;
+            for (i, &si) in ws.shape.iter().enumerate() {
+                let (row, tail) = rest.split_at_mut(n - i);
+                for (v, &sj) in row.iter_mut().zip(&ws.shape[i..]) {
+                    *v = si * sj;
+                }
+                rest = tail;
             }
         }
         ws.terms.clear();
         ws.term_offsets.clear();
         for s in &self.segments {
             ws.term_offsets.push(ws.terms.len());
-            if let Some(w) = &s.weights {
-                if ws.reduced.nrows() != np || ws.reduced.ncols() != w.ncols() {
-                    ws.reduced = Mat::zeros(np, w.ncols());
+            let terms: &[f64] = match &s.weights {
+                Some(w) => {
+                    ws.reduced.resize(np * w.ncols(), 0.0);
+                    matmul(
+                        MatMut::from_column_major_slice_mut(&mut ws.reduced, np, w.ncols()),
+                        Accum::Replace,
+                        MatRef::from_column_major_slice(&ws.products, np, m),
+                        w.as_ref(),
+                        1.0,
+                        Par::Seq,
+                    );
+                    &ws.reduced
                 }
-                matmul(
-                    ws.reduced.as_mut(),
-                    Accum::Replace,
-                    ws.products.as_ref(),
-                    w.as_ref(),
-                    1.0,
-                    Par::Seq,
-                );
-            }
-            let terms = match &s.weights {
-                Some(_) => ws.reduced.as_ref(),
-                None => ws.products.as_ref(),
+                None => &ws.products,
             };
             // Tile by tile as the kernel sums them: each tile's terms are one contiguous run.
             let mut p0 = 0;
             while p0 < np {
                 let tile = pair_tile(p0, np);
-                for k in 0..terms.ncols() {
-                    ws.terms.extend((p0..p0 + tile).map(|p| terms[(p, k)]));
+                for term in terms.chunks_exact(np.max(1)) {
+                    ws.terms.extend_from_slice(&term[p0..p0 + tile]);
                 }
                 p0 += tile;
             }
