@@ -11,7 +11,7 @@ use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::pose::{check_windows, pose_at, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::{couple_stages, StageCache};
 use rcsa_machine::sweep::{poses, sweep};
 use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose};
 use rcsa_machine::{load_machine, Machine};
@@ -766,7 +766,9 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     say!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
     let mut fbs_at = Vec::new();
     for pose in &list {
-        let (fbs, named) = couple_staged(&m, &subs, &plan, pose, &grid, &cache, &f)?;
+        let staged = couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f)?;
+        let condition = staged.worst_condition();
+        let (fbs, named) = (staged.receptance, staged.named);
         let reference = modal_assembly_at_pose(&m, &subs, pose, &grid, &f)?;
         let mut worst = 0.0f64;
         for fi in 0..grid.len() {
@@ -780,10 +782,32 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         }
         let ok = worst <= ROUND_OFF;
         failed |= !ok;
+        // Round-off through an interface solve grows like ε / rcond: name the stage when that
+        // alone could exceed the limit, since then the joints, not the coupling, are suspect.
+        let (interface, verdict) = match condition {
+            Some(c) => {
+                let expected = f64::EPSILON / c.rcond;
+                let verdict = match (ok, expected > ROUND_OFF) {
+                    (true, _) => "ok".to_string(),
+                    (false, true) => format!(
+                        "FAILED: stage {}'s interface allows errors near ε / rcond = {expected:.1e}",
+                        c.stage + 1
+                    ),
+                    (false, false) => "FAILED".to_string(),
+                };
+                let interface = format!(
+                    ", worst interface rcond {:.2e} (stage {}, {:.1} Hz)",
+                    c.rcond,
+                    c.stage + 1,
+                    c.hz
+                );
+                (interface, verdict)
+            }
+            None => (String::new(), if ok { "ok" } else { "FAILED" }.to_string()),
+        };
         say!(
-            "  {:<40} worst relative difference {worst:.2e}  {}",
-            label_of(&axes, pose),
-            if ok { "ok" } else { "FAILED" }
+            "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
+            label_of(&axes, pose)
         );
         fbs_at.push((fbs, named));
     }

@@ -232,6 +232,14 @@ fn init_then_run_writes_every_file() {
         t.contains("(a)") && t.contains("(b)") && t.contains("verification passed"),
         "{t}"
     );
+    // (a) names each pose's least well conditioned interface: an estimate in (0, 1].
+    let rconds: Vec<f64> = t
+        .lines()
+        .filter_map(|l| l.split("worst interface rcond ").nth(1))
+        .map(|rest| rest.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rconds.len(), 2, "one figure per pose: {t}");
+    assert!(rconds.iter().all(|&r| r > 0.0 && r <= 1.0), "{rconds:?}");
     let o = rcsa(
         &[
             "verify",
