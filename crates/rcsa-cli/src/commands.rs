@@ -412,7 +412,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         );
         writeln!(conditioning.writer(), "{}", header.join(","))?;
     }
-    let stage_contacts: Vec<String> = plan.stages.iter().map(|s| s.contact_names.join(" ")).collect();
+    // `; `, not a space: contact names may hold spaces.
+    let stage_contacts: Vec<String> = plan.stages.iter().map(|s| s.contact_names.join("; ")).collect();
     let bode_poses = spread(list.len(), 6);
     let lines: HashMap<String, Vec<usize>> = axes
         .iter()

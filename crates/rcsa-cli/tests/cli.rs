@@ -300,9 +300,16 @@ fn run_the_three_axis_example_with_positions_override() {
     assert_eq!(worst.len(), stages);
     for (s, w) in worst.iter().enumerate() {
         assert_eq!(w["stage"], s + 1);
-        let smallest = rows
+        let names: Vec<&str> = summary["plan"]["stages"][s]["contact_names"]
+            .as_array()
+            .unwrap()
             .iter()
-            .filter(|r| r[3] == (s + 1).to_string())
+            .map(|n| n.as_str().unwrap())
+            .collect();
+        let stage_rows: Vec<&Vec<String>> = rows.iter().filter(|r| r[3] == (s + 1).to_string()).collect();
+        assert!(stage_rows.iter().all(|r| r[4] == names.join("; ")), "stage {}", s + 1);
+        let smallest = stage_rows
+            .iter()
             .map(|r| r[5].parse::<f64>().unwrap())
             .fold(f64::INFINITY, f64::min);
         let reported = w["worst_rcond"].as_f64().unwrap();
