@@ -334,8 +334,9 @@ impl ModalFactors {
         ws.residual.clear();
         ws.residual
             .extend(ws.pairs.iter().map(|&(i, j)| residual.map_or(0.0, |r| r[(i, j)])));
-        // Column by column over contiguous slices: indexed entry by entry, these two copies took
-        // 7 % of the 6-DOF benchmark's synthesis stage (half the GEMM's share), now 2 %.
+        // Column by column over contiguous slices: indexed entry by entry, the products and the
+        // term layout below took 7 % of the 6-DOF benchmark's synthesis stage (half the GEMM's
+        // share), now 2 %.
         // (`max(1)`: no DOFs, no pairs, no chunks.)
         ws.products.resize(np * m, 0.0);
         for (r, products) in ws.products.chunks_exact_mut(np.max(1)).enumerate() {
