@@ -783,29 +783,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         }
         let ok = worst <= ROUND_OFF;
         failed |= !ok;
-        // Round-off through an interface solve grows like ε / rcond: name the stage when that
-        // alone could exceed the limit, since then the joints, not the coupling, are suspect.
-        let (interface, verdict) = match condition {
-            Some(c) => {
-                let expected = f64::EPSILON / c.rcond;
-                let verdict = match (ok, expected > ROUND_OFF) {
-                    (true, _) => "ok".to_string(),
-                    (false, true) => format!(
-                        "FAILED: stage {}'s interface allows errors near ε / rcond = {expected:.1e}",
-                        c.stage + 1
-                    ),
-                    (false, false) => "FAILED".to_string(),
-                };
-                let interface = format!(
-                    ", worst interface rcond {:.2e} (stage {}, {:.1} Hz)",
-                    c.rcond,
-                    c.stage + 1,
-                    c.hz
-                );
-                (interface, verdict)
-            }
-            None => (String::new(), if ok { "ok" } else { "FAILED" }.to_string()),
-        };
+        let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
         say!(
             "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
             label_of(&axes, pose)

@@ -1,7 +1,8 @@
 //! The position-dependence report: per pose the dominant modes, dynamic stiffness 1/max|G|,
 //! min Re G and the limiting depth of cut b_lim = −1/(2 K_s min Re G); per axis the change of
 //! the dominant mode and of the dynamic stiffness over its stroke (the paper's headline figure);
-//! per coupling stage the worst-conditioned interface over the sweep.
+//! per coupling stage the worst-conditioned interface over the sweep, and how `rcsa verify` words
+//! a pose's conditioning.
 
 use rcsa_core::c64;
 use rcsa_machine::pose::Pose;
@@ -331,6 +332,33 @@ impl Report {
     }
 }
 
+/// How `rcsa verify` reports check (a) at one pose: the worst interface's figures (empty
+/// without a coupling stage) and the verdict. Round-off through an interface solve grows like
+/// ε / rcond, so a failure names the stage when that alone could exceed `limit`: then the
+/// joints, not the coupling, are suspect.
+pub fn round_off_verdict(ok: bool, worst: Option<StageCondition>, limit: f64) -> (String, String) {
+    let plain = if ok { "ok" } else { "FAILED" }.to_string();
+    let Some(c) = worst else {
+        return (String::new(), plain);
+    };
+    let interface = format!(
+        ", worst interface rcond {:.2e} (stage {}, {:.1} Hz)",
+        c.rcond,
+        c.stage + 1,
+        c.hz
+    );
+    let expected = f64::EPSILON / c.rcond;
+    let verdict = if !ok && expected > limit {
+        format!(
+            "FAILED: stage {}'s interface allows errors near ε / rcond = {expected:.1e}",
+            c.stage + 1
+        )
+    } else {
+        plain
+    };
+    (interface, verdict)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -453,5 +481,31 @@ mod tests {
         );
         // b_lim = −1/(2 K_s min Re G) = 1/(2 · 1e9 · 0.5e-6) = 1 mm at the ends.
         assert!(r.table(0).contains("| 1.000 |"), "{}", r.table(0));
+    }
+
+    #[test]
+    fn round_off_verdict_blames_the_interface_only_when_its_conditioning_explains_the_failure() {
+        let c = |rcond: f64| {
+            Some(StageCondition {
+                stage: 1,
+                rcond,
+                hz: 5.0,
+            })
+        };
+        let (interface, verdict) = round_off_verdict(true, c(1e-12), 1e-9);
+        assert_eq!(interface, ", worst interface rcond 1.00e-12 (stage 2, 5.0 Hz)");
+        assert_eq!(verdict, "ok");
+        // ε / 1e-9 = 2.2e-7 exceeds the limit: the stage is named.
+        let (_, verdict) = round_off_verdict(false, c(1e-9), 1e-9);
+        assert_eq!(
+            verdict,
+            "FAILED: stage 2's interface allows errors near ε / rcond = 2.2e-7"
+        );
+        // ε / 0.1 is far below it: a plain failure.
+        assert_eq!(round_off_verdict(false, c(0.1), 1e-9).1, "FAILED");
+        assert_eq!(
+            round_off_verdict(false, None, 1e-9),
+            (String::new(), "FAILED".to_string())
+        );
     }
 }
