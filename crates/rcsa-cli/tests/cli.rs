@@ -257,22 +257,38 @@ fn init_then_run_writes_every_file() {
     assert!(text(&o).contains("FAILED"));
 }
 
+/// `rcsa run` of the three-axis example at two poses into `out`, quietly, with `extra` flags.
+fn run_two_poses(out: &Path, extra: &[&str]) -> Output {
+    let ex = example("three_axis_column.yaml");
+    let mut args = vec![
+        "run",
+        &ex,
+        "--out",
+        out.to_str().unwrap(),
+        "--positions",
+        "z=0.1:0.6:2,x=0",
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    rcsa(&args, &root())
+}
+
+/// The header and the rows, split at commas, of `conditioning.csv` in `dir`.
+fn conditioning_rows(dir: &Path) -> (String, Vec<Vec<String>>) {
+    let csv = std::fs::read_to_string(dir.join("conditioning.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().to_string();
+    (
+        header,
+        lines.map(|r| r.split(',').map(String::from).collect()).collect(),
+    )
+}
+
 #[test]
 fn run_the_three_axis_example_with_positions_override() {
     let tmp = scratch("three");
     let dir = tmp.path();
-    let o = rcsa(
-        &[
-            "run",
-            &example("three_axis_column.yaml"),
-            "--out",
-            dir.to_str().unwrap(),
-            "--positions",
-            "z=0.1:0.6:2,x=0",
-            "--quiet",
-        ],
-        &root(),
-    );
+    let o = run_two_poses(dir, &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(o.stdout.is_empty(), "--quiet printed: {}", text(&o));
     for f in [
@@ -291,10 +307,8 @@ fn run_the_three_axis_example_with_positions_override() {
     // Interface conditioning: a row per pose and stage, the summary's worst per stage the
     // smallest of its rows, and the report's section.
     let stages = summary["plan"]["stages"].as_array().unwrap().len();
-    let csv = std::fs::read_to_string(dir.join("conditioning.csv")).unwrap();
-    let mut rows = csv.lines();
-    assert_eq!(rows.next().unwrap(), "x,y,z,stage,contacts,min_rcond,at_hz");
-    let rows: Vec<Vec<String>> = rows.map(|r| r.split(',').map(String::from).collect()).collect();
+    let (header, rows) = conditioning_rows(dir);
+    assert_eq!(header, "x,y,z,stage,contacts,min_rcond,at_hz");
     assert_eq!(rows.len(), 2 * stages);
     let worst = summary["interface_conditioning"]["stages"].as_array().unwrap();
     assert_eq!(worst.len(), stages);
@@ -330,31 +344,13 @@ fn run_the_three_axis_example_with_positions_override() {
     // The first-probe estimate: the same receptances, and no stage's figure below the default's.
     let tmp_fp = scratch("three-first-probe");
     let fp = tmp_fp.path();
-    let o = rcsa(
-        &[
-            "run",
-            &example("three_axis_column.yaml"),
-            "--out",
-            fp.to_str().unwrap(),
-            "--positions",
-            "z=0.1:0.6:2,x=0",
-            "--quiet",
-            "--condition-estimate",
-            "first-probe",
-        ],
-        &root(),
-    );
+    let o = run_two_poses(fp, &["--condition-estimate", "first-probe"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(
         std::fs::read(fp.join("tool_point.csv")).unwrap(),
         std::fs::read(dir.join("tool_point.csv")).unwrap()
     );
-    let fp_csv = std::fs::read_to_string(fp.join("conditioning.csv")).unwrap();
-    let fp_rows: Vec<Vec<String>> = fp_csv
-        .lines()
-        .skip(1)
-        .map(|r| r.split(',').map(String::from).collect())
-        .collect();
+    let (_, fp_rows) = conditioning_rows(fp);
     assert_eq!(fp_rows.len(), rows.len());
     for (a, b) in rows.iter().zip(&fp_rows) {
         assert_eq!(a[..5], b[..5], "same pose and stage");
