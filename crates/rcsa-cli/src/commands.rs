@@ -116,7 +116,9 @@ fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
                 .into());
             }
         }
-        grid.insert(axis.to_string(), range);
+        if grid.insert(axis.to_string(), range).is_some() {
+            return Err(bad(format!("axis `{axis}` is given twice")).into());
+        }
     }
     if grid.is_empty() {
         return Err(bad("no positions given".into()).into());

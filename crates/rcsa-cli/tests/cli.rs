@@ -100,6 +100,18 @@ fn broken_inputs_exit_2_with_their_message() {
         ),
         ("stroke: [0.1, 0.6]", "stroke: [0.1, 1.4]", "z_block"),
         ("frequency: { start_hz: 5,", "frequency: { start_hz: -5,", "frequency"),
+        // Accepted by the schema, caught once the free column's modes are known.
+        (
+            "frequency: { start_hz: 5,",
+            "frequency: { start_hz: 0,",
+            "frequency.start_hz: the grid starts at 0 Hz, but substructure `column` (substructures[1]) has 6 rigid-body mode(s)",
+        ),
+        // Would exhaust memory while meshing: rejected before.
+        (
+            "divisions: [6, 7, 2] }",
+            "divisions: [6000, 7000, 2000] }",
+            "substructures[0].fe: the boxes and beams would make about 2.52e11 DOFs",
+        ),
     ];
     for (i, (from, to, message)) in cases.iter().enumerate() {
         assert!(base.contains(from), "case {i}: `{from}` not in the example");
@@ -131,6 +143,14 @@ fn bad_arguments_exit_2() {
         (vec!["run", &ex, "--positions", "q=1"], "no axis `q`"),
         (vec!["run", &ex, "--positions", "z=0.9"], "outside its range"),
         (vec!["run", &ex, "--positions", "z=a:b:c"], "not a number"),
+        (
+            vec!["run", &ex, "--positions", "z=0.2,z=0.3"],
+            "axis `z` is given twice",
+        ),
+        (
+            vec!["run", &ex, "--positions", "x=-0.2:0.2:1000,y=-0.2:0.2:1000,z=0.1:0.6:2"],
+            "makes 2000000 poses; a sweep takes at most 1000000",
+        ),
         (vec!["run", &ex, "--threads", "0"], "--threads 0"),
         (vec!["run", &ex, "--ks=-1"], "--ks"),
         (vec!["verify", &ex, "--tol", "0"], "--tol"),

@@ -543,12 +543,31 @@ fn selected_modes(spec: &SubstructureSpec, full: &ModalModel) -> ModalModel {
     }
 }
 
-/// Builds every substructure of a validated machine, in description order.
+/// Builds every substructure of a validated machine, in description order. Fails, naming the
+/// substructure, when the description's grid starts at 0 Hz and a substructure has rigid-body
+/// modes (infinite receptance there): validation cannot know that before the modes are solved,
+/// and every sweep would fail on it later.
 pub fn build_all(m: &crate::validate::Machine, file: &str) -> Result<Vec<Substructure>> {
-    m.file
+    let subs: Vec<Substructure> = m
+        .file
         .substructures
         .iter()
         .enumerate()
         .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, file))
-        .collect()
+        .collect::<Result<_>>()?;
+    if m.file.frequency.start_hz == 0.0 {
+        if let Some((i, s)) = subs.iter().enumerate().find(|(_, s)| s.modal.rigid_mode_count() > 0) {
+            return Err(problem(
+                file,
+                "frequency.start_hz".into(),
+                format!(
+                    "the grid starts at 0 Hz, but substructure `{}` (substructures[{i}]) has {} \
+                     rigid-body mode(s), whose receptance is infinite there: start the grid above 0 Hz",
+                    s.name,
+                    s.modal.rigid_mode_count()
+                ),
+            ));
+        }
+    }
+    Ok(subs)
 }

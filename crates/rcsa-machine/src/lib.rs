@@ -20,7 +20,7 @@ pub mod verify;
 
 pub use error::{MachineError, Problem, Result};
 pub use load::parse_machine;
-pub use validate::{validate, Machine};
+pub use validate::{validate, Machine, MAX_FE_DOFS};
 
 /// Parses and validates a machine description.
 pub fn load_machine(text: &str, file: &str) -> Result<Machine> {

@@ -110,6 +110,18 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
 /// A pose: axis name → value (m for linear axes, degrees for rotary ones).
 pub type Pose = BTreeMap<String, f64>;
 
+/// A pose for messages, `x = 0.1, z = 0.4`: each value rounded to 13 significant digits, so a
+/// midpoint computed as 0.5 · (0.1 + 0.7) reads 0.4, not 0.39999999999999997.
+pub fn pose_text(pose: &Pose) -> String {
+    pose.iter()
+        .map(|(a, v)| {
+            let rounded: f64 = format!("{v:.12e}").parse().unwrap_or(*v);
+            format!("{a} = {rounded}")
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 pub(crate) fn problem(file: &str, path: String, message: String) -> MachineError {
     MachineError::Invalid(vec![Problem {
         file: file.into(),
@@ -259,11 +271,7 @@ pub fn contact_points(
                 .copied()
                 .filter(|n| in_region(&c.track.region, n.1) && in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
                 .collect();
-            let pose_text = pose
-                .iter()
-                .map(|(a, v)| format!("{a} = {v}"))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let pose_text = pose_text(pose);
             if window.is_empty() {
                 return Err(problem(
                     file,

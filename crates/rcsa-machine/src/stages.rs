@@ -349,11 +349,7 @@ impl Ctx<'_> {
     }
 
     fn pose_text(&self) -> String {
-        self.pose
-            .iter()
-            .map(|(a, v)| format!("{a} = {v}"))
-            .collect::<Vec<_>>()
-            .join(", ")
+        crate::pose::pose_text(self.pose)
     }
 
     /// The track nodes in contact k's window (machine frame; ids are the track's own, or the

@@ -25,11 +25,31 @@ fn problem(file: &str, path: &str, message: String) -> MachineError {
     }])
 }
 
+/// The most poses one sweep takes. At the measured sweep rate (8000 poses of the three-axis
+/// example in about 10 s on two cores) 10⁶ poses take about half an hour and write gigabytes of
+/// CSV; a grid past that is a typo in a count, and expanding it would exhaust memory first.
+pub const MAX_POSES: usize = 1_000_000;
+
 /// The poses of a description, in a deterministic order (grid: the last axis name varies
-/// fastest). A CSV path is relative to `base_dir`.
+/// fastest). A CSV path is relative to `base_dir`. Fails on a grid or file of more than
+/// [`MAX_POSES`].
 pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
     let p = &m.file.positions;
     if let Some(grid) = &p.grid {
+        let total = grid.values().try_fold(1usize, |acc, r| acc.checked_mul(r.count));
+        if total.is_none_or(|t| t > MAX_POSES) {
+            let counts: Vec<String> = grid.iter().map(|(a, r)| format!("{a}: {}", r.count)).collect();
+            return Err(problem(
+                file,
+                "positions.grid",
+                format!(
+                    "the grid ({}) makes {} poses; a sweep takes at most {MAX_POSES}: split it into \
+                     several runs",
+                    counts.join(", "),
+                    total.map_or("more than 10¹⁹".into(), |t| t.to_string())
+                ),
+            ));
+        }
         let mut out = vec![Pose::new()];
         for (axis, r) in grid {
             let vals: Vec<f64> = if r.count == 1 {
@@ -79,6 +99,16 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
     }
     let mut out = Vec::new();
     for (row, rec) in reader.records().enumerate() {
+        if row == MAX_POSES {
+            return Err(problem(
+                file,
+                "positions.csv",
+                format!(
+                    "{} has more than {MAX_POSES} rows, the most poses a sweep takes: split it",
+                    full.display()
+                ),
+            ));
+        }
         let rec = rec.map_err(|e| problem(file, "positions.csv", format!("{}: {e}", full.display())))?;
         let mut pose = Pose::new();
         for (h, v) in header.iter().zip(rec.iter()) {

@@ -205,6 +205,29 @@ fn check_law(r: &mut Report<'_>, path: &Path, law: &DirectionLaw) {
     }
 }
 
+/// The most DOFs a substructure's built-in FE model may have. Its modal analysis (sparse Lanczos
+/// on a sparse Cholesky factor) takes seconds at 10⁴ DOFs and grows faster than linearly, so a
+/// mesh past this is a typo in its divisions, not a model: rejecting it here keeps a run from
+/// exhausting memory while it meshes.
+pub const MAX_FE_DOFS: usize = 1_000_000;
+
+/// An upper bound on the DOFs of an FE description (nodes shared by touching boxes counted
+/// twice), or `None` when even that count overflows.
+fn fe_dof_bound(fe: &crate::schema::FeSpec) -> Option<usize> {
+    let mut dofs = 0usize;
+    for bx in &fe.boxes {
+        let nodes = bx
+            .divisions
+            .iter()
+            .try_fold(1usize, |acc, &d| acc.checked_mul(d.checked_add(1)?))?;
+        dofs = dofs.checked_add(nodes.checked_mul(3)?)?;
+    }
+    for bm in &fe.beams {
+        dofs = dofs.checked_add(bm.elements.checked_add(1)?.checked_mul(6)?)?;
+    }
+    Some(dofs)
+}
+
 /// Validates a parsed description. `text` and `file` locate problems in the source.
 pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machine> {
     let mut r = Report {
@@ -388,6 +411,18 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                     );
                 }
             }
+            let bound = fe_dof_bound(fe);
+            if bound.is_none_or(|d| d > MAX_FE_DOFS) {
+                let size = bound.map_or("more than 10¹⁹".into(), |d| format!("about {:.2e}", d as f64));
+                r.add(
+                    &fp,
+                    format!(
+                        "the boxes and beams would make {size} DOFs; the built-in FE code takes at \
+                         most {MAX_FE_DOFS} per substructure: coarsen the divisions or give the \
+                         substructure's modal data from a file"
+                    ),
+                );
+            }
             let beams: Vec<&str> = fe.beams.iter().map(|b| b.name.as_str()).collect();
             for (b, bm) in fe.beams.iter().enumerate() {
                 if bm.elements == 0 || !(bm.diameter.is_finite() && bm.diameter > 0.0) {
@@ -486,14 +521,14 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         }
     }
     if roots.len() != 1 && !f.kinematics.is_empty() {
-        let names: Vec<&str> = roots.iter().map(|&s| sub_names[s]).collect();
+        let names: Vec<String> = roots.iter().map(|&s| format!("`{}`", sub_names[s])).collect();
+        let found = match names.len() {
+            0 => "found none (every substructure has a parent)".to_string(),
+            k => format!("found {k}: {}", names.join(", ")),
+        };
         r.add(
             &kp,
-            format!(
-                "the kinematic tree needs exactly one root (no parent), found {}: {}",
-                roots.len(),
-                names.join(", ")
-            ),
+            format!("the kinematic tree needs exactly one root (no parent), {found}"),
         );
     }
     for s in 0..n {

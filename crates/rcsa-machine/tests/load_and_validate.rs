@@ -99,6 +99,14 @@ fn broken_descriptions_name_the_culprit() {
             &["outputs[0].point", "did you mean `tool`"],
         ),
         (
+            "  - { substructure: bed }\n",
+            "  - { substructure: bed, parent: table, axis: x }\n",
+            &[
+                "kinematics: the kinematic tree needs exactly one root (no parent), found none",
+                "cycle through `bed`",
+            ],
+        ),
+        (
             "directions: [x, y, z] }\n  - { name: tool_workpiece",
             "directions: [x, q, z] }\n  - { name: tool_workpiece",
             &["unknown direction `q`"],
@@ -178,6 +186,32 @@ fn floating_parts_of_a_model_are_reported() {
 }
 
 #[test]
+fn poses_in_messages_read_as_written() {
+    let pose = rcsa_machine::pose::Pose::from([("z".to_string(), 0.5 * (0.1 + 0.7)), ("x".to_string(), -0.2)]);
+    assert_eq!(0.5 * (0.1 + 0.7), 0.39999999999999997);
+    assert_eq!(rcsa_machine::pose::pose_text(&pose), "x = -0.2, z = 0.4");
+    // Values that need every digit keep them.
+    let pose = rcsa_machine::pose::Pose::from([("c".to_string(), 1.0 / 3.0)]);
+    assert_eq!(rcsa_machine::pose::pose_text(&pose), "c = 0.3333333333333");
+}
+
+#[test]
+fn meshes_past_the_dof_limit_are_rejected_before_meshing() {
+    // 601 × 701 × 201 nodes: 2.5e8 DOFs, which would exhaust memory while meshing.
+    let msg = broken("divisions: [6, 7, 2] }", "divisions: [600, 700, 200] }");
+    assert!(
+        msg.contains("substructures[0].fe") && msg.contains("2.54e8 DOFs") && msg.contains("at most 1000000"),
+        "{msg}"
+    );
+    // Divisions whose node count overflows are rejected too, not wrapped.
+    let msg = broken("divisions: [6, 7, 2] }", "divisions: [18446744073709551615, 7, 2] }");
+    assert!(msg.contains("more than 10¹⁹ DOFs"), "{msg}");
+    // A mesh just under the limit passes this check (it is not built here).
+    let text = example().replacen("divisions: [6, 7, 2] }", "divisions: [100, 100, 30] }", 1);
+    load_machine(&text, "m.yaml").unwrap();
+}
+
+#[test]
 fn contact_windows_are_checked_over_the_strokes() {
     let build = |text: &str| {
         let m = load_machine(text, "m.yaml").unwrap();
@@ -198,8 +232,16 @@ fn contact_windows_are_checked_over_the_strokes() {
 
 #[test]
 fn zero_hz_with_free_substructures_names_the_model() {
+    // The description's own grid: building the substructures finds the free ones.
     let text = example().replacen("frequency: { start_hz: 5,", "frequency: { start_hz: 0,", 1);
     let m = load_machine(&text, "m.yaml").unwrap();
+    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err().to_string();
+    assert!(
+        e.contains("m.yaml: frequency.start_hz") && e.contains("rigid-body mode") && e.contains("substructures["),
+        "{e}"
+    );
+    // A grid given to a pose directly (library use) is checked per model as it is coupled.
+    let m = load_machine(&example(), "m.yaml").unwrap();
     let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
     let grid = rcsa_core::FrequencyGrid::linear(0.0, 100.0, 3).unwrap();
     let pose =
