@@ -88,14 +88,37 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
         .iter()
         .map(|h| h.trim().to_string())
         .collect();
-    for h in &header {
-        if !m.file.axes.iter().any(|a| &a.name == h) {
+    let mut ranges = Vec::with_capacity(header.len());
+    for (c, h) in header.iter().enumerate() {
+        let Some(axis) = m.file.axes.iter().find(|a| &a.name == h) else {
             return Err(problem(
                 file,
                 "positions.csv",
                 format!("{}: column `{h}` is not an axis", full.display()),
             ));
+        };
+        if header[..c].contains(h) {
+            return Err(problem(
+                file,
+                "positions.csv",
+                format!("{}: axis `{h}` has two columns", full.display()),
+            ));
         }
+        ranges.push(axis.range().expect("validated"));
+    }
+    let missing: Vec<String> = m
+        .file
+        .axes
+        .iter()
+        .filter(|a| !header.contains(&a.name))
+        .map(|a| format!("`{}`", a.name))
+        .collect();
+    if !missing.is_empty() {
+        return Err(problem(
+            file,
+            "positions.csv",
+            format!("{}: no column for axis {}", full.display(), missing.join(", ")),
+        ));
     }
     let mut out = Vec::new();
     for (row, rec) in reader.records().enumerate() {
@@ -111,18 +134,24 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
         }
         let rec = rec.map_err(|e| problem(file, "positions.csv", format!("{}: {e}", full.display())))?;
         let mut pose = Pose::new();
-        for (h, v) in header.iter().zip(rec.iter()) {
+        for (c, (h, v)) in header.iter().zip(rec.iter()).enumerate() {
+            let at = || format!("{}, row {}", full.display(), row + 2);
             let x: f64 = v.trim().parse().map_err(|_| {
                 problem(
                     file,
                     "positions.csv",
-                    format!(
-                        "{}, row {}: `{v}` in column `{h}` is not a number",
-                        full.display(),
-                        row + 2
-                    ),
+                    format!("{}: `{v}` in column `{h}` is not a number", at()),
                 )
             })?;
+            // The validated ranges' tolerance, so a toolpath may end exactly on a limit.
+            let [lo, hi] = ranges[c];
+            if !(x.is_finite() && x >= lo - 1e-12 && x <= hi + 1e-12) {
+                return Err(problem(
+                    file,
+                    "positions.csv",
+                    format!("{}: {h} = {v} lies outside the axis's range [{lo}, {hi}]", at()),
+                ));
+            }
             pose.insert(h.clone(), x);
         }
         out.push(pose);

@@ -712,7 +712,19 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
             }
         }
     };
+    // Every axis needs a value at every pose: a missing one would fail each pose of the sweep.
+    let missing = |given: &dyn Fn(&str) -> bool| -> Option<String> {
+        let names: Vec<String> = axis_names
+            .iter()
+            .filter(|a| !given(a))
+            .map(|a| format!("`{a}`"))
+            .collect();
+        (!names.is_empty()).then(|| format!("no value for axis {}", names.join(", ")))
+    };
     if let Some(grid) = &f.positions.grid {
+        if let Some(msg) = missing(&|a| grid.contains_key(a)) {
+            r.add(&pos.key("grid"), msg);
+        }
         for (axis, range) in grid {
             if range.count == 0 {
                 r.add(&pos.key("grid"), format!("axis `{axis}`: count must be at least 1"));
@@ -723,6 +735,9 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     }
     if let Some(list) = &f.positions.list {
         for (i, pose) in list.iter().enumerate() {
+            if let Some(msg) = missing(&|a| pose.contains_key(a)) {
+                r.add(&pos.key("list").index(i), msg);
+            }
             for (axis, &v) in pose {
                 check_value(&mut r, &pos.key("list").index(i), axis, v);
             }

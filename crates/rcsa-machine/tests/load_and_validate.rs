@@ -107,6 +107,16 @@ fn broken_descriptions_name_the_culprit() {
             ],
         ),
         (
+            "    x: { from: -0.2, to: 0.2, count: 3 }\n",
+            "",
+            &["broken.yaml:138: positions.grid: no value for axis `x`"],
+        ),
+        (
+            "  grid:\n    x: { from: -0.2, to: 0.2, count: 3 }\n    y: { from: -0.2, to: 0.2, count: 3 }\n    z: { from: 0.1, to: 0.6, count: 3 }",
+            "  list:\n    - { x: 0.0, y: 0.0, z: 0.3 }\n    - { y: 0.0 }",
+            &["positions.list[1]: no value for axis `x`, `z`"],
+        ),
+        (
             "directions: [x, y, z] }\n  - { name: tool_workpiece",
             "directions: [x, q, z] }\n  - { name: tool_workpiece",
             &["unknown direction `q`"],
@@ -289,4 +299,50 @@ fn examples_validate_against_the_json_schema() {
         );
     }
     assert!(checked >= 3, "found only {checked} example machines");
+}
+
+#[test]
+fn toolpath_csv_poses_are_read_in_order_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut m = load_machine(&example(), "m.yaml").unwrap();
+    m.file.positions = rcsa_machine::schema::PositionsSpec {
+        grid: None,
+        list: None,
+        csv: Some("path.csv".into()),
+    };
+    let poses_of = |m: &Machine, text: &str| {
+        std::fs::write(dir.path().join("path.csv"), text).unwrap();
+        rcsa_machine::sweep::poses(m, dir.path(), "m.yaml").map_err(|e| e.to_string())
+    };
+    // Columns in any order, spaces around values, a range limit exactly.
+    let poses = poses_of(&m, "z,x,y\n0.1, 0.0,-0.2\n0.6,0.2,0.1\n").unwrap();
+    assert_eq!(poses.len(), 2);
+    assert_eq!(poses[0]["z"], 0.1);
+    assert_eq!(poses[0]["y"], -0.2);
+    assert_eq!(poses[1]["x"], 0.2);
+    for (text, needle) in [
+        (
+            "x,y,z\n0.5,0,0.3\n",
+            "path.csv, row 2: x = 0.5 lies outside the axis's range [-0.2, 0.2]",
+        ),
+        ("x,y,z\n0,0,0.3\n0,0,nan\n", "path.csv, row 3: z = nan lies outside"),
+        (
+            "x,y,z\n0,0,0.3\n0,zero,0.3\n",
+            "row 3: `zero` in column `y` is not a number",
+        ),
+        ("x,y\n0,0\n", "path.csv: no column for axis `z`"),
+        ("x,y,z,x\n0,0,0.3,0.1\n", "path.csv: axis `x` has two columns"),
+        ("x,y,w\n0,0,0.3\n", "path.csv: column `w` is not an axis"),
+        ("x,y,z\n0,0\n", "found record with 2 fields"),
+    ] {
+        let e = poses_of(&m, text).unwrap_err();
+        assert!(
+            e.contains("m.yaml: positions.csv") && e.contains(needle),
+            "{text:?}: {e}"
+        );
+    }
+    // One row past the limit.
+    let rows = "0,0,0.3\n".repeat(rcsa_machine::sweep::MAX_POSES + 1);
+    let e = poses_of(&m, &format!("x,y,z\n{rows}")).unwrap_err();
+    assert!(e.contains("has more than 1000000 rows"), "{e}");
 }
