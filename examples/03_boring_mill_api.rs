@@ -46,6 +46,7 @@ fn solid(
         modes: Some(ModeSelection {
             count: None,
             up_to_hz: Some(5000.0),
+            residual: false,
         }),
         modal_damping: None,
     }

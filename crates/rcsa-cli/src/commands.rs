@@ -764,21 +764,41 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
     let cache = StageCache::default();
     let mut failed = false;
-    // (a): staged FBS against the modal-coordinate assembly of the same modes.
+    // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
+    // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
+    // checks the model as `run` couples it.
+    let without_residual: Option<Vec<Substructure>> = subs.iter().any(|s| s.modal.residual().is_some()).then(|| {
+        subs.iter()
+            .map(|s| Substructure {
+                modal: s.modal.clone().without_residual(),
+                ..s.clone()
+            })
+            .collect()
+    });
+    let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
     const ROUND_OFF: f64 = 1e-9;
     say!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
+    if without_residual.is_some() {
+        say!("  (residual flexibility left out here: the assembly has the retained modes only)");
+    }
     let mut fbs_at = Vec::new();
     for pose in &list {
         let staged = couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f)?;
-        let condition = staged.worst_condition();
+        let (condition, modal_fbs) = if without_residual.is_some() {
+            let plain = couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f)?;
+            (plain.worst_condition(), Some(plain.receptance))
+        } else {
+            (staged.worst_condition(), None)
+        };
         let (fbs, named) = (staged.receptance, staged.named);
-        let reference = modal_assembly_at_pose(&m, &subs, pose, &grid, &f)?;
+        let compared = modal_fbs.as_ref().unwrap_or(&fbs);
+        let reference = modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f)?;
         let mut worst = 0.0f64;
         for fi in 0..grid.len() {
             let scale = reference.at(fi).norm_max();
             for a in named.iter().flat_map(|n| n.labels) {
                 for b in named.iter().flat_map(|n| n.labels) {
-                    let d = fbs.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
+                    let d = compared.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
                     worst = worst.max(d.norm() / scale);
                 }
             }

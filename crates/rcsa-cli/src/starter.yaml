@@ -18,7 +18,9 @@ substructures:
         - { origin: [-0.15, 0.0, 0.0], size: [0.3, 0.2, 1.0], divisions: [3, 2, 10] }
       fixed:
         - { min: [-0.15, 0.0, 0.0], max: [0.15, 0.2, 0.0] }
-    modes: { up_to_hz: 5000 }   # keep the modes up to 5 kHz (or `count: N`)
+    # Keep the modes up to 5 kHz (or `count: N`); `residual: true` adds the static flexibility
+    # of the modes left out, which truncation would lose (`rcsa verify` shows the difference).
+    modes: { up_to_hz: 5000, residual: true }
   - name: carriage
     fe:
       material: cast_iron
@@ -29,7 +31,7 @@ substructures:
         - { name: arm, from: [0.0, -0.2, 0.1], to: [0.0, -0.35, 0.1], elements: 3, diameter: 0.05, material: steel }
       links:
         - { beam: arm, end: start, region: { min: [-0.15, -0.2, 0.0], max: [0.15, -0.2, 0.2] }, stiffness: 5.0e9, rotational_stiffness: 5.0e8 }
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
 
 axes:
   - name: z

@@ -443,6 +443,52 @@ fn inspect_matches_the_independent_reader_on_the_samples() {
     );
 }
 
+/// The band errors of `rcsa verify`'s check (b), every figure of every row.
+fn truncation_errors(out: &str) -> Vec<f64> {
+    out.lines()
+        .filter(|l| l.trim_end().ends_with(" ok") || l.trim_end().ends_with("FAILED"))
+        .filter(|l| l.contains("tool_point"))
+        .flat_map(|l| {
+            l.split_whitespace()
+                .filter_map(|w| w.parse::<f64>().ok().filter(|_| w.contains('e')))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// The starter keeps its modes up to 5 kHz with `residual: true`: check (a) couples the retained
+/// modes alone (the modal-coordinate assembly has no residual) and passes to round-off, and
+/// check (b) shows the residual's gain over the same file without it.
+#[test]
+fn verify_with_residual_flexibility() {
+    let tmp = scratch("residual");
+    let dir = tmp.path();
+    assert_eq!(rcsa(&["init", "."], dir).status.code(), Some(0));
+    let starter = std::fs::read_to_string(dir.join("machine.yaml")).unwrap();
+    assert_eq!(starter.matches(", residual: true }").count(), 2);
+    std::fs::write(dir.join("plain.yaml"), starter.replace(", residual: true", "")).unwrap();
+    let args = |f: &'static str| ["verify", f, "--positions", "z=0.1:0.7:2", "--lines", "6"];
+    let with = rcsa(&args("machine.yaml"), dir);
+    let t = text(&with);
+    assert_eq!(with.status.code(), Some(0), "{t}");
+    assert!(t.contains("(residual flexibility left out here"), "{t}");
+    let plain = rcsa(&args("plain.yaml"), dir);
+    let p = text(&plain);
+    // Without the residual, (b) may fail its limit (0.65 in the top band here): exit 1.
+    assert!(matches!(plain.status.code(), Some(0 | 1)), "{p}");
+    assert!(!p.contains("residual flexibility left out"), "{p}");
+    let (e_with, e_plain) = (truncation_errors(&t), truncation_errors(&p));
+    // 2 poses × 2 directions × 3 bands.
+    assert_eq!((e_with.len(), e_plain.len()), (12, 12), "{t}\n{p}");
+    let worst = |e: &[f64]| e.iter().copied().fold(0.0, f64::max);
+    // Measured: 3.9e-2 with the residual, 0.65 without, both in the top band (the dropped
+    // modes' dynamic share, which the residual does not hold, grows with frequency).
+    assert!(
+        worst(&e_with) < 0.1 && worst(&e_plain) > 10.0 * worst(&e_with),
+        "{t}\n{p}"
+    );
+}
+
 #[test]
 fn run_writes_uff58_that_reads_back() {
     let tmp = scratch("uffout");

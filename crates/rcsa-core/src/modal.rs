@@ -235,6 +235,46 @@ impl ModalModel {
         })
     }
 
+    /// The static flexibility Σ_{r ∈ modes} φ_r φ_rᵀ / (m_r ω_r²) of the modes with indices
+    /// `modes` at the model's DOFs, rigid-body modes (no static flexibility) skipped: the
+    /// residual flexibility those modes leave when a truncation drops them. One GEMM of the
+    /// shapes scaled by 1/√(m_r) ω_r, made exactly symmetric.
+    pub fn static_flexibility(&self, modes: &[usize]) -> Result<Mat<f64>> {
+        if let Some(&bad) = modes.iter().find(|&&r| r >= self.nmodes()) {
+            return Err(CoreError::InvalidModalData {
+                model: self.name.clone(),
+                mode: bad,
+                reason: format!("mode index out of range (model has {} modes)", self.nmodes()),
+            });
+        }
+        let elastic: Vec<usize> = modes.iter().copied().filter(|&r| self.omega[r] > 0.0).collect();
+        let scaled = Mat::from_fn(self.dofs.len(), elastic.len(), |i, k| {
+            let r = elastic[k];
+            self.shapes[(i, r)] / (self.modal_mass[r].sqrt() * self.omega[r])
+        });
+        let r = &scaled * scaled.transpose();
+        Ok(Mat::from_fn(r.nrows(), r.ncols(), |i, j| 0.5 * (r[(i, j)] + r[(j, i)])))
+    }
+
+    /// The same model with its DOFs relabelled (`dofs` in the same order, one per row), its
+    /// residual flexibility kept.
+    pub fn relabelled(&self, dofs: DofSet) -> Result<Self> {
+        if dofs.len() != self.dofs.len() {
+            return Err(CoreError::DimensionMismatch {
+                context: format!("relabelled DOFs of `{}`", self.name),
+                expected: self.dofs.len(),
+                found: dofs.len(),
+            });
+        }
+        Ok(Self { dofs, ..self.clone() })
+    }
+
+    /// The same model without its residual flexibility.
+    pub fn without_residual(mut self) -> Self {
+        self.residual = None;
+        self
+    }
+
     /// The first `n` modes (all if fewer).
     pub fn truncated(&self, n: usize) -> Self {
         let modes: Vec<usize> = (0..n.min(self.nmodes())).collect();
@@ -355,6 +395,57 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(e, CoreError::InvalidModalData { mode: 0, .. }));
+    }
+
+    #[test]
+    fn static_flexibility_is_the_dropped_modes_share_of_k_inverse() {
+        // A 2-DOF chain, fixed–k–m–k–m: K = k [[2, −1], [−1, 1]], M = m I. Its two modes in
+        // closed form; both modes' static flexibilities sum to K⁻¹ = (1/k) [[1, 1], [1, 2]].
+        let (k, m) = (4.0e6, 2.0);
+        let (w1, w2) = (
+            (0.5 * (3.0 - 5f64.sqrt()) * k / m).sqrt(),
+            (0.5 * (3.0 + 5f64.sqrt()) * k / m).sqrt(),
+        );
+        // Mode shapes from (K − ω² M) φ = 0: φ = [1, 2 − ω² m / k], mass-normalised below.
+        let shape = |w: f64| [1.0, 2.0 - w * w * m / k];
+        let (p1, p2) = (shape(w1), shape(w2));
+        let mass = |p: [f64; 2]| m * (p[0] * p[0] + p[1] * p[1]);
+        let dofs = DofSet::of_points(&[1, 2], &[Direction::Ux], "chain").unwrap();
+        let model = ModalModel::new(
+            "chain",
+            dofs,
+            Mat::from_fn(2, 2, |i, r| if r == 0 { p1[i] } else { p2[i] }),
+            vec![w1, w2],
+            vec![0.0, 0.0],
+            vec![mass(p1), mass(p2)],
+        )
+        .unwrap();
+        let both = model.static_flexibility(&[0, 1]).unwrap();
+        let k_inv = [[1.0 / k, 1.0 / k], [1.0 / k, 2.0 / k]];
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((both[(i, j)] - k_inv[i][j]).abs() <= 1e-12 * k_inv[1][1], "({i}, {j})");
+            }
+        }
+        // The second mode alone: its term φφᵀ/(m ω²), and exactly symmetric.
+        let second = model.static_flexibility(&[1]).unwrap();
+        let term = |i: usize, j: usize| p2[i] * p2[j] / (mass(p2) * w2 * w2);
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((second[(i, j)] - term(i, j)).abs() <= 1e-12 * term(1, 1).abs().max(term(0, 0).abs()));
+            }
+        }
+        assert_eq!(second[(0, 1)].to_bits(), second[(1, 0)].to_bits());
+        assert!(model.static_flexibility(&[2]).is_err());
+        // Relabelling keeps the residual; dropping it removes it.
+        let with = model.clone().with_residual(second).unwrap();
+        let labels = DofSet::of_points(&[7, 8], &[Direction::Ux], "moved").unwrap();
+        let moved = with.relabelled(labels).unwrap();
+        assert_eq!(moved.dofs().get(1).point, 8);
+        assert_eq!(moved.residual().unwrap()[(1, 1)], with.residual().unwrap()[(1, 1)]);
+        assert!(moved.without_residual().residual().is_none());
+        let short = DofSet::of_points(&[7], &[Direction::Ux], "short").unwrap();
+        assert!(with.relabelled(short).is_err());
     }
 
     #[test]

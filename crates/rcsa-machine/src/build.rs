@@ -257,7 +257,7 @@ pub fn build_substructure(
             ),
         ));
     }
-    let modal = selected_modes(spec, &full_modal);
+    let modal = selected_modes(spec, &full_modal, &path, file)?;
     let nodes = fe.nodes().collect();
     Ok(Substructure {
         name: spec.name.clone(),
@@ -309,7 +309,7 @@ fn from_modal_file(
         }
         _ => {}
     }
-    let modal = selected_modes(spec, &full);
+    let modal = selected_modes(spec, &full, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -376,7 +376,7 @@ fn from_matrices(
         Damping::Modal { zeta },
         &options,
     )?;
-    let modal = selected_modes(spec, &full);
+    let modal = selected_modes(spec, &full, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -519,14 +519,7 @@ fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str)
             .iter()
             .map(|d| Ok(rcsa_core::Dof::new(shifted(d.point)?, d.dir)))
             .collect::<Result<_>>()?;
-        let relabelled = ModalModel::new(
-            m.name(),
-            rcsa_core::DofSet::new(labels, &spec.name)?,
-            m.shapes().to_owned(),
-            m.omega().to_vec(),
-            m.zeta().to_vec(),
-            m.modal_mass().to_vec(),
-        )?;
+        let relabelled = m.relabelled(rcsa_core::DofSet::new(labels, &spec.name)?)?;
         crate::pose::rotate_rows(&relabelled, &r)
     };
     sub.full_modal = moved(&sub.full_modal)?;
@@ -534,13 +527,47 @@ fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str)
     Ok(sub)
 }
 
-/// The modes `spec.modes` keeps of `full` (all of them without a selection).
-fn selected_modes(spec: &SubstructureSpec, full: &ModalModel) -> ModalModel {
-    match &spec.modes {
-        Some(ModeSelection { count: Some(n), .. }) => full.truncated(*n),
-        Some(ModeSelection { up_to_hz: Some(f), .. }) => full.modes_up_to_hz(*f),
-        _ => full.clone(),
+/// The most DOFs a substructure's residual flexibility is formed at: it is a dense matrix over
+/// every nodal DOF (8 · n² bytes, 288 MB at this limit).
+pub const RESIDUAL_DOF_LIMIT: usize = 6000;
+
+/// The modes `spec.modes` keeps of `full` (all of them without a selection), with the
+/// residual flexibility of the others when the selection asks for it.
+fn selected_modes(spec: &SubstructureSpec, full: &ModalModel, path: &str, file: &str) -> Result<ModalModel> {
+    let all = 0..full.nmodes();
+    let kept: Vec<usize> = match &spec.modes {
+        Some(ModeSelection { count: Some(n), .. }) => all.take(*n).collect(),
+        Some(ModeSelection { up_to_hz: Some(f), .. }) => {
+            let w = 2.0 * std::f64::consts::PI * f;
+            all.filter(|&r| full.omega()[r] <= w).collect()
+        }
+        _ => all.collect(),
+    };
+    let modal = full.select_modes(&kept)?;
+    if !spec.modes.as_ref().is_some_and(|m| m.residual) {
+        return Ok(modal);
     }
+    let fail = |message: String| problem(file, format!("{path}.modes.residual"), message);
+    let mut is_kept = vec![false; full.nmodes()];
+    kept.iter().for_each(|&r| is_kept[r] = true);
+    let dropped: Vec<usize> = (0..full.nmodes()).filter(|&r| !is_kept[r]).collect();
+    if dropped.iter().all(|&r| full.omega()[r] == 0.0) {
+        return Err(fail(format!(
+            "`{}` keeps all {} modes it has, so there is no residual to add; meshes of {SPARSE_FROM} \
+             free DOFs or more are solved only for the selected modes",
+            spec.name,
+            full.nmodes()
+        )));
+    }
+    let n = full.dofs().len();
+    if n > RESIDUAL_DOF_LIMIT {
+        return Err(fail(format!(
+            "`{}` has {n} DOFs; residual flexibility is formed densely at every DOF, for at most \
+             {RESIDUAL_DOF_LIMIT}",
+            spec.name
+        )));
+    }
+    Ok(modal.with_residual(full.static_flexibility(&dropped)?)?)
 }
 
 /// Builds every substructure of a validated machine, in description order. Fails, naming the

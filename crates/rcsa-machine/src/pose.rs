@@ -614,14 +614,7 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
                 }
             })
             .collect();
-        let relabelled = ModalModel::new(
-            sub.modal.name(),
-            DofSet::new(labels, &sub.name)?,
-            p.shapes().to_owned(),
-            p.omega().to_vec(),
-            p.zeta().to_vec(),
-            p.modal_mass().to_vec(),
-        )?;
+        let relabelled = p.relabelled(DofSet::new(labels, &sub.name)?)?;
         projected.push(rotate_rows(&relabelled, &frames[s].r)?);
     }
     let pairs: Vec<ContactPair> = f

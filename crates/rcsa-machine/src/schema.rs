@@ -213,6 +213,12 @@ pub struct ModeSelection {
     /// Keep the modes with natural frequency up to this value (Hz).
     #[serde(default)]
     pub up_to_hz: Option<f64>,
+    /// Add the static flexibility of the modes the selection leaves out (residual flexibility)
+    /// to every receptance: it restores the low-frequency compliance truncation loses. Needs
+    /// the modes left out: every mode of a built-in or matrix model solved densely (fewer than
+    /// 1000 free DOFs), or a modal file's modes beyond the selection.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub residual: bool,
 }
 
 /// A built-in FE model: hex8 boxes and beams, tied together by patch links, with fixed regions.

@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
     rigid_transfer, Channel, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid,
-    FrfArray, ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
+    FrfArray, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
 };
 
 use crate::build::{in_region, MeasuredFrf, Substructure};
@@ -467,14 +467,7 @@ impl Ctx<'_> {
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
         let p = model.project(&refs, &keep_nodes)?;
-        let relabelled = ModalModel::new(
-            p.name(),
-            kept_labels(p.dofs(), &kept, &self.subs[s].name)?,
-            p.shapes().to_owned(),
-            p.omega().to_vec(),
-            p.zeta().to_vec(),
-            p.modal_mass().to_vec(),
-        )?;
+        let relabelled = p.relabelled(kept_labels(p.dofs(), &kept, &self.subs[s].name)?)?;
         Ok(relabelled.receptance(self.grid, relabelled.dofs().as_slice())?)
     }
 

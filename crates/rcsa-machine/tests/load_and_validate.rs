@@ -346,3 +346,42 @@ fn toolpath_csv_poses_are_read_in_order_and_checked() {
     let e = poses_of(&m, &format!("x,y,z\n{rows}")).unwrap_err();
     assert!(e.contains("has more than 1000000 rows"), "{e}");
 }
+
+#[test]
+fn residual_flexibility_needs_modes_left_out() {
+    let build = |text: &str| {
+        let m = load_machine(text, "m.yaml").unwrap();
+        rcsa_machine::build::build_all(&m, "m.yaml")
+    };
+    let column_modes = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
+    assert!(example().contains(column_modes));
+    // A dense-solved column keeps 56 of its modes and gets the residual of the others.
+    let subs = build(&example().replacen(
+        column_modes,
+        "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
+        1,
+    ))
+    .unwrap();
+    let column = &subs[1];
+    assert!(column.modal.nmodes() < column.full_modal.nmodes());
+    let residual = column.modal.residual().expect("the column has a residual");
+    assert_eq!(residual.nrows(), column.modal.dofs().len());
+    assert!(subs
+        .iter()
+        .enumerate()
+        .all(|(i, s)| (i == 1) == s.modal.residual().is_some()));
+    // A column of 1 000 free DOFs or more is solved for the selected modes only: nothing to add.
+    let e = build(&example().replacen(
+        column_modes,
+        "divisions: [8, 4, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
+        1,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("m.yaml: substructures[1].modes.residual")
+            && e.contains("`column` keeps all")
+            && e.contains("no residual to add"),
+        "{e}"
+    );
+}

@@ -1,7 +1,8 @@
 //! Property (issue 3 §4): on random machine graphs — trees of small box substructures with
 //! random linear axes, optionally closed by a loop contact — every valid staging, in random
-//! order and grouping, gives the one-shot receptance to 1e-9. Machines are built as schema
-//! values (no YAML), validated like files.
+//! order and grouping, gives the one-shot receptance to 1e-9, with or without the residual
+//! flexibility of each body's dropped modes. Machines are built as schema values (no YAML),
+//! validated like files.
 
 use std::collections::BTreeMap;
 
@@ -14,8 +15,9 @@ use rcsa_machine::schema::*;
 use rcsa_machine::stages::{couple_staged, StageCache};
 use rcsa_machine::validate;
 
-/// Body i is a 0.3 × 0.3 × 0.1 m box stacked at height 0.1·i.
-fn body(i: usize) -> SubstructureSpec {
+/// Body i is a 0.3 × 0.3 × 0.1 m box stacked at height 0.1·i, keeping 12 modes and, with
+/// `residual`, the residual flexibility of the others.
+fn body(i: usize, residual: bool) -> SubstructureSpec {
     let fixed = (i == 0).then_some(RegionSpec {
         min: [0.0, 0.0, 0.0],
         max: [0.3, 0.3, 0.0],
@@ -41,6 +43,7 @@ fn body(i: usize) -> SubstructureSpec {
         modes: Some(ModeSelection {
             count: Some(12),
             up_to_hz: None,
+            residual,
         }),
         modal_damping: None,
     }
@@ -97,6 +100,7 @@ struct Case {
     order: Vec<usize>,
     cuts: Vec<bool>,
     values: Vec<f64>,
+    residual: Vec<bool>,
 }
 
 fn case() -> impl Strategy<Value = Case> {
@@ -113,17 +117,21 @@ fn case() -> impl Strategy<Value = Case> {
             Just((0..n).collect::<Vec<usize>>()).prop_shuffle(),
             proptest::collection::vec(any::<bool>(), n),
             proptest::collection::vec(-1.0f64..1.0, n),
+            proptest::collection::vec(any::<bool>(), n),
         )
-            .prop_map(|(parents, axes, loop_to, stiffness, dofs, order, cuts, values)| Case {
-                parents,
-                axes,
-                loop_to,
-                stiffness,
-                dofs,
-                order,
-                cuts,
-                values,
-            })
+            .prop_map(
+                |(parents, axes, loop_to, stiffness, dofs, order, cuts, values, residual)| Case {
+                    parents,
+                    axes,
+                    loop_to,
+                    stiffness,
+                    dofs,
+                    order,
+                    cuts,
+                    values,
+                    residual,
+                },
+            )
     })
 }
 
@@ -181,7 +189,7 @@ fn machine(c: &Case) -> MachineFile {
             spacing: Spacing::Linear,
         },
         modal_damping: 0.02,
-        substructures: (0..n).map(body).collect(),
+        substructures: (0..n).map(|i| body(i, c.residual[i])).collect(),
         axes,
         kinematics,
         points: vec![PointSpec {

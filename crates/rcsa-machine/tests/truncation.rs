@@ -1,7 +1,9 @@
 //! Issue 3 check (b): FBS with each file's retained modes against direct assembly of the
 //! full-order models with the same idealisation, per output direction and frequency band; the
-//! error must fall when the retained modes are doubled (truncation is the only difference).
-//! Run with `--nocapture` to print the table recorded in docs/verification.md.
+//! error must fall when the retained modes are doubled (truncation is the only difference), and
+//! fall further when the file's modes are kept and the residual flexibility of the others is
+//! added (`modes: { …, residual: true }`). Run with `--nocapture` to print the table recorded in
+//! docs/verification.md.
 
 use std::path::Path;
 
@@ -12,7 +14,7 @@ use rcsa_machine::pose::couple_at_pose;
 use rcsa_machine::verify::direct_at_pose;
 
 #[test]
-fn truncation_error_falls_when_modes_are_doubled() {
+fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
     let bands = [
         ("5–300 Hz", 5.0, 300.0),
@@ -20,12 +22,21 @@ fn truncation_error_falls_when_modes_are_doubled() {
         ("1000–2000 Hz", 1000.0, 2000.0),
     ];
     let grid = FrequencyGrid::from_hz(vec![40.0, 120.0, 250.0, 450.0, 700.0, 950.0, 1300.0, 1800.0]).unwrap();
-    println!("| machine | pose | band | modes as in file (x / y / z) | doubled (x / y / z) |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("| machine | pose | band | modes as in file (x / y / z) | doubled (x / y / z) | as in file + residual (x / y / z) |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let m = load_machine(&text, name).unwrap();
         let base: Vec<_> = build_all(&m, name).unwrap();
+        // The same file asking for the residual flexibility of the modes it leaves out.
+        let residual_text = with_residual_selections(&text);
+        assert_eq!(
+            residual_text.matches("residual: true").count(),
+            m.file.substructures.len(),
+            "{name}: every substructure selects its modes by `up_to_hz`"
+        );
+        let with_residual = build_all(&load_machine(&residual_text, name).unwrap(), name).unwrap();
+        assert!(with_residual.iter().all(|s| s.modal.residual().is_some()));
         let mut doubled = base.clone();
         for (s, spec) in doubled.iter_mut().zip(&m.file.substructures) {
             let limit = spec
@@ -57,14 +68,15 @@ fn truncation_error_falls_when_modes_are_doubled() {
                     })
                 })
             };
-            let (e1, e2) = (err(&base), err(&doubled));
+            let (e1, e2, e3) = (err(&base), err(&doubled), err(&with_residual));
             for (b, (band, _, _)) in bands.iter().enumerate() {
                 let fmt = |e: [f64; 3]| format!("{:.1e} / {:.1e} / {:.1e}", e[0], e[1], e[2]);
                 println!(
-                    "| {name} | {} | {band} | {} | {} |",
+                    "| {name} | {} | {band} | {} | {} | {} |",
                     if t == 0.0 { "axes at min" } else { "axes at max" },
                     fmt(e1[b]),
-                    fmt(e2[b])
+                    fmt(e2[b]),
+                    fmt(e3[b])
                 );
             }
             let worst = |e: [[f64; 3]; 3]| e.iter().flatten().copied().fold(0.0, f64::max);
@@ -74,6 +86,27 @@ fn truncation_error_falls_when_modes_are_doubled() {
                 worst(e1),
                 worst(e2)
             );
+            // The residual makes the static compliance of the dropped modes exact; what is left
+            // is their dynamic share, (ω/ω_r)² of it, at most (2 kHz / 5 kHz)² = 0.16 of their
+            // share of |G|, and in these models a few per cent at most (3.7e-2 measured).
+            assert!(
+                worst(e3) < worst(e2) && worst(e3) < 0.1,
+                "{name} at {pose:?}: the residual flexibility did not reduce the error below the doubled \
+                 modes' ({:e} with the residual, {:e} doubled)",
+                worst(e3),
+                worst(e2)
+            );
         }
     }
+}
+
+/// `modes: { up_to_hz: F }` → `modes: { up_to_hz: F, residual: true }` on every line.
+fn with_residual_selections(text: &str) -> String {
+    text.lines()
+        .map(|line| match line.strip_suffix(" }") {
+            Some(head) if line.trim_start().starts_with("modes: { up_to_hz:") => format!("{head}, residual: true }}"),
+            _ => line.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
