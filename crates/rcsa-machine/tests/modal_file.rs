@@ -295,6 +295,26 @@ fn file_frame_places_data_from_another_frame() {
     assert!(placed.subs[1].nodes.iter().all(|n| n.0 > 5000));
     let worst = worst_difference(&fe, &placed, 0.5);
     assert!(worst <= 1e-10, "placed column vs FE column: {worst:e}");
+    // With the residual flexibility of the modes above 6 kHz on both: formed from the file's
+    // modes in the file's frame, it is turned into the machine's with the shapes.
+    let with_residual = |text: String| {
+        text.replace(
+            "    modes: { up_to_hz: 6000 }",
+            "    modes: { up_to_hz: 6000, residual: true }",
+        )
+    };
+    let fe_r = build_at(dir, "fe_r.yaml", &with_residual(example()));
+    let placed_r = build_at(
+        dir,
+        "placed_r.yaml",
+        &with_residual(example().replace(COLUMN_FE, source)),
+    );
+    assert!(placed_r.subs[1].modal.residual().is_some());
+    let worst = worst_difference(&fe_r, &placed_r, 0.5);
+    assert!(worst <= 1e-10, "placed column vs FE column, with residuals: {worst:e}");
+    // And the residual does change the response (it is not lost on the way).
+    let change = worst_difference(&fe, &fe_r, 0.5);
+    assert!(change > 1e-3, "the residual changed the response by only {change:e}");
 
     let bad = example().replace(
         COLUMN_FE,
