@@ -167,10 +167,15 @@ pub fn validate(file: &Path) -> Result<()> {
                 if d.estimated { ", cross terms estimated" } else { "" }
             ),
             None => format!(
-                "{} ({} DOFs, {} modes{})",
+                "{} ({} DOFs, {} modes{}{})",
                 s.name,
                 s.full_modal.dofs().len(),
                 s.modal.nmodes(),
+                if s.modal.residual().is_some() {
+                    " + residual"
+                } else {
+                    ""
+                },
                 if s.fe.is_none() { ", from modal data" } else { "" }
             ),
         })

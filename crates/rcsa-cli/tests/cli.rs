@@ -466,6 +466,12 @@ fn verify_with_residual_flexibility() {
     assert_eq!(rcsa(&["init", "."], dir).status.code(), Some(0));
     let starter = std::fs::read_to_string(dir.join("machine.yaml")).unwrap();
     assert_eq!(starter.matches(", residual: true }").count(), 2);
+    let v = rcsa(&["validate", "machine.yaml"], dir);
+    assert!(
+        text(&v).contains("column (396 DOFs, 18 modes + residual)"),
+        "{}",
+        text(&v)
+    );
     std::fs::write(dir.join("plain.yaml"), starter.replace(", residual: true", "")).unwrap();
     let args = |f: &'static str| ["verify", f, "--positions", "z=0.1:0.7:2", "--lines", "6"];
     let with = rcsa(&args("machine.yaml"), dir);
