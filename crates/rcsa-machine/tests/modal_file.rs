@@ -220,6 +220,22 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     // Same matrices and solver; only eigenvector signs and the order of equal sums differ.
     let worst = worst_difference(&fe, &mtx, 0.5);
     assert!(worst <= 1e-9, "matrix-market column vs FE column: {worst:e}");
+    // Both with the residual flexibility of the modes above 6 kHz (the matrices are solved
+    // densely, so every mode left out is known).
+    let residual = |text: &str| {
+        text.replace(
+            "    modes: { up_to_hz: 6000 }",
+            "    modes: { up_to_hz: 6000, residual: true }",
+        )
+    };
+    let fe_r = build_at(dir, "fe_r.yaml", &residual(&example()));
+    let mtx_r = build_at(dir, "mtx_r.yaml", &residual(&text));
+    assert!(mtx_r.subs[1].modal.residual().is_some());
+    let worst = worst_difference(&fe_r, &mtx_r, 0.5);
+    assert!(
+        worst <= 1e-9,
+        "matrix-market column vs FE column, with residuals: {worst:e}"
+    );
     let name = mtx.name.as_str();
 
     // Broken inputs.
