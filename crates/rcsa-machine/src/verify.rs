@@ -17,7 +17,9 @@ use crate::pose::{pose_models, Pose};
 use crate::validate::Machine;
 
 /// The receptance at every named point's x, y, z at `pose` (labels as in FBS results), from the
-/// modal-coordinate assembly of the retained modes.
+/// modal-coordinate assembly of the retained modes. Residual flexibility has no modal
+/// coordinate and is left out: compare with FBS of the models
+/// [`without_residual`](rcsa_core::ModalModel::without_residual).
 pub fn modal_assembly_at_pose(
     m: &Machine,
     subs: &[Substructure],
