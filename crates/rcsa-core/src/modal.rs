@@ -238,7 +238,7 @@ impl ModalModel {
     /// The static flexibility Σ_{r ∈ modes} φ_r φ_rᵀ / (m_r ω_r²) of the modes with indices
     /// `modes` at the model's DOFs, rigid-body modes (no static flexibility) skipped: the
     /// residual flexibility those modes leave when a truncation drops them. One GEMM of the
-    /// shapes scaled by 1/√(m_r) ω_r, made exactly symmetric.
+    /// shapes scaled by 1/(√m_r ω_r), made exactly symmetric.
     pub fn static_flexibility(&self, modes: &[usize]) -> Result<Mat<f64>> {
         if let Some(&bad) = modes.iter().find(|&&r| r >= self.nmodes()) {
             return Err(CoreError::InvalidModalData {
