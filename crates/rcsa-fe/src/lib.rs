@@ -13,6 +13,7 @@ pub mod error;
 pub mod material;
 pub mod mesh;
 pub mod model;
+pub mod residual;
 pub mod sparse_eigen;
 
 pub use direct::{Attachment, CoupledFeSystem, DistributedJoint, FeJoint};
@@ -24,4 +25,5 @@ pub use error::{FeError, Result};
 pub use material::{Material, Section};
 pub use mesh::{BeamLine, BoxMesh, Face};
 pub use model::{Assembled, Damping, Element, FeModel};
+pub use residual::missing_mode_flexibility;
 pub use sparse_eigen::{lowest_eigenpairs, LowestModes};

@@ -37,7 +37,7 @@ const TOLERANCE: f64 = 1e-11;
 
 /// Shift as a fraction of the largest diagonal ratio K_ii/M_ii (a lower bound of λ_max): small
 /// enough to keep the lowest modes far apart in ν, large enough to keep K − σM well conditioned.
-const SHIFT_FRACTION: f64 = 1e-9;
+pub(crate) const SHIFT_FRACTION: f64 = 1e-9;
 
 /// Lowest eigenpairs of K φ = λ M φ (K symmetric positive semi-definite, M symmetric positive
 /// definite, both sparse and square): eigenvalues ascending and M-orthonormal eigenvectors
@@ -171,7 +171,7 @@ fn dense_lowest(
 }
 
 /// K − σM as one sparse matrix.
-fn shifted_matrix(
+pub(crate) fn shifted_matrix(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
     sigma: f64,

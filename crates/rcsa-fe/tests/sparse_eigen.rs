@@ -5,7 +5,9 @@
 //! Mode shapes inside a repeated eigenvalue are not unique, so the comparison is made on what
 //! the coupling uses: natural frequencies and receptances synthesised from the modes, which are
 //! invariant under rotations within a cluster. The frequency cut is put in the widest gap of the
-//! dense spectrum so that both solvers must return the same set of modes.
+//! dense spectrum so that both solvers must return the same set of modes. The residual
+//! flexibility of the modes above the cut, formed by static solves for the sparse basis
+//! ([`missing_mode_flexibility`]), is checked against the dense sum over those modes.
 
 use rcsa_core::{Direction, Dof, FrequencyGrid, ModalModel};
 use rcsa_fe::*;
@@ -33,7 +35,7 @@ fn cut_in_widest_gap(dense: &ModalModel, lo: usize, hi: usize) -> f64 {
 }
 
 fn compare(fe: &FeModel, expected_rigid: usize) {
-    let dense = modal_analysis(
+    let full = modal_analysis(
         fe,
         &ModalOptions {
             solver: EigenSolver::Dense,
@@ -41,9 +43,9 @@ fn compare(fe: &FeModel, expected_rigid: usize) {
         },
     )
     .unwrap();
-    assert_eq!(dense.rigid_mode_count(), expected_rigid);
-    let cut = cut_in_widest_gap(&dense, expected_rigid + 25, expected_rigid + 45);
-    let dense = dense.modes_up_to_hz(cut);
+    assert_eq!(full.rigid_mode_count(), expected_rigid);
+    let cut = cut_in_widest_gap(&full, expected_rigid + 25, expected_rigid + 45);
+    let dense = full.modes_up_to_hz(cut);
     for selection in [
         (None, Some(cut)),
         (Some(dense.nmodes()), None), // the same modes asked for by count
@@ -87,7 +89,49 @@ fn compare(fe: &FeModel, expected_rigid: usize) {
             "{}: receptance error {err:e} of {scale:e}",
             fe.name()
         );
+
+        // Residual flexibility of the modes above the cut at the free end's nodes, where the
+        // higher modes matter most: static solves for the sparse basis against the dense sum.
+        let face: Vec<Dof> = BoxMesh::new([0.0; 3], [1.0, 0.3, 0.3], [10, 5, 5], 1)
+            .face(Face::XMax)
+            .iter()
+            .flat_map(|n| Dof::of_point(n.0, &Direction::TRANSLATIONS))
+            .collect();
+        let asm = fe.assemble().unwrap();
+        let got = missing_mode_flexibility(fe.name(), &asm, &sparse, &face).unwrap();
+        let want = residual_flexibility(&full, dense.nmodes(), &face).unwrap();
+        let scale = (0..face.len()).fold(0.0f64, |a, i| a.max(want[(i, i)].abs()));
+        let err = (0..face.len())
+            .flat_map(|i| (0..face.len()).map(move |j| (i, j)))
+            .fold(0.0f64, |a, (i, j)| a.max((got[(i, j)] - want[(i, j)]).abs()));
+        // The static solves are deflated by the computed modes, so their shapes' error (Ritz
+        // residual ≤ 1e-11 over the gap, as above) carries over, relative to the residual.
+        // Measured: 3e-14 clamped, 6e-11 free.
+        assert!(
+            err <= 1e-8 * scale,
+            "{}: residual flexibility error {err:e} of {scale:e}",
+            fe.name()
+        );
     }
+}
+
+#[test]
+fn missing_mode_flexibility_needs_every_rigid_body_mode() {
+    let fe = bar(false);
+    let three = modal_analysis(
+        &fe,
+        &ModalOptions {
+            max_modes: Some(3),
+            solver: EigenSolver::Sparse,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let dofs = Dof::of_point(1, &Direction::TRANSLATIONS);
+    let e = missing_mode_flexibility(fe.name(), &fe.assemble().unwrap(), &three, &dofs)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rigid-body mode") && e.contains("free bar"), "{e}");
 }
 
 #[test]

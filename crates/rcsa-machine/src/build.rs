@@ -4,16 +4,17 @@ use std::collections::HashMap;
 
 use rcsa_core::{Direction, ModalModel, PointKind, VirtualPoint};
 use rcsa_fe::{
-    modal_analysis, BeamLine, BoxMesh, Damping, EigenSolver, Element, FeModel, Material, ModalOptions, Section,
-    SPARSE_FROM,
+    modal_analysis, Assembled, BeamLine, BoxMesh, Damping, EigenSolver, Element, FeModel, Material, ModalOptions,
+    Section, SPARSE_FROM,
 };
 
 use crate::error::{MachineError, Problem, Result};
 use crate::pose::problem;
-use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
+use crate::schema::{BeamEnd, FeSpec, MachineFile, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
 
 /// A substructure ready for coupling: its FE model (for references), node coordinates in its
-/// body frame, and its (truncated) modal model at all nodal DOFs.
+/// body frame, and its (truncated) modal model at all nodal DOFs (at the DOFs its contacts
+/// and points use, when a sparse-solved model has residual flexibility).
 #[derive(Debug, Clone)]
 pub struct Substructure {
     /// Name.
@@ -29,7 +30,9 @@ pub struct Substructure {
     /// densely; for meshes of [`SPARSE_FROM`] free DOFs or more with a mode selection, the
     /// selected lowest modes from the sparse solver (such meshes are too large for a dense one).
     pub full_modal: ModalModel,
-    /// The retained modes (none for a substructure known by FRFs only).
+    /// The retained modes (none for a substructure known by FRFs only), with residual
+    /// flexibility when the description asks for it. A sparse-solved model with residual
+    /// flexibility holds only the DOFs of the nodes its contacts and points use ([`Interfaces`]).
     pub modal: ModalModel,
     /// For a substructure known by FRFs only: its receptances at the file's nodal DOFs.
     pub frf: Option<MeasuredFrf>,
@@ -86,11 +89,86 @@ pub fn in_region(region: &RegionSpec, x: [f64; 3]) -> bool {
     (0..3).all(|a| x[a] >= region.min[a] - tol && x[a] <= region.max[a] + tol)
 }
 
-/// Builds substructure `index` of a validated description.
+/// The nodes of one substructure that the machine's contacts and points can use: the only DOFs
+/// a sparse-solved substructure's residual flexibility is formed at.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Interfaces {
+    /// Contact sides' candidate regions and patch points' regions (body frame).
+    pub regions: Vec<RegionSpec>,
+    /// Points given by node id.
+    pub nodes: Vec<u64>,
+    /// Points given by a coordinate (their nearest node).
+    pub near: Vec<[f64; 3]>,
+}
+
+impl Interfaces {
+    /// What the contacts and points of `machine` use of substructure `name`.
+    pub fn of(machine: &MachineFile, name: &str) -> Self {
+        let mut out = Self::default();
+        for c in &machine.contacts {
+            for side in [&c.carriage, &c.track] {
+                if side.substructure == name {
+                    out.regions.push(side.region.clone());
+                }
+            }
+        }
+        for p in machine.points.iter().filter(|p| p.substructure == name) {
+            out.nodes.extend(p.node);
+            out.near.extend(p.near.as_ref().map(|n| n.at));
+            out.regions.extend(p.patch.as_ref().map(|q| q.region.clone()));
+        }
+        out
+    }
+
+    /// Indices into `nodes` (ids and body-frame coordinates) of the nodes these interfaces use.
+    fn used(&self, nodes: &[(u64, [f64; 3])]) -> Vec<usize> {
+        let distance = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>();
+        let mut used = vec![false; nodes.len()];
+        for (i, n) in nodes.iter().enumerate() {
+            used[i] = self.nodes.contains(&n.0) || self.regions.iter().any(|r| in_region(r, n.1));
+        }
+        for &at in &self.near {
+            let nearest =
+                (0..nodes.len()).min_by(|&a, &b| distance(nodes[a].1, at).total_cmp(&distance(nodes[b].1, at)));
+            if let Some(i) = nearest {
+                used[i] = true;
+            }
+        }
+        (0..nodes.len()).filter(|&i| used[i]).collect()
+    }
+}
+
+/// A sparse-solved model's assembled matrices and the DOFs its residual flexibility is formed
+/// at (model DOF labels, before any `file_frame`).
+struct StaticSolve<'a> {
+    asm: &'a Assembled,
+    at: Vec<rcsa_core::Dof>,
+}
+
+impl<'a> StaticSolve<'a> {
+    /// The DOFs of `full` at the nodes (`nodes[i]` with body-frame `placed[i]`) that
+    /// `interfaces` use.
+    fn new(
+        asm: &'a Assembled,
+        full: &ModalModel,
+        nodes: &[(u64, [f64; 3])],
+        placed: &[(u64, [f64; 3])],
+        interfaces: &Interfaces,
+    ) -> Self {
+        let ids: std::collections::HashSet<u64> = interfaces.used(placed).into_iter().map(|i| nodes[i].0).collect();
+        let at = full.dofs().iter().filter(|d| ids.contains(&d.point)).copied().collect();
+        Self { asm, at }
+    }
+}
+
+/// Builds substructure `index` of a validated description. `interfaces` are the nodes the
+/// machine's contacts and points use on it ([`Interfaces::of`]): a sparse-solved substructure
+/// forms its residual flexibility there.
 pub fn build_substructure(
     spec: &SubstructureSpec,
     index: usize,
     default_zeta: f64,
+    interfaces: &Interfaces,
     file: &str,
 ) -> Result<Substructure> {
     let path = format!("substructures[{index}]");
@@ -106,7 +184,12 @@ pub fn build_substructure(
         return place(spec, from_modal_file(spec, ms, &path, default_zeta, file)?, &path, file);
     }
     if let Some(mx) = &spec.matrices {
-        return place(spec, from_matrices(spec, mx, &path, default_zeta, file)?, &path, file);
+        return place(
+            spec,
+            from_matrices(spec, mx, &path, default_zeta, interfaces, file)?,
+            &path,
+            file,
+        );
     }
     if let Some(fr) = &spec.frf {
         return from_frf_file(spec, fr, &path, default_zeta, file);
@@ -223,10 +306,11 @@ pub fn build_substructure(
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
     fe.set_damping(Damping::Modal { zeta })?;
     let selection = spec.modes.as_ref().map(|m| (m.count, m.up_to_hz));
-    let large = fe.assemble()?.nfree() >= SPARSE_FROM;
+    let asm = fe.assemble()?;
+    let sparse = asm.nfree() >= SPARSE_FROM && selection.is_some_and(|(c, f)| c.is_some() || f.is_some());
     let full_modal = match selection {
         // Large meshes with a selection: only the selected lowest modes, by the sparse solver.
-        Some((max_modes, up_to_hz)) if large && (max_modes.is_some() || up_to_hz.is_some()) => modal_analysis(
+        Some((max_modes, up_to_hz)) if sparse => modal_analysis(
             &fe,
             &ModalOptions {
                 max_modes,
@@ -257,8 +341,9 @@ pub fn build_substructure(
             ),
         ));
     }
-    let modal = selected_modes(spec, &full_modal, &path, file)?;
-    let nodes = fe.nodes().collect();
+    let nodes: Vec<(u64, [f64; 3])> = fe.nodes().collect();
+    let solve = sparse.then(|| StaticSolve::new(&asm, &full_modal, &nodes, &nodes, interfaces));
+    let modal = selected_modes(spec, &full_modal, solve, &path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: Some(fe),
@@ -309,7 +394,7 @@ fn from_modal_file(
         }
         _ => {}
     }
-    let modal = selected_modes(spec, &full, path, file)?;
+    let modal = selected_modes(spec, &full, None, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -327,6 +412,7 @@ fn from_matrices(
     mx: &crate::schema::MatricesSpec,
     path: &str,
     default_zeta: f64,
+    interfaces: &Interfaces,
     file: &str,
 ) -> Result<Substructure> {
     let fail = |key: &str, message: String| problem(file, format!("{path}.matrices.{key}"), message);
@@ -368,6 +454,15 @@ fn from_matrices(
         },
         ..Default::default()
     };
+    let residual = sparse && spec.modes.as_ref().is_some_and(|s| s.residual);
+    // The matrices are kept only when a residual will be formed from them.
+    let asm = residual.then(|| Assembled {
+        free: dofs.clone(),
+        all: dofs.clone(),
+        k: k.entries.clone(),
+        m: m.entries.clone(),
+        c: Vec::new(),
+    });
     let full = rcsa_fe::modal_analysis_of_matrices(
         &spec.name,
         &dofs,
@@ -376,7 +471,17 @@ fn from_matrices(
         Damping::Modal { zeta },
         &options,
     )?;
-    let modal = selected_modes(spec, &full, path, file)?;
+    let solve = match &asm {
+        Some(asm) => {
+            let placed = nodes
+                .iter()
+                .map(|&n| placed_node(spec, n, path, file))
+                .collect::<Result<Vec<_>>>()?;
+            Some(StaticSolve::new(asm, &full, &nodes, &placed, interfaces))
+        }
+        None => None,
+    };
+    let modal = selected_modes(spec, &full, solve, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -493,6 +598,19 @@ fn offset_id(id: u64, offset: u64, path: &str, file: &str) -> Result<u64> {
     })
 }
 
+/// A file's node (id, coordinates) as `file_frame` places it in the body: id + offset, R x + t.
+fn placed_node(spec: &SubstructureSpec, node: (u64, [f64; 3]), path: &str, file: &str) -> Result<(u64, [f64; 3])> {
+    let Some(ff) = &spec.file_frame else {
+        return Ok(node);
+    };
+    let r = ff
+        .rotation
+        .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let t = ff.translation.unwrap_or([0.0; 3]);
+    let x = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * node.1[k]).sum::<f64>() + t[i]);
+    Ok((offset_id(node.0, ff.node_offset.unwrap_or(0), path, file)?, x))
+}
+
 /// Applies `file_frame` to a substructure read from files: node ids offset, coordinates
 /// R x + t, mode-shape rows rotated by R.
 fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str) -> Result<Substructure> {
@@ -503,11 +621,9 @@ fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str)
     let r = ff
         .rotation
         .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
-    let t = ff.translation.unwrap_or([0.0; 3]);
     let map = |nodes: &mut Vec<(u64, [f64; 3])>| -> Result<()> {
         for n in nodes.iter_mut() {
-            n.0 = shifted(n.0)?;
-            n.1 = [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * n.1[k]).sum::<f64>() + t[i]);
+            *n = placed_node(spec, *n, path, file)?;
         }
         Ok(())
     };
@@ -527,13 +643,22 @@ fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str)
     Ok(sub)
 }
 
-/// The most DOFs a substructure's residual flexibility is formed at: it is a dense matrix over
-/// every nodal DOF (8 · n² bytes, 288 MB at this limit).
+/// The most DOFs a substructure's residual flexibility is formed at: a dense matrix, over every
+/// nodal DOF for a densely solved model (8 · n² bytes, 288 MB at this limit), over the DOFs
+/// the contacts and points use for a sparse-solved one.
 pub const RESIDUAL_DOF_LIMIT: usize = 6000;
 
 /// The modes `spec.modes` keeps of `full` (all of them without a selection), with the
-/// residual flexibility of the others when the selection asks for it.
-fn selected_modes(spec: &SubstructureSpec, full: &ModalModel, path: &str, file: &str) -> Result<ModalModel> {
+/// residual flexibility of the others when the selection asks for it: summed over the modes
+/// left out of a complete basis, or, for a sparse-solved model (`solve`), formed by static
+/// solves at the DOFs its contacts and points use, the model then restricted to those DOFs.
+fn selected_modes(
+    spec: &SubstructureSpec,
+    full: &ModalModel,
+    solve: Option<StaticSolve<'_>>,
+    path: &str,
+    file: &str,
+) -> Result<ModalModel> {
     let all = 0..full.nmodes();
     let kept: Vec<usize> = match &spec.modes {
         Some(ModeSelection { count: Some(n), .. }) => all.take(*n).collect(),
@@ -548,13 +673,32 @@ fn selected_modes(spec: &SubstructureSpec, full: &ModalModel, path: &str, file: 
         return Ok(modal);
     }
     let fail = |message: String| problem(file, format!("{path}.modes.residual"), message);
+    if let Some(solve) = solve {
+        if solve.at.is_empty() {
+            return Err(fail(format!(
+                "no contact or point of the machine uses a node of `{}`, so there is no DOF to form its \
+                 residual flexibility at",
+                spec.name
+            )));
+        }
+        if solve.at.len() > RESIDUAL_DOF_LIMIT {
+            return Err(fail(format!(
+                "the contacts and points of `{}` use {} of its DOFs; residual flexibility is formed \
+                 densely at them, for at most {RESIDUAL_DOF_LIMIT}: narrow the contact regions",
+                spec.name,
+                solve.at.len()
+            )));
+        }
+        let residual = rcsa_fe::missing_mode_flexibility(&spec.name, solve.asm, &modal, &solve.at)
+            .map_err(|e| fail(e.to_string()))?;
+        return Ok(modal.restricted(&solve.at)?.with_residual(residual)?);
+    }
     let mut is_kept = vec![false; full.nmodes()];
     kept.iter().for_each(|&r| is_kept[r] = true);
     let dropped: Vec<usize> = (0..full.nmodes()).filter(|&r| !is_kept[r]).collect();
     if dropped.iter().all(|&r| full.omega()[r] == 0.0) {
         return Err(fail(format!(
-            "`{}` keeps all {} modes it has, so there is no residual to add; meshes of {SPARSE_FROM} \
-             free DOFs or more are solved only for the selected modes",
+            "`{}` keeps all {} modes it has, so there is no residual to add",
             spec.name,
             full.nmodes()
         )));
@@ -580,7 +724,7 @@ pub fn build_all(m: &crate::validate::Machine, file: &str) -> Result<Vec<Substru
         .substructures
         .iter()
         .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, file))
+        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, &Interfaces::of(&m.file, &s.name), file))
         .collect::<Result<_>>()?;
     if m.file.frequency.start_hz == 0.0 {
         if let Some((i, s)) = subs.iter().enumerate().find(|(_, s)| s.modal.rigid_mode_count() > 0) {

@@ -186,7 +186,8 @@ fn floating_parts_of_a_model_are_reported() {
         .iter()
         .position(|s| s.name == "spindle_head")
         .unwrap();
-    let e = rcsa_machine::build::build_substructure(&m.file.substructures[head], head, 0.02, "m.yaml")
+    let interfaces = rcsa_machine::build::Interfaces::of(&m.file, "spindle_head");
+    let e = rcsa_machine::build::build_substructure(&m.file.substructures[head], head, 0.02, &interfaces, "m.yaml")
         .unwrap_err()
         .to_string();
     assert!(
@@ -370,10 +371,22 @@ fn residual_flexibility_needs_modes_left_out() {
         .iter()
         .enumerate()
         .all(|(i, s)| (i == 1) == s.modal.residual().is_some()));
-    // A column of 1 000 free DOFs or more is solved for the selected modes only: nothing to add.
-    let e = build(&example().replacen(
+    // A column of 1 000 free DOFs or more is solved for the selected modes only; its residual
+    // comes from static solves at the DOFs its rails use, and the model keeps only those.
+    let subs = build(&example().replacen(
         column_modes,
         "divisions: [8, 4, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
+        1,
+    ))
+    .unwrap();
+    let column = &subs[1];
+    assert_eq!(column.modal.nmodes(), column.full_modal.nmodes());
+    assert!(column.modal.dofs().len() < column.full_modal.dofs().len());
+    assert_eq!(column.modal.residual().unwrap().nrows(), column.modal.dofs().len());
+    // A selection that keeps every mode of a complete basis leaves nothing to add.
+    let e = build(&example().replacen(
+        column_modes,
+        "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 1.0e9, residual: true }",
         1,
     ))
     .unwrap_err()

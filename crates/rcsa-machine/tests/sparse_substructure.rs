@@ -1,6 +1,8 @@
 //! A substructure meshed finely enough for the sparse eigensolver (≥ `SPARSE_FROM` free DOFs,
 //! with a mode selection) inside a whole machine: its modes match a dense solve of the same
-//! mesh, and staged FBS with it still equals the modal-coordinate assembly (check (a)).
+//! mesh, and staged FBS with it still equals the modal-coordinate assembly (check (a)). With
+//! `residual: true` its residual flexibility, formed by static solves at the DOFs its rails
+//! use, equals the dense sum over the modes the selection leaves out, and so do the couplings.
 
 mod common;
 
@@ -16,15 +18,19 @@ use rcsa_machine::pose::pose_at;
 use rcsa_machine::stages::{couple_staged, StageCache};
 use rcsa_machine::verify::modal_assembly_at_pose;
 
-#[test]
-fn finely_meshed_column_goes_through_the_sparse_solver() {
+/// The three-axis example with its column meshed to 5 × 3 × 25 nodes = 1 125 DOFs: above
+/// SPARSE_FROM, still quick to check densely; the rail lines x = ±0.1 stay on nodes.
+fn fine_column_example() -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
     let text = std::fs::read_to_string(path).unwrap();
     let coarse = "size: [0.4, 0.4, 1.2], divisions: [4, 2, 12]";
     assert!(text.contains(coarse), "the example's column changed; update this test");
-    // 5 × 3 × 25 nodes = 1 125 DOFs: above SPARSE_FROM, still quick to check densely; the rail
-    // lines x = ±0.1 stay on nodes.
-    let text = text.replace(coarse, "size: [0.4, 0.4, 1.2], divisions: [4, 2, 24]");
+    text.replace(coarse, "size: [0.4, 0.4, 1.2], divisions: [4, 2, 24]")
+}
+
+#[test]
+fn finely_meshed_column_goes_through_the_sparse_solver() {
+    let text = fine_column_example();
     let name = "fine_column.yaml";
     let m = load_machine(&text, name).unwrap();
     let subs = build_all(&m, name).unwrap();
@@ -59,5 +65,73 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
         let d = worst_difference_at(&fbs, &reference, &labels);
         assert!(d <= 1e-9, "{pose:?}: FBS differs from the modal assembly by {d:e}");
+    }
+}
+
+#[test]
+fn sparse_column_residual_equals_the_dense_sum() {
+    let selection = "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000 }";
+    let text = fine_column_example();
+    assert!(
+        text.contains(selection),
+        "the example's column selection changed; update this test"
+    );
+    let text = text.replace(
+        selection,
+        "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
+    );
+    let name = "fine_column_residual.yaml";
+    let m = load_machine(&text, name).unwrap();
+    let subs = build_all(&m, name).unwrap();
+    let c = subs.iter().position(|s| s.name == "column").unwrap();
+    let column = &subs[c];
+    let at: Vec<_> = column.modal.dofs().iter().copied().collect();
+    // Only the nodes the contacts use, three translations each: the rails' 2 × 25 and the
+    // bolted base's 5 × 3, two of them on both.
+    assert_eq!(at.len(), (2 * 25 + 5 * 3 - 2) * 3, "the contacts' DOFs");
+    let got = column.modal.residual().expect("a residual");
+
+    let full = modal_analysis(
+        column.fe.as_ref().unwrap(),
+        &ModalOptions {
+            solver: EigenSolver::Dense,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let kept = full.modes_up_to_hz(6000.0).nmodes();
+    assert_eq!(kept, column.modal.nmodes());
+    let dropped: Vec<usize> = (kept..full.nmodes()).collect();
+    let dense = full.restricted(&at).unwrap().static_flexibility(&dropped).unwrap();
+    let scale = (0..at.len()).fold(0.0f64, |a, i| a.max(dense[(i, i)]));
+    let err = (0..at.len())
+        .flat_map(|i| (0..at.len()).map(move |j| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max((got[(i, j)] - dense[(i, j)]).abs()));
+    // As in rcsa-fe's sparse_eigen test: the kept shapes' error relative to the residual
+    // (measured 4e-11).
+    assert!(
+        err <= 1e-8 * scale,
+        "residual flexibility differs by {err:e} of {scale:e}"
+    );
+
+    // The couplings: the column as solved here against the dense basis with its residual.
+    let mut reference = subs.clone();
+    reference[c].modal = full
+        .select_modes(&(0..kept).collect::<Vec<_>>())
+        .unwrap()
+        .restricted(&at)
+        .unwrap()
+        .with_residual(dense)
+        .unwrap();
+    let p = plan(&m).unwrap();
+    let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0, 2500.0]).unwrap();
+    for t in [0.0, 0.5, 1.0] {
+        let pose = pose_at(&m, t);
+        let (sparse, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), name).unwrap();
+        let (dense, _) = couple_staged(&m, &reference, &p, &pose, &grid, &StageCache::default(), name).unwrap();
+        let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+        let d = worst_difference_at(&sparse, &dense, &labels);
+        // The two column models differ by the sparse and dense shapes (measured 1.7e-10).
+        assert!(d <= 1e-8, "{pose:?}: the sparse residual's coupling differs by {d:e}");
     }
 }

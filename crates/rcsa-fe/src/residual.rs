@@ -1,0 +1,151 @@
+//! Residual flexibility of the modes a sparse solve never computed, at a few DOFs.
+//!
+//! The sparse solver finds only the lowest modes Φ_k (M-orthonormal, rigid-body modes among
+//! them), so the static flexibility of the others, G = Σ_{r not computed} φ_r φ_rᵀ / ω_r², cannot
+//! be summed mode by mode. Its column at DOF j solves K g = P e_j with g M-orthogonal to Φ_k,
+//! where P = I − M Φ_k Φ_kᵀ takes the load's share in the computed modes away; this is the
+//! inertia-relief flexibility of a free body with the computed elastic modes deflated as well.
+//! K is singular for a free body, so each column comes from the fixed point
+//! g ← P_M (K + sM)⁻¹ (P e_j + s M g) on the positive definite K + sM, with P_M = I − Φ_k Φ_kᵀ M.
+//! On mode r the error shrinks by s / (ω_r² + s) per step; only modes above the computed ones
+//! are left, and s is the sparse solver's shift, 1e-9 of max K_ii/M_ii, so a few steps reach
+//! round-off. Deflating rather than subtracting the computed modes' share afterwards also
+//! avoids the cancellation of two large flexibilities. Only the columns at the requested DOFs
+//! are formed, a block of them per solve, so memory is n × [`BLOCK_COLUMNS`] whatever the
+//! model's size.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::matmul::sparse_dense_matmul;
+use faer::{Accum, Mat, Par, Side};
+use rcsa_core::{Dof, ModalModel};
+
+use crate::error::{FeError, Result};
+use crate::model::Assembled;
+
+/// Columns solved together: one sparse triangular solve pair serves them all.
+pub const BLOCK_COLUMNS: usize = 64;
+
+/// Steps of the fixed point before giving up (the error shrinks by s / (ω₁² + s) per step).
+const MAX_STEPS: usize = 40;
+
+/// Relative change of a block between steps at which it counts as converged.
+const TOLERANCE: f64 = 1e-14;
+
+/// Residual flexibility at `at` of the modes `modal` (the lowest modes of `asm`, as
+/// [`crate::modal_analysis`] solves them) does not have: Σ over every elastic mode of the
+/// model not in `modal`, of φ_r φ_rᵀ / (m_r ω_r²), as an `at.len()` square matrix (zero at
+/// fixed DOFs). `modal` must hold every rigid-body mode the model has (a free body's six) and
+/// modes M-orthogonal to each other, as the solvers return them.
+pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel, at: &[Dof]) -> Result<Mat<f64>> {
+    let fail = |reason: String| FeError::SolveFailed {
+        model: name.into(),
+        reason,
+    };
+    let n = asm.nfree();
+    let k = asm.k_sparse()?;
+    let m = asm.m_sparse()?;
+    // The computed modes at the free DOFs, M-orthonormal.
+    let free_row = |fi: usize| modal.dofs().position(&asm.free.get(fi));
+    let nk = modal.nmodes();
+    let phi = Mat::<f64>::from_fn(n, nk, |fi, r| {
+        free_row(fi).map_or(0.0, |row| modal.shapes()[(row, r)] / modal.modal_mass()[r].sqrt())
+    });
+    let mut m_phi = Mat::<f64>::zeros(n, nk);
+    sparse_dense_matmul(m_phi.as_mut(), Accum::Replace, m.as_ref(), phi.as_ref(), 1.0, Par::Seq);
+    let columns: Vec<Option<usize>> = at.iter().map(|d| asm.free.position(d)).collect();
+
+    let scale =
+        (0..n)
+            .map(|i| diagonal(&k, i) / diagonal(&m, i))
+            .fold(0.0f64, |a, v| if v.is_finite() { a.max(v) } else { a });
+    if !(scale > 0.0) {
+        return Err(fail("stiffness matrix has no positive diagonal entry".into()));
+    }
+    let s = crate::sparse_eigen::SHIFT_FRACTION * scale;
+    let shifted = crate::sparse_eigen::shifted_matrix(&k, &m, -s).map_err(|e| fail(format!("building K + sM: {e}")))?;
+    let llt = shifted
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| fail(format!("K + sM is not positive definite ({e:?}): is K indefinite?")))?;
+
+    let mut out = Mat::<f64>::zeros(at.len(), at.len());
+    let solved: Vec<(usize, usize)> = columns
+        .iter()
+        .enumerate()
+        .filter_map(|(c, fi)| fi.map(|fi| (c, fi)))
+        .collect();
+    let mut g = Mat::<f64>::zeros(n, BLOCK_COLUMNS);
+    let mut x = Mat::<f64>::zeros(n, BLOCK_COLUMNS);
+    for block in solved.chunks(BLOCK_COLUMNS) {
+        let b = block.len();
+        // P e_j: the unit load with its share in the computed modes removed.
+        let mut load = Mat::<f64>::from_fn(n, b, |i, c| if i == block[c].1 { 1.0 } else { 0.0 });
+        if nk > 0 {
+            let rows = Mat::<f64>::from_fn(nk, b, |r, c| phi[(block[c].1, r)]);
+            load -= &m_phi * &rows;
+        }
+        g.as_mut().subcols_mut(0, b).fill(0.0);
+        let mut converged = false;
+        for _ in 0..MAX_STEPS {
+            let mut xb = x.as_mut().subcols_mut(0, b);
+            xb.copy_from(&load);
+            sparse_dense_matmul(
+                xb.as_mut(),
+                Accum::Add,
+                m.as_ref(),
+                g.as_ref().subcols(0, b),
+                s,
+                Par::Seq,
+            );
+            llt.solve_in_place(xb.as_mut());
+            if nk > 0 {
+                // M-orthogonal to the computed modes, so round-off along them (a rigid-body
+                // mode's amplified by 1/s) does not build up.
+                let along = m_phi.transpose() * xb.as_ref();
+                xb -= &phi * &along;
+            }
+            let (mut change, mut size) = (0.0f64, 0.0f64);
+            for c in 0..b {
+                for i in 0..n {
+                    change = change.max((x[(i, c)] - g[(i, c)]).abs());
+                    size = size.max(x[(i, c)].abs());
+                }
+            }
+            g.as_mut().subcols_mut(0, b).copy_from(x.as_ref().subcols(0, b));
+            if !size.is_finite() {
+                return Err(fail("the static solve gave a non-finite flexibility".into()));
+            }
+            if change <= TOLERANCE * size {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return Err(fail(format!(
+                "the static flexibility did not converge in {MAX_STEPS} steps: the model has a rigid-body \
+                 mode or mechanism that the {} computed modes do not include",
+                modal.nmodes()
+            )));
+        }
+        for (c, &(col, _)) in block.iter().enumerate() {
+            for (row, fi) in columns.iter().enumerate() {
+                if let Some(fi) = fi {
+                    out[(row, col)] = g[(*fi, c)];
+                }
+            }
+        }
+    }
+    Ok(Mat::from_fn(at.len(), at.len(), |i, j| {
+        0.5 * (out[(i, j)] + out[(j, i)])
+    }))
+}
+
+/// A_ii of a sparse matrix (duplicates summed).
+fn diagonal(a: &faer::sparse::SparseColMat<usize, f64>, i: usize) -> f64 {
+    let a = a.as_ref();
+    a.row_idx_of_col_raw(i)
+        .iter()
+        .zip(a.val_of_col(i))
+        .filter(|(&r, _)| r == i)
+        .map(|(_, &v)| v)
+        .sum()
+}
