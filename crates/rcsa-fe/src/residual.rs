@@ -16,7 +16,10 @@
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
-use faer::{Accum, Mat, Par, Side};
+use faer::sparse::linalg::solvers::Llt;
+use faer::sparse::SparseColMat;
+use faer::{Accum, Mat, MatRef, Par, Side};
+use rayon::prelude::*;
 use rcsa_core::{Dof, ModalModel};
 
 use crate::error::{FeError, Result};
@@ -67,41 +70,91 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
         .sp_cholesky(Side::Lower)
         .map_err(|e| fail(format!("K + sM is not positive definite ({e:?}): is K indefinite?")))?;
 
-    let mut out = Mat::<f64>::zeros(at.len(), at.len());
     let solved: Vec<(usize, usize)> = columns
         .iter()
         .enumerate()
         .filter_map(|(c, fi)| fi.map(|fi| (c, fi)))
         .collect();
-    let mut g = Mat::<f64>::zeros(n, BLOCK_COLUMNS);
-    let mut x = Mat::<f64>::zeros(n, BLOCK_COLUMNS);
-    for block in solved.chunks(BLOCK_COLUMNS) {
-        let b = block.len();
+    let rows: Vec<(usize, usize)> = columns
+        .iter()
+        .enumerate()
+        .filter_map(|(r, fi)| fi.map(|fi| (r, fi)))
+        .collect();
+    let system = System {
+        m: &m,
+        llt: &llt,
+        s,
+        phi: phi.as_ref(),
+        m_phi: m_phi.as_ref(),
+    };
+    // Blocks are independent: one per worker at a time, each with its own two n × 64 buffers.
+    let blocks: Vec<Mat<f64>> = solved
+        .par_chunks(BLOCK_COLUMNS)
+        .map_init(
+            || (Mat::<f64>::zeros(n, BLOCK_COLUMNS), Mat::<f64>::zeros(n, BLOCK_COLUMNS)),
+            |(g, x), block| {
+                let fis: Vec<usize> = block.iter().map(|b| b.1).collect();
+                system.solve(&fis, g, x).ok_or_else(|| {
+                    fail(format!(
+                        "the static flexibility did not converge in {MAX_STEPS} steps: the model has a \
+                         rigid-body mode or mechanism that the {nk} computed modes do not include"
+                    ))
+                })?;
+                Ok(Mat::from_fn(rows.len(), block.len(), |r, c| g[(rows[r].1, c)]))
+            },
+        )
+        .collect::<Result<_>>()?;
+    let mut out = Mat::<f64>::zeros(at.len(), at.len());
+    for (block, values) in solved.chunks(BLOCK_COLUMNS).zip(&blocks) {
+        for (c, &(col, _)) in block.iter().enumerate() {
+            for (r, &(row, _)) in rows.iter().enumerate() {
+                out[(row, col)] = values[(r, c)];
+            }
+        }
+    }
+    Ok(Mat::from_fn(at.len(), at.len(), |i, j| {
+        0.5 * (out[(i, j)] + out[(j, i)])
+    }))
+}
+
+/// The factored K + sM and the computed modes, shared by every block's solves.
+struct System<'a> {
+    m: &'a SparseColMat<usize, f64>,
+    llt: &'a Llt<usize, f64>,
+    s: f64,
+    phi: MatRef<'a, f64>,
+    m_phi: MatRef<'a, f64>,
+}
+
+impl System<'_> {
+    /// The flexibility's columns at free DOFs `fis` into `g` (its first `fis.len()` columns),
+    /// `x` as scratch; `None` when the fixed point does not converge or leaves the finite range.
+    fn solve(&self, fis: &[usize], g: &mut Mat<f64>, x: &mut Mat<f64>) -> Option<()> {
+        let (n, b, nk) = (g.nrows(), fis.len(), self.phi.ncols());
         // P e_j: the unit load with its share in the computed modes removed.
-        let mut load = Mat::<f64>::from_fn(n, b, |i, c| if i == block[c].1 { 1.0 } else { 0.0 });
+        let mut load = Mat::<f64>::from_fn(n, b, |i, c| if i == fis[c] { 1.0 } else { 0.0 });
         if nk > 0 {
-            let rows = Mat::<f64>::from_fn(nk, b, |r, c| phi[(block[c].1, r)]);
-            load -= &m_phi * &rows;
+            let rows = Mat::<f64>::from_fn(nk, b, |r, c| self.phi[(fis[c], r)]);
+            load -= self.m_phi * &rows;
         }
         g.as_mut().subcols_mut(0, b).fill(0.0);
-        let mut converged = false;
         for _ in 0..MAX_STEPS {
             let mut xb = x.as_mut().subcols_mut(0, b);
             xb.copy_from(&load);
             sparse_dense_matmul(
                 xb.as_mut(),
                 Accum::Add,
-                m.as_ref(),
+                self.m.as_ref(),
                 g.as_ref().subcols(0, b),
-                s,
+                self.s,
                 Par::Seq,
             );
-            llt.solve_in_place(xb.as_mut());
+            self.llt.solve_in_place(xb.as_mut());
             if nk > 0 {
                 // M-orthogonal to the computed modes, so round-off along them (a rigid-body
                 // mode's amplified by 1/s) does not build up.
-                let along = m_phi.transpose() * xb.as_ref();
-                xb -= &phi * &along;
+                let along = self.m_phi.transpose() * xb.as_ref();
+                xb -= self.phi * &along;
             }
             let (mut change, mut size) = (0.0f64, 0.0f64);
             for c in 0..b {
@@ -112,35 +165,18 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
             }
             g.as_mut().subcols_mut(0, b).copy_from(x.as_ref().subcols(0, b));
             if !size.is_finite() {
-                return Err(fail("the static solve gave a non-finite flexibility".into()));
+                return None;
             }
             if change <= TOLERANCE * size {
-                converged = true;
-                break;
+                return Some(());
             }
         }
-        if !converged {
-            return Err(fail(format!(
-                "the static flexibility did not converge in {MAX_STEPS} steps: the model has a rigid-body \
-                 mode or mechanism that the {} computed modes do not include",
-                modal.nmodes()
-            )));
-        }
-        for (c, &(col, _)) in block.iter().enumerate() {
-            for (row, fi) in columns.iter().enumerate() {
-                if let Some(fi) = fi {
-                    out[(row, col)] = g[(*fi, c)];
-                }
-            }
-        }
+        None
     }
-    Ok(Mat::from_fn(at.len(), at.len(), |i, j| {
-        0.5 * (out[(i, j)] + out[(j, i)])
-    }))
 }
 
 /// A_ii of a sparse matrix (duplicates summed).
-fn diagonal(a: &faer::sparse::SparseColMat<usize, f64>, i: usize) -> f64 {
+fn diagonal(a: &SparseColMat<usize, f64>, i: usize) -> f64 {
     let a = a.as_ref();
     a.row_idx_of_col_raw(i)
         .iter()
