@@ -1,7 +1,8 @@
 //! Substructures from files: the example's column exported from its FE model as the JSON
-//! modal format, as UFF (2411 + 55) and as Matrix Market stiffness and mass, then referenced
-//! from the YAML, gives the same machine response as the FE-sourced column; bad references name
-//! the YAML path and the data file.
+//! modal format, as UFF (2411 + 55) and as Matrix Market stiffness and mass (also meshed finely
+//! enough for the sparse solver, turned into another frame, with residual flexibility), then
+//! referenced from the YAML, gives the same machine response as the FE-sourced column; bad
+//! references name the YAML path and the data file.
 
 mod common;
 
@@ -175,17 +176,12 @@ fn column_from_uff_reproduces_the_fe_column() {
 /// coordinates (as ANSYS or Abaqus would hand them over), referenced with `matrices:`: the same
 /// modal analysis runs on them, so the machine response equals the FE-sourced one to round-off;
 /// broken matrix inputs name the YAML path and the file.
-#[test]
-fn column_from_matrix_market_reproduces_the_fe_column() {
+/// Writes `asm`'s stiffness and mass as `K.mtx` and `M.mtx` (Matrix Market, symmetric lower
+/// triangle, duplicates summed), its free DOFs as `dofs.csv` and `nodes` as `nodes.csv`.
+fn write_matrices(dir: &Path, asm: &rcsa_fe::Assembled, nodes: &[(u64, [f64; 3])]) {
     use std::fmt::Write as _;
-    let tmp = scratch("mtx");
-    let dir = tmp.path();
-    let fe = build_at(dir, "fe.yaml", &example());
-    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
-    let asm = column.fe.as_ref().unwrap().assemble().unwrap();
     let n = asm.nfree();
     let mtx = |t: &[(usize, usize, f64)]| {
-        // Sum duplicates, keep the lower triangle (symmetric storage).
         let mut map = std::collections::BTreeMap::new();
         for &(i, j, v) in t {
             if i >= j {
@@ -208,11 +204,22 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
         let _ = writeln!(dofs, "{},{},{}", r + 1, d.point, d.dir);
     }
     std::fs::write(dir.join("dofs.csv"), dofs).unwrap();
-    let mut nodes = String::from("node,x,y,z\n");
-    for (id, x) in &column.nodes {
-        let _ = writeln!(nodes, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
+    let mut text = String::from("node,x,y,z\n");
+    for (id, x) in nodes {
+        let _ = writeln!(text, "{id},{:e},{:e},{:e}", x[0], x[1], x[2]);
     }
-    std::fs::write(dir.join("nodes.csv"), nodes).unwrap();
+    std::fs::write(dir.join("nodes.csv"), text).unwrap();
+}
+
+#[test]
+fn column_from_matrix_market_reproduces_the_fe_column() {
+    let tmp = scratch("mtx");
+    let dir = tmp.path();
+    let fe = build_at(dir, "fe.yaml", &example());
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
+    let asm = column.fe.as_ref().unwrap().assemble().unwrap();
+    let n = asm.nfree();
+    write_matrices(dir, &asm, &column.nodes);
     let source = "    matrices: { stiffness: K.mtx, mass: M.mtx, dofs: dofs.csv, nodes: nodes.csv }\n    modes: { up_to_hz: 6000 }";
     let text = example().replace(COLUMN_FE, source);
     let mtx = build_at(dir, "mtx.yaml", &text);
@@ -344,4 +351,79 @@ fn file_frame_places_data_from_another_frame() {
         e.contains("substructures[1].file_frame.rotation") && e.contains("not a rotation"),
         "{e}"
     );
+}
+
+/// A column fine enough for the sparse eigensolver, exported as Matrix Market in another frame
+/// and numbering (K and M turned by Rᵀ per node, coordinates Rᵀ (x − t)) and placed back with
+/// `file_frame`: with `residual: true` its residual is formed by static solves in the file's
+/// frame at the nodes the contacts use in the machine's, and turned with the shapes; the
+/// machine response equals the FE-sourced fine column's with its residual.
+#[test]
+fn sparse_matrix_market_column_with_residual_through_file_frame() {
+    let tmp = scratch("sparse-mtx");
+    let dir = tmp.path();
+    let fine = |text: String| {
+        text.replace(
+            "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }",
+            "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
+        )
+    };
+    let fe = build_at(dir, "fe.yaml", &fine(example()));
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
+    let asm = column.fe.as_ref().unwrap().assemble().unwrap();
+    assert!(asm.nfree() >= rcsa_fe::SPARSE_FROM);
+    assert!(column.modal.residual().is_some());
+    let r = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    let t = [0.5, -0.25, 0.1];
+    // u_body = R u_file per node, so K_file = Rᵀ K R block by block.
+    let row = |point: u64, dir: usize| {
+        asm.free
+            .position(&rcsa_core::Dof::new(
+                point,
+                rcsa_core::Direction::from_index(dir).unwrap(),
+            ))
+            .unwrap()
+    };
+    let turn = |trip: &[(usize, usize, f64)]| {
+        let mut out = Vec::with_capacity(9 * trip.len());
+        for &(i, j, v) in trip {
+            let (di, dj) = (asm.free.get(i), asm.free.get(j));
+            let (a, b) = (di.dir.index(), dj.dir.index());
+            for c in 0..3 {
+                for d in 0..3 {
+                    let w = r[a][c] * v * r[b][d];
+                    if w != 0.0 {
+                        out.push((row(di.point, c), row(dj.point, d), w));
+                    }
+                }
+            }
+        }
+        out
+    };
+    let turned = rcsa_fe::Assembled {
+        k: turn(&asm.k),
+        m: turn(&asm.m),
+        ..asm.clone()
+    };
+    let to_file = |v: [f64; 3]| [0, 1, 2].map(|i| (0..3).map(|k| r[k][i] * v[k]).sum::<f64>());
+    let nodes: Vec<(u64, [f64; 3])> = column
+        .nodes
+        .iter()
+        .map(|&(id, x)| (id, to_file([x[0] - t[0], x[1] - t[1], x[2] - t[2]])))
+        .collect();
+    write_matrices(dir, &turned, &nodes);
+    let fe_column = "    fe:\n      material: cast_iron\n      boxes:\n        - { origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }";
+    let source = "    matrices: { stiffness: K.mtx, mass: M.mtx, dofs: dofs.csv, nodes: nodes.csv }\n    file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]], translation: [0.5, -0.25, 0.1], node_offset: 5000 }\n    modes: { up_to_hz: 6000, residual: true }";
+    let text = fine(example());
+    assert!(text.contains(fe_column));
+    let placed = build_at(dir, "placed.yaml", &text.replace(fe_column, source));
+    let column_placed = &placed.subs[1];
+    assert_eq!(column_placed.modal.dofs().len(), column.modal.dofs().len());
+    assert!(column_placed.modal.dofs().iter().all(|d| d.point > 5000));
+    for t in [0.0, 1.0] {
+        // The same matrices in turned coordinates, solved sparse again: the modes and residuals
+        // agree to the solver's accuracy (as in sparse_substructure.rs; measured 8.4e-11).
+        let worst = worst_difference(&fe, &placed, t);
+        assert!(worst <= 1e-8, "placed sparse column vs FE column at t = {t}: {worst:e}");
+    }
 }
