@@ -495,6 +495,47 @@ fn verify_with_residual_flexibility() {
     );
 }
 
+/// A column meshed for the sparse eigensolver, with residual flexibility: `validate` reports the
+/// residual, check (a) runs, and check (b), whose full-order reference needs every mode for its
+/// modal damping, says why it is skipped instead of failing.
+#[test]
+fn verify_skips_check_b_for_a_sparse_solved_mesh() {
+    let tmp = scratch("sparse");
+    let dir = tmp.path();
+    let machine = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
+    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
+    assert!(machine.contains(coarse), "the example's column changed; update this test");
+    let fine = machine.replace(
+        coarse,
+        "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
+    );
+    std::fs::write(dir.join("fine.yaml"), fine).unwrap();
+    let v = rcsa(&["validate", "fine.yaml"], dir);
+    assert!(
+        text(&v).contains("column (1125 DOFs, 59 modes + residual)"),
+        "{}",
+        text(&v)
+    );
+    let o = rcsa(
+        &[
+            "verify",
+            "fine.yaml",
+            "--positions",
+            "x=0,y=0,z=0.1:0.6:2",
+            "--lines",
+            "6",
+        ],
+        dir,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(t.contains("(residual flexibility left out here"), "{t}");
+    assert!(
+        t.contains("(b) skipped: `column` was solved for its lowest 59 modes of 1125 (the sparse eigensolver)"),
+        "{t}"
+    );
+}
+
 #[test]
 fn run_writes_uff58_that_reads_back() {
     let tmp = scratch("uffout");

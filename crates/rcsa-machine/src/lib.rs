@@ -20,6 +20,9 @@ pub mod verify;
 
 pub use error::{MachineError, Problem, Result};
 pub use load::parse_machine;
+/// Meshes with this many free DOFs or more, given a mode selection, are solved for the selected
+/// lowest modes only (the sparse eigensolver).
+pub use rcsa_fe::SPARSE_FROM;
 pub use validate::{validate, Machine, MAX_FE_DOFS};
 
 /// Parses and validates a machine description.
