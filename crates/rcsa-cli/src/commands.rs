@@ -360,11 +360,6 @@ pub fn run(args: &RunArgs) -> Result<()> {
     if list.is_empty() {
         return Err(BadInput(format!("{f}: no positions to evaluate")).into());
     }
-    let subs = build_all(&m, &f)?;
-    check_windows(&m, &subs, &f)?;
-    let plan = rcsa_machine::plan::plan(&m)?;
-    let grid = grid_of(&m)?;
-    let t_built = t_start.elapsed().as_secs_f64();
     let stem = args
         .file
         .file_stem()
@@ -372,6 +367,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
         .unwrap_or("machine")
         .to_string();
     let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
+    // Before the build, which can take minutes on large meshes.
+    not_a_file(&out, "`--out` names the directory the results go to")?;
+    let subs = build_all(&m, &f)?;
+    check_windows(&m, &subs, &f)?;
+    let plan = rcsa_machine::plan::plan(&m)?;
+    let grid = grid_of(&m)?;
+    let t_built = t_start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
 
     let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
@@ -1141,9 +1143,18 @@ fn describe_text(d: &rcsa_io::uff::Dataset) -> String {
     }
 }
 
+/// An error saying `why` a directory is wanted when `dir` is an existing file.
+fn not_a_file(dir: &Path, why: &str) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(BadInput(format!("{}: a file of that name exists; {why}", dir.display())).into());
+    }
+    Ok(())
+}
+
 /// `rcsa init`.
 pub fn init(dir: Option<&Path>) -> Result<()> {
     let dir = dir.unwrap_or(Path::new("."));
+    not_a_file(dir, "`rcsa init` writes machine.yaml into a directory")?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let path = dir.join("machine.yaml");
     if path.exists() {

@@ -191,6 +191,18 @@ fn init_then_run_writes_every_file() {
     assert!(text(&again).contains("not overwriting"));
     let o = rcsa(&["validate", "machine.yaml"], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    // A file where a directory should go is bad input, named, before anything is built.
+    std::fs::write(dir.join("taken"), "a file").unwrap();
+    for args in [&["run", "machine.yaml", "--out", "taken"][..], &["init", "taken"]] {
+        let o = rcsa(args, dir);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("taken: a file of that name exists"),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("taken")).unwrap(), "a file");
     let o = rcsa(&["run", "machine.yaml", "--out", "result"], dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let t = text(&o);
@@ -504,7 +516,10 @@ fn verify_skips_check_b_for_a_sparse_solved_mesh() {
     let dir = tmp.path();
     let machine = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
     let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
-    assert!(machine.contains(coarse), "the example's column changed; update this test");
+    assert!(
+        machine.contains(coarse),
+        "the example's column changed; update this test"
+    );
     let fine = machine.replace(
         coarse,
         "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
