@@ -1130,7 +1130,8 @@ fn describe_text(d: &rcsa_io::uff::Dataset) -> String {
             f.function_type,
             f.ordinate.len(),
             f.abscissa.first().copied().unwrap_or(f64::NAN),
-            if f.abscissa.len() > 1 { f.abscissa[1] - f.abscissa[0] } else { 0.0 },
+            // The difference of two stored abscissae carries their rounding (…199999999997).
+            rounded_to_12_digits(if f.abscissa.len() > 1 { f.abscissa[1] - f.abscissa[0] } else { 0.0 }),
             f.response.0,
             f.response.1,
             f.reference.0,
@@ -1141,6 +1142,11 @@ fn describe_text(d: &rcsa_io::uff::Dataset) -> String {
         ),
         DatasetData::Skipped => format!("dataset {} (skipped)", d.kind),
     }
+}
+
+/// `v` rounded to 12 significant digits, so that it prints in its shortest form.
+fn rounded_to_12_digits(v: f64) -> f64 {
+    format!("{v:.11e}").parse().unwrap_or(v)
 }
 
 /// An error saying `why` a directory is wanted when `dir` is an existing file.

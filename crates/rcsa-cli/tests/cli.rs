@@ -442,6 +442,14 @@ fn inspect_matches_the_independent_reader_on_the_samples() {
         let o = rcsa(&["inspect", dir.join(name).to_str().unwrap()], &root());
         assert_eq!(o.status.code(), Some(0));
         assert!(text(&o).contains("datasets"), "{}", text(&o));
+        if name == "dataset_milestone_in_header.uff" {
+            // The abscissa step as the file gives it, not x₁ − x₀'s 0.000019531199999999997.
+            assert!(
+                text(&o).contains("from 0.0000111858 step 0.0000195312,"),
+                "{}",
+                text(&o)
+            );
+        }
     }
     let tmp_scratch = scratch("inspect");
     let scratch = tmp_scratch.path();
