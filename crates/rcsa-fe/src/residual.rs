@@ -34,6 +34,10 @@ const MAX_STEPS: usize = 40;
 /// Relative change of a block between steps at which it counts as converged.
 const TOLERANCE: f64 = 1e-14;
 
+/// Relative change below which a step that no longer halves the change counts as round-off
+/// (converged), and above which it means a mode below the shift that the basis lacks.
+const STAGNATION: f64 = 1e-10;
+
 /// Residual flexibility at `at` of the modes `modal` (the lowest modes of `asm`, as
 /// [`crate::modal_analysis`] solves them) does not have: Σ over every elastic mode of the
 /// model not in `modal`, of φ_r φ_rᵀ / (m_r ω_r²), as an `at.len()` square matrix (zero at
@@ -96,8 +100,8 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
                 let fis: Vec<usize> = block.iter().map(|b| b.1).collect();
                 system.solve(&fis, g, x).ok_or_else(|| {
                     fail(format!(
-                        "the static flexibility did not converge in {MAX_STEPS} steps: the model has a \
-                         rigid-body mode or mechanism that the {nk} computed modes do not include"
+                        "the static flexibility does not converge: the model has a rigid-body mode or \
+                         mechanism that the {nk} computed modes do not include"
                     ))
                 })?;
                 Ok(Mat::from_fn(rows.len(), block.len(), |r, c| g[(rows[r].1, c)]))
@@ -138,6 +142,7 @@ impl System<'_> {
             load -= self.m_phi * &rows;
         }
         g.as_mut().subcols_mut(0, b).fill(0.0);
+        let mut previous = f64::INFINITY;
         for _ in 0..MAX_STEPS {
             let mut xb = x.as_mut().subcols_mut(0, b);
             xb.copy_from(&load);
@@ -170,6 +175,13 @@ impl System<'_> {
             if change <= TOLERANCE * size {
                 return Some(());
             }
+            // Each step shrinks the change by s / (ω² + s) < 1/2 on every mode above the shift:
+            // a step that does not halve it is at round-off, or sees a mode the basis lacks
+            // (a free body's missing rigid-body mode grows by the same amount every step).
+            if change > 0.5 * previous {
+                return (change <= STAGNATION * size).then_some(());
+            }
+            previous = change;
         }
         None
     }

@@ -383,6 +383,20 @@ fn residual_flexibility_needs_modes_left_out() {
     assert_eq!(column.modal.nmodes(), column.full_modal.nmodes());
     assert!(column.modal.dofs().len() < column.full_modal.dofs().len());
     assert_eq!(column.modal.residual().unwrap().nrows(), column.modal.dofs().len());
+    // A free body's basis without its six rigid-body modes has no static flexibility to deflate.
+    let e = build(&example().replacen(
+        column_modes,
+        "divisions: [8, 4, 12] }\n    modes: { count: 3, residual: true }",
+        1,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("m.yaml: substructures[1].modes.residual")
+            && e.contains("does not converge")
+            && e.contains("rigid-body mode"),
+        "{e}"
+    );
     // A selection that keeps every mode of a complete basis leaves nothing to add.
     let e = build(&example().replacen(
         column_modes,
