@@ -59,7 +59,17 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
     });
     let mut m_phi = Mat::<f64>::zeros(n, nk);
     sparse_dense_matmul(m_phi.as_mut(), Accum::Replace, m.as_ref(), phi.as_ref(), 1.0, Par::Seq);
-    let columns: Vec<Option<usize>> = at.iter().map(|d| asm.free.position(d)).collect();
+    if let Some(d) = at.iter().find(|d| asm.all.position(d).is_none()) {
+        return Err(fail(format!(
+            "residual flexibility asked for at {d}, which the model does not have"
+        )));
+    }
+    // (index into `at`, free DOF index) of the requested DOFs that are not fixed.
+    let free_at: Vec<(usize, usize)> = at
+        .iter()
+        .enumerate()
+        .filter_map(|(c, d)| asm.free.position(d).map(|fi| (c, fi)))
+        .collect();
 
     let scale =
         (0..n)
@@ -74,16 +84,6 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
         .sp_cholesky(Side::Lower)
         .map_err(|e| fail(format!("K + sM is not positive definite ({e:?}): is K indefinite?")))?;
 
-    let solved: Vec<(usize, usize)> = columns
-        .iter()
-        .enumerate()
-        .filter_map(|(c, fi)| fi.map(|fi| (c, fi)))
-        .collect();
-    let rows: Vec<(usize, usize)> = columns
-        .iter()
-        .enumerate()
-        .filter_map(|(r, fi)| fi.map(|fi| (r, fi)))
-        .collect();
     let system = System {
         m: &m,
         llt: &llt,
@@ -92,7 +92,7 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
         m_phi: m_phi.as_ref(),
     };
     // Blocks are independent: one per worker at a time, each with its own two n × 64 buffers.
-    let blocks: Vec<Mat<f64>> = solved
+    let blocks: Vec<Mat<f64>> = free_at
         .par_chunks(BLOCK_COLUMNS)
         .map_init(
             || (Mat::<f64>::zeros(n, BLOCK_COLUMNS), Mat::<f64>::zeros(n, BLOCK_COLUMNS)),
@@ -104,14 +104,14 @@ pub fn missing_mode_flexibility(name: &str, asm: &Assembled, modal: &ModalModel,
                          mechanism that the {nk} computed modes do not include"
                     ))
                 })?;
-                Ok(Mat::from_fn(rows.len(), block.len(), |r, c| g[(rows[r].1, c)]))
+                Ok(Mat::from_fn(free_at.len(), block.len(), |r, c| g[(free_at[r].1, c)]))
             },
         )
         .collect::<Result<_>>()?;
     let mut out = Mat::<f64>::zeros(at.len(), at.len());
-    for (block, values) in solved.chunks(BLOCK_COLUMNS).zip(&blocks) {
+    for (block, values) in free_at.chunks(BLOCK_COLUMNS).zip(&blocks) {
         for (c, &(col, _)) in block.iter().enumerate() {
-            for (r, &(row, _)) in rows.iter().enumerate() {
+            for (r, &(row, _)) in free_at.iter().enumerate() {
                 out[(row, col)] = values[(r, c)];
             }
         }

@@ -116,7 +116,7 @@ fn compare(fe: &FeModel, expected_rigid: usize) {
 }
 
 #[test]
-fn missing_mode_flexibility_needs_every_rigid_body_mode() {
+fn missing_mode_flexibility_needs_every_rigid_body_mode_and_known_dofs() {
     let fe = bar(false);
     let three = modal_analysis(
         &fe,
@@ -132,6 +132,11 @@ fn missing_mode_flexibility_needs_every_rigid_body_mode() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("rigid-body mode") && e.contains("free bar"), "{e}");
+    let missing = Dof::of_point(999_999, &Direction::TRANSLATIONS);
+    let e = missing_mode_flexibility(fe.name(), &fe.assemble().unwrap(), &three, &missing)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("999999") && e.contains("does not have"), "{e}");
 }
 
 #[test]
