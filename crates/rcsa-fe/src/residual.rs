@@ -24,6 +24,7 @@ use rcsa_core::{Dof, ModalModel};
 
 use crate::error::{FeError, Result};
 use crate::model::Assembled;
+use crate::sparse_eigen::diagonal;
 
 /// Columns solved together: one sparse triangular solve pair serves them all.
 pub const BLOCK_COLUMNS: usize = 64;
@@ -185,15 +186,4 @@ impl System<'_> {
         }
         None
     }
-}
-
-/// A_ii of a sparse matrix (duplicates summed).
-fn diagonal(a: &SparseColMat<usize, f64>, i: usize) -> f64 {
-    let a = a.as_ref();
-    a.row_idx_of_col_raw(i)
-        .iter()
-        .zip(a.val_of_col(i))
-        .filter(|(&r, _)| r == i)
-        .map(|(_, &v)| v)
-        .sum()
 }

@@ -53,25 +53,16 @@ pub fn lowest_eigenpairs(
         reason,
     };
     let n = k.nrows();
-    let diag = |a: &SparseColMat<usize, f64>, i: usize| -> f64 {
-        let a = a.as_ref();
-        a.row_idx_of_col_raw(i)
-            .iter()
-            .zip(a.val_of_col(i))
-            .filter(|(&r, _)| r == i)
-            .map(|(_, &v)| v)
-            .sum()
-    };
     let mut scale = 0.0f64;
     for i in 0..n {
-        let mi = diag(m, i);
+        let mi = diagonal(m, i);
         if !(mi > 0.0) {
             return Err(FeError::MassNotPositiveDefinite {
                 model: name.into(),
                 near: format!("free DOF index {i}"),
             });
         }
-        scale = scale.max(diag(k, i) / mi);
+        scale = scale.max(diagonal(k, i) / mi);
     }
     if !(scale > 0.0 && scale.is_finite()) {
         return Err(fail("stiffness matrix has no positive diagonal entry".into()));
@@ -168,6 +159,17 @@ fn dense_lowest(
         LowestModes::UpToOmega(w) => lambda.iter().take_while(|&&l| l <= w * w).count(),
     };
     Ok((lambda[..keep].to_vec(), psi.subcols(0, keep).to_owned(), scale))
+}
+
+/// A_ii of a sparse matrix (duplicates summed).
+pub(crate) fn diagonal(a: &SparseColMat<usize, f64>, i: usize) -> f64 {
+    let a = a.as_ref();
+    a.row_idx_of_col_raw(i)
+        .iter()
+        .zip(a.val_of_col(i))
+        .filter(|(&r, _)| r == i)
+        .map(|(_, &v)| v)
+        .sum()
 }
 
 /// K − σM as one sparse matrix.
