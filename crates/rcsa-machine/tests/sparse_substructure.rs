@@ -76,19 +76,33 @@ fn sparse_column_residual_equals_the_dense_sum() {
         text.contains(selection),
         "the example's column selection changed; update this test"
     );
-    let text = text.replace(
-        selection,
-        "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
-    );
+    let points = "points:\n";
+    assert!(text.contains(points));
+    // Two points on the column besides its contacts: a corner node by coordinate and a patch of
+    // 3 × 3 nodes on its side face.
+    let text = text
+        .replace(
+            selection,
+            "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
+        )
+        .replace(
+            points,
+            "points:\n  - { name: column_top, substructure: column, near: { at: [0.2, 0.8, 1.2], tolerance: 0.001 } }\n  \
+             - { name: column_side, substructure: column, patch: { region: { min: [-0.2, 0.4, 0.55], max: [-0.2, 0.8, 0.65] } } }\n",
+        );
     let name = "fine_column_residual.yaml";
     let m = load_machine(&text, name).unwrap();
     let subs = build_all(&m, name).unwrap();
     let c = subs.iter().position(|s| s.name == "column").unwrap();
     let column = &subs[c];
     let at: Vec<_> = column.modal.dofs().iter().copied().collect();
-    // Only the nodes the contacts use, three translations each: the rails' 2 × 25 and the
-    // bolted base's 5 × 3, two of them on both.
-    assert_eq!(at.len(), (2 * 25 + 5 * 3 - 2) * 3, "the contacts' DOFs");
+    // Only the nodes the contacts and points use, three translations each: the rails' 2 × 25
+    // and the bolted base's 5 × 3, two of them on both, the corner and the side patch's 9.
+    assert_eq!(
+        at.len(),
+        (2 * 25 + 5 * 3 - 2 + 1 + 9) * 3,
+        "the contacts' and points' DOFs"
+    );
     let got = column.modal.residual().expect("a residual");
 
     let full = modal_analysis(
