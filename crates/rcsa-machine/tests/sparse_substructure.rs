@@ -1,8 +1,9 @@
 //! A substructure meshed finely enough for the sparse eigensolver (≥ `SPARSE_FROM` free DOFs,
 //! with a mode selection) inside a whole machine: its modes match a dense solve of the same
 //! mesh, and staged FBS with it still equals the modal-coordinate assembly (check (a)). With
-//! `residual: true` its residual flexibility, formed by static solves at the DOFs its rails
-//! use, equals the dense sum over the modes the selection leaves out, and so do the couplings.
+//! `residual: true` its residual flexibility, formed by static solves at the DOFs its contacts
+//! and points use, equals the dense sum over the modes the selection leaves out, and so do the
+//! couplings.
 
 mod common;
 
