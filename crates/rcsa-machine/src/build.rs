@@ -14,7 +14,7 @@ use crate::schema::{BeamEnd, FeSpec, MachineFile, MaterialSpec, ModeSelection, R
 
 /// A substructure ready for coupling: its FE model (for references), node coordinates in its
 /// body frame, and its (truncated) modal model at all nodal DOFs (at the DOFs its contacts
-/// and points use, when a sparse-solved model has residual flexibility).
+/// and points use, when it has residual flexibility).
 #[derive(Debug, Clone)]
 pub struct Substructure {
     /// Name.
@@ -31,8 +31,8 @@ pub struct Substructure {
     /// selected lowest modes from the sparse solver (such meshes are too large for a dense one).
     pub full_modal: ModalModel,
     /// The retained modes (none for a substructure known by FRFs only), with residual
-    /// flexibility when the description asks for it. A sparse-solved model with residual
-    /// flexibility holds only the DOFs of the nodes its contacts and points use ([`Interfaces`]).
+    /// flexibility when the description asks for it; a model with residual flexibility holds
+    /// only the DOFs of the nodes its contacts and points use ([`Interfaces`]).
     pub modal: ModalModel,
     /// For a substructure known by FRFs only: its receptances at the file's nodal DOFs.
     pub frf: Option<MeasuredFrf>,
@@ -90,7 +90,7 @@ pub fn in_region(region: &RegionSpec, x: [f64; 3]) -> bool {
 }
 
 /// The nodes of one substructure that the machine's contacts and points can use: the only DOFs
-/// a sparse-solved substructure's residual flexibility is formed at.
+/// its residual flexibility is formed at.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Interfaces {
     /// Contact sides' candidate regions and patch points' regions (body frame).
@@ -138,32 +138,51 @@ impl Interfaces {
     }
 }
 
-/// A sparse-solved model's assembled matrices and the DOFs its residual flexibility is formed
-/// at (model DOF labels, before any `file_frame`).
-struct StaticSolve<'a> {
-    asm: &'a Assembled,
+/// Where a substructure's residual flexibility is formed: the model's DOFs at the nodes the
+/// machine's contacts and points use (labels before any `file_frame`), and for a sparse-solved
+/// model its assembled matrices, from which static solves give the flexibility of the modes it
+/// never computed.
+struct ResidualSite<'a> {
     at: Vec<rcsa_core::Dof>,
+    sparse: Option<&'a Assembled>,
 }
 
-impl<'a> StaticSolve<'a> {
-    /// The DOFs of `full` at the nodes (`nodes[i]` with body-frame `placed[i]`) that
+impl<'a> ResidualSite<'a> {
+    /// The DOFs of `full` at the nodes (`nodes[i]`, at `placed[i]` in the body frame) that
     /// `interfaces` use.
     fn new(
-        asm: &'a Assembled,
         full: &ModalModel,
         nodes: &[(u64, [f64; 3])],
         placed: &[(u64, [f64; 3])],
         interfaces: &Interfaces,
+        sparse: Option<&'a Assembled>,
     ) -> Self {
         let ids: std::collections::HashSet<u64> = interfaces.used(placed).into_iter().map(|i| nodes[i].0).collect();
         let at = full.dofs().iter().filter(|d| ids.contains(&d.point)).copied().collect();
-        Self { asm, at }
+        Self { at, sparse }
+    }
+
+    /// As [`ResidualSite::new`] for nodes from a file that `file_frame` places.
+    fn placed(
+        spec: &SubstructureSpec,
+        full: &ModalModel,
+        nodes: &[(u64, [f64; 3])],
+        interfaces: &Interfaces,
+        sparse: Option<&'a Assembled>,
+        path: &str,
+        file: &str,
+    ) -> Result<Self> {
+        let placed = nodes
+            .iter()
+            .map(|&n| placed_node(spec, n, path, file))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self::new(full, nodes, &placed, interfaces, sparse))
     }
 }
 
 /// Builds substructure `index` of a validated description. `interfaces` are the nodes the
-/// machine's contacts and points use on it ([`Interfaces::of`]): a sparse-solved substructure
-/// forms its residual flexibility there.
+/// machine's contacts and points use on it ([`Interfaces::of`]), where its residual
+/// flexibility is formed.
 pub fn build_substructure(
     spec: &SubstructureSpec,
     index: usize,
@@ -181,7 +200,12 @@ pub fn build_substructure(
         }])
     };
     if let Some(ms) = &spec.modal {
-        return place(spec, from_modal_file(spec, ms, &path, default_zeta, file)?, &path, file);
+        return place(
+            spec,
+            from_modal_file(spec, ms, &path, default_zeta, interfaces, file)?,
+            &path,
+            file,
+        );
     }
     if let Some(mx) = &spec.matrices {
         return place(
@@ -342,8 +366,8 @@ pub fn build_substructure(
         ));
     }
     let nodes: Vec<(u64, [f64; 3])> = fe.nodes().collect();
-    let solve = sparse.then(|| StaticSolve::new(&asm, &full_modal, &nodes, &nodes, interfaces));
-    let modal = selected_modes(spec, &full_modal, solve, &path, file)?;
+    let site = ResidualSite::new(&full_modal, &nodes, &nodes, interfaces, sparse.then_some(&asm));
+    let modal = selected_modes(spec, &full_modal, site, &path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: Some(fe),
@@ -361,6 +385,7 @@ fn from_modal_file(
     ms: &crate::schema::ModalSourceSpec,
     path: &str,
     default_zeta: f64,
+    interfaces: &Interfaces,
     file: &str,
 ) -> Result<Substructure> {
     let (key, name) = match (&ms.uff, &ms.json) {
@@ -394,7 +419,8 @@ fn from_modal_file(
         }
         _ => {}
     }
-    let modal = selected_modes(spec, &full, None, path, file)?;
+    let site = ResidualSite::placed(spec, &full, &data.nodes, interfaces, None, path, file)?;
+    let modal = selected_modes(spec, &full, site, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -471,17 +497,8 @@ fn from_matrices(
         Damping::Modal { zeta },
         &options,
     )?;
-    let solve = match &asm {
-        Some(asm) => {
-            let placed = nodes
-                .iter()
-                .map(|&n| placed_node(spec, n, path, file))
-                .collect::<Result<Vec<_>>>()?;
-            Some(StaticSolve::new(asm, &full, &nodes, &placed, interfaces))
-        }
-        None => None,
-    };
-    let modal = selected_modes(spec, &full, solve, path, file)?;
+    let site = ResidualSite::placed(spec, &full, &nodes, interfaces, asm.as_ref(), path, file)?;
+    let modal = selected_modes(spec, &full, site, path, file)?;
     Ok(Substructure {
         name: spec.name.clone(),
         fe: None,
@@ -643,19 +660,18 @@ fn place(spec: &SubstructureSpec, mut sub: Substructure, path: &str, file: &str)
     Ok(sub)
 }
 
-/// The most DOFs a substructure's residual flexibility is formed at: a dense matrix, over every
-/// nodal DOF for a densely solved model (8 · n² bytes, 288 MB at this limit), over the DOFs
-/// the contacts and points use for a sparse-solved one.
+/// The most DOFs a substructure's residual flexibility is formed at: a dense matrix over the
+/// DOFs its contacts and points use (8 · n² bytes, 288 MB at this limit).
 pub const RESIDUAL_DOF_LIMIT: usize = 6000;
 
 /// The modes `spec.modes` keeps of `full` (all of them without a selection), with the
-/// residual flexibility of the others when the selection asks for it: summed over the modes
-/// left out of a complete basis, or, for a sparse-solved model (`solve`), formed by static
-/// solves at the DOFs its contacts and points use, the model then restricted to those DOFs.
+/// residual flexibility of the others when the selection asks for it, formed at `site`'s DOFs
+/// only and the model then restricted to them: summed over the modes left out of a complete
+/// basis (or of a file's modes), or for a sparse-solved model by static solves.
 fn selected_modes(
     spec: &SubstructureSpec,
     full: &ModalModel,
-    solve: Option<StaticSolve<'_>>,
+    site: ResidualSite<'_>,
     path: &str,
     file: &str,
 ) -> Result<ModalModel> {
@@ -673,45 +689,39 @@ fn selected_modes(
         return Ok(modal);
     }
     let fail = |message: String| problem(file, format!("{path}.modes.residual"), message);
-    if let Some(solve) = solve {
-        if solve.at.is_empty() {
-            return Err(fail(format!(
-                "no contact or point of the machine uses a node of `{}`, so there is no DOF to form its \
-                 residual flexibility at",
-                spec.name
-            )));
-        }
-        if solve.at.len() > RESIDUAL_DOF_LIMIT {
-            return Err(fail(format!(
-                "the contacts and points of `{}` use {} of its DOFs; residual flexibility is formed \
-                 densely at them, for at most {RESIDUAL_DOF_LIMIT}: narrow the contact regions",
-                spec.name,
-                solve.at.len()
-            )));
-        }
-        let residual = rcsa_fe::missing_mode_flexibility(&spec.name, solve.asm, &modal, &solve.at)
-            .map_err(|e| fail(e.to_string()))?;
-        return Ok(modal.restricted(&solve.at)?.with_residual(residual)?);
-    }
-    let mut is_kept = vec![false; full.nmodes()];
-    kept.iter().for_each(|&r| is_kept[r] = true);
-    let dropped: Vec<usize> = (0..full.nmodes()).filter(|&r| !is_kept[r]).collect();
-    if dropped.iter().all(|&r| full.omega()[r] == 0.0) {
+    let at = &site.at;
+    if at.is_empty() {
         return Err(fail(format!(
-            "`{}` keeps all {} modes it has, so there is no residual to add",
-            spec.name,
-            full.nmodes()
-        )));
-    }
-    let n = full.dofs().len();
-    if n > RESIDUAL_DOF_LIMIT {
-        return Err(fail(format!(
-            "`{}` has {n} DOFs; residual flexibility is formed densely at every DOF, for at most \
-             {RESIDUAL_DOF_LIMIT}",
+            "no contact or point of the machine uses a node of `{}`, so there is no DOF to form its \
+             residual flexibility at",
             spec.name
         )));
     }
-    Ok(modal.with_residual(full.static_flexibility(&dropped)?)?)
+    if at.len() > RESIDUAL_DOF_LIMIT {
+        return Err(fail(format!(
+            "the contacts and points of `{}` use {} of its DOFs; residual flexibility is formed \
+             densely at them, for at most {RESIDUAL_DOF_LIMIT}: narrow the contact regions",
+            spec.name,
+            at.len()
+        )));
+    }
+    let residual = match site.sparse {
+        Some(asm) => rcsa_fe::missing_mode_flexibility(&spec.name, asm, &modal, at).map_err(|e| fail(e.to_string()))?,
+        None => {
+            let mut is_kept = vec![false; full.nmodes()];
+            kept.iter().for_each(|&r| is_kept[r] = true);
+            let dropped: Vec<usize> = (0..full.nmodes()).filter(|&r| !is_kept[r]).collect();
+            if dropped.iter().all(|&r| full.omega()[r] == 0.0) {
+                return Err(fail(format!(
+                    "`{}` keeps all {} modes it has, so there is no residual to add",
+                    spec.name,
+                    full.nmodes()
+                )));
+            }
+            full.restricted(at)?.static_flexibility(&dropped)?
+        }
+    };
+    Ok(modal.restricted(at)?.with_residual(residual)?)
 }
 
 /// Builds every substructure of a validated machine, in description order. Fails, naming the

@@ -214,10 +214,10 @@ pub struct ModeSelection {
     #[serde(default)]
     pub up_to_hz: Option<f64>,
     /// Add the static flexibility of the modes the selection leaves out (residual flexibility)
-    /// to every receptance: it restores the low-frequency compliance truncation loses. Summed
-    /// over the modes left out for a built-in or matrix model solved densely (fewer than 1000
-    /// free DOFs) or a modal file's modes beyond the selection; by static solves at the nodes
-    /// the contacts and points use for a mesh the sparse eigensolver solves.
+    /// to every receptance: it restores the low-frequency compliance truncation loses. Formed
+    /// at the nodes the contacts and points use: summed over the modes left out for a built-in
+    /// or matrix model solved densely (fewer than 1000 free DOFs) or a modal file's modes
+    /// beyond the selection, by static solves for a mesh the sparse eigensolver solves.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub residual: bool,
 }

@@ -356,7 +356,8 @@ fn residual_flexibility_needs_modes_left_out() {
     };
     let column_modes = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
     assert!(example().contains(column_modes));
-    // A dense-solved column keeps 56 of its modes and gets the residual of the others.
+    // A dense-solved column keeps 56 of its modes and gets the residual of the others, at the
+    // DOFs its contacts use (rails and bolted base), the model restricted to them.
     let subs = build(&example().replacen(
         column_modes,
         "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
@@ -367,6 +368,7 @@ fn residual_flexibility_needs_modes_left_out() {
     assert!(column.modal.nmodes() < column.full_modal.nmodes());
     let residual = column.modal.residual().expect("the column has a residual");
     assert_eq!(residual.nrows(), column.modal.dofs().len());
+    assert_eq!(column.modal.dofs().len(), (2 * 13 + 5 * 3 - 2) * 3);
     assert!(subs
         .iter()
         .enumerate()
