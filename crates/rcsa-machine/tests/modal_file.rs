@@ -427,3 +427,45 @@ fn sparse_matrix_market_column_with_residual_through_file_frame() {
         assert!(worst <= 1e-8, "placed sparse column vs FE column at t = {t}: {worst:e}");
     }
 }
+
+/// A modal file of more DOFs than a residual may be formed at densely (here 8 019, against
+/// `RESIDUAL_DOF_LIMIT` = 6 000): keeping part of its modes with `residual: true` forms the
+/// residual of the others at the contacts' DOFs only, which equals the sum over those modes.
+#[test]
+fn large_modal_file_keeps_part_of_its_modes_with_a_residual() {
+    let tmp = scratch("large");
+    let dir = tmp.path();
+    let fine = example().replace(
+        "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }",
+        "divisions: [8, 8, 32] }\n    modes: { count: 80 }",
+    );
+    let fe = build_at(dir, "fe.yaml", &fine);
+    let column = fe.subs.iter().find(|s| s.name == "column").unwrap();
+    let n = column.full_modal.dofs().len();
+    assert!(n > rcsa_machine::build::RESIDUAL_DOF_LIMIT, "{n} DOFs");
+    rcsa_io::write_modal_json(&dir.join("column.modal.json"), &column.full_modal, &column.nodes).unwrap();
+    let text = fine.replace(
+        "    fe:\n      material: cast_iron\n      boxes:\n        - { origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [8, 8, 32] }\n    modes: { count: 80 }",
+        "    modal: { json: column.modal.json }\n    modes: { count: 40, residual: true }",
+    );
+    let file = build_at(dir, "file.yaml", &text);
+    let from_file = &file.subs[1];
+    let at: Vec<_> = from_file.modal.dofs().iter().copied().collect();
+    // The rails' 2 × 33 nodes and the bolted base's 9 × 9, two of them on both.
+    assert_eq!(at.len(), (2 * 33 + 9 * 9 - 2) * 3);
+    assert_eq!(from_file.modal.nmodes(), 40);
+    let dropped: Vec<usize> = (40..80).collect();
+    let want = column
+        .full_modal
+        .restricted(&at)
+        .unwrap()
+        .static_flexibility(&dropped)
+        .unwrap();
+    let got = from_file.modal.residual().unwrap();
+    let scale = (0..at.len()).fold(0.0f64, |a, i| a.max(want[(i, i)]));
+    let err = (0..at.len())
+        .flat_map(|i| (0..at.len()).map(move |j| (i, j)))
+        .fold(0.0f64, |a, (i, j)| a.max((got[(i, j)] - want[(i, j)]).abs()));
+    // The file holds the shapes exactly and the frequencies through Hz (a few ulps).
+    assert!(err <= 1e-12 * scale, "residual differs by {err:e} of {scale:e}");
+}
