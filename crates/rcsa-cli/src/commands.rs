@@ -171,10 +171,11 @@ pub fn validate(file: &Path) -> Result<()> {
                 s.name,
                 s.full_modal.dofs().len(),
                 s.modal.nmodes(),
+                // The residual is formed at (and the model keeps) the contacts' and points' DOFs.
                 if s.modal.residual().is_some() {
-                    " + residual"
+                    format!(" + residual at {} DOFs", s.modal.dofs().len())
                 } else {
-                    ""
+                    String::new()
                 },
                 if s.fe.is_none() { ", from modal data" } else { "" }
             ),

@@ -488,7 +488,7 @@ fn verify_with_residual_flexibility() {
     assert_eq!(starter.matches(", residual: true }").count(), 2);
     let v = rcsa(&["validate", "machine.yaml"], dir);
     assert!(
-        text(&v).contains("column (396 DOFs, 18 modes + residual)"),
+        text(&v).contains("column (396 DOFs, 18 modes + residual at 132 DOFs)"),
         "{}",
         text(&v)
     );
@@ -535,7 +535,7 @@ fn verify_skips_check_b_for_a_sparse_solved_mesh() {
     std::fs::write(dir.join("fine.yaml"), fine).unwrap();
     let v = rcsa(&["validate", "fine.yaml"], dir);
     assert!(
-        text(&v).contains("column (1125 DOFs, 59 modes + residual)"),
+        text(&v).contains("column (1125 DOFs, 59 modes + residual at 189 DOFs)"),
         "{}",
         text(&v)
     );
