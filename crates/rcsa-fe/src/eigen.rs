@@ -292,23 +292,9 @@ pub fn damping_ratios(model: &str, damping: Damping, omega: &[f64]) -> Result<Ve
 }
 
 /// Residual flexibility of the modes left out when keeping the first `kept` modes of a full
-/// modal basis, at `dofs`: R = Σ_{r ≥ kept, ω_r > 0} φ_r φ_rᵀ / (m_r ω_r²).
+/// modal basis, at `dofs`: R = Σ_{r ≥ kept, ω_r > 0} φ_r φ_rᵀ / (m_r ω_r²)
+/// ([`ModalModel::static_flexibility`] of those modes).
 pub fn residual_flexibility(full: &ModalModel, kept: usize, dofs: &[Dof]) -> Result<Mat<f64>> {
-    let sub = full.restricted(dofs)?;
-    let s = sub.shapes();
-    let n = dofs.len();
-    let mut r = Mat::<f64>::zeros(n, n);
-    for mode in kept..sub.nmodes() {
-        let w = sub.omega()[mode];
-        if w == 0.0 {
-            continue;
-        }
-        let f = 1.0 / (sub.modal_mass()[mode] * w * w);
-        for i in 0..n {
-            for j in 0..n {
-                r[(i, j)] += s[(i, mode)] * s[(j, mode)] * f;
-            }
-        }
-    }
-    Ok(r)
+    let dropped: Vec<usize> = (kept.min(full.nmodes())..full.nmodes()).collect();
+    Ok(full.restricted(dofs)?.static_flexibility(&dropped)?)
 }

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::worst_difference_at;
+use common::{worst_difference_at, worst_entry_difference};
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
@@ -462,10 +462,7 @@ fn large_modal_file_keeps_part_of_its_modes_with_a_residual() {
         .static_flexibility(&dropped)
         .unwrap();
     let got = from_file.modal.residual().unwrap();
-    let scale = (0..at.len()).fold(0.0f64, |a, i| a.max(want[(i, i)]));
-    let err = (0..at.len())
-        .flat_map(|i| (0..at.len()).map(move |j| (i, j)))
-        .fold(0.0f64, |a, (i, j)| a.max((got[(i, j)] - want[(i, j)]).abs()));
+    let (err, scale) = worst_entry_difference(got, want.as_ref());
     // The file holds the shapes exactly and the frequencies through Hz (a few ulps).
     assert!(err <= 1e-12 * scale, "residual differs by {err:e} of {scale:e}");
 }

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::worst_difference_at;
+use common::{worst_difference_at, worst_entry_difference};
 use std::path::Path;
 
 use rcsa_core::FrequencyGrid;
@@ -118,10 +118,7 @@ fn sparse_column_residual_equals_the_dense_sum() {
     assert_eq!(kept, column.modal.nmodes());
     let dropped: Vec<usize> = (kept..full.nmodes()).collect();
     let dense = full.restricted(&at).unwrap().static_flexibility(&dropped).unwrap();
-    let scale = (0..at.len()).fold(0.0f64, |a, i| a.max(dense[(i, i)]));
-    let err = (0..at.len())
-        .flat_map(|i| (0..at.len()).map(move |j| (i, j)))
-        .fold(0.0f64, |a, (i, j)| a.max((got[(i, j)] - dense[(i, j)]).abs()));
+    let (err, scale) = worst_entry_difference(got, dense.as_ref());
     // As in rcsa-fe's sparse_eigen test: the kept shapes' error relative to the residual
     // (measured 4e-11).
     assert!(
