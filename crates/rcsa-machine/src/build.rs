@@ -222,6 +222,9 @@ pub fn build_substructure(
         .fe
         .as_ref()
         .ok_or_else(|| fail(path.clone(), "no `fe`, `modal`, `matrices` or `frf` source".into()))?;
+    // Errors of the FE code here come from this substructure's `fe` description, so they are
+    // reported at its path, as bad input.
+    let in_fe = |e: rcsa_fe::FeError| fail(format!("{path}.fe"), e.to_string());
     let default_mat = material(&fe_spec.material, &spec.name).map_err(|m| fail(format!("{path}.fe.material"), m))?;
     let mut fe = FeModel::new(&spec.name);
     let mut next_id = 1u64;
@@ -243,7 +246,7 @@ pub fn build_substructure(
                     remap.insert(id, existing);
                 }
                 None => {
-                    fe.add_node(id, x)?;
+                    fe.add_node(id, x).map_err(in_fe)?;
                     by_position.insert(position_key(x), id);
                     solid_nodes.push((id, x));
                 }
@@ -251,7 +254,7 @@ pub fn build_substructure(
         }
         for hex in &mesh.hexes {
             let nodes = hex.map(|n| *remap.get(&n).unwrap_or(&n));
-            fe.add_element(Element::Hex8 { nodes, material: mat })?;
+            fe.add_element(Element::Hex8 { nodes, material: mat }).map_err(in_fe)?;
         }
     }
     let mut beam_ends = HashMap::new();
@@ -287,7 +290,8 @@ pub fn build_substructure(
         } else {
             [0.0, 1.0, 0.0]
         };
-        fe.add_beam_line(&line, mat, Section::circle(bm.diameter), orientation)?;
+        fe.add_beam_line(&line, mat, Section::circle(bm.diameter), orientation)
+            .map_err(in_fe)?;
         beam_ends.insert(
             bm.name.as_str(),
             (line.nodes[0], *line.nodes.last().expect("a beam line has nodes")),
@@ -315,7 +319,8 @@ pub fn build_substructure(
             node: node.0,
             patch: vp,
             stiffness: [k, k, k, kr, kr, kr],
-        })?;
+        })
+        .map_err(in_fe)?;
     }
     for (x, region) in fe_spec.fixed.iter().enumerate() {
         let ids: Vec<u64> = fe.nodes().filter(|n| in_region(region, n.1)).map(|n| n.0).collect();
@@ -325,12 +330,21 @@ pub fn build_substructure(
                 format!("no node of `{}` lies in the fixed region", spec.name),
             ));
         }
-        fe.fix(&ids, &Direction::ALL)?;
+        fe.fix(&ids, &Direction::ALL).map_err(in_fe)?;
+    }
+    if !fe_spec.fixed.is_empty() && fe.nodes().all(|n| fe_spec.fixed.iter().any(|r| in_region(r, n.1))) {
+        return Err(fail(
+            format!("{path}.fe.fixed"),
+            format!(
+                "the fixed regions hold every node of `{}`: nothing is left to move",
+                spec.name
+            ),
+        ));
     }
     let zeta = spec.modal_damping.unwrap_or(default_zeta);
-    fe.set_damping(Damping::Modal { zeta })?;
+    fe.set_damping(Damping::Modal { zeta }).map_err(in_fe)?;
     let selection = spec.modes.as_ref().map(|m| (m.count, m.up_to_hz));
-    let asm = fe.assemble()?;
+    let asm = fe.assemble().map_err(in_fe)?;
     let sparse = asm.nfree() >= SPARSE_FROM && selection.is_some_and(|(c, f)| c.is_some() || f.is_some());
     let full_modal = match selection {
         // Large meshes with a selection: only the selected lowest modes, by the sparse solver.
@@ -342,14 +356,16 @@ pub fn build_substructure(
                 solver: EigenSolver::Sparse,
                 ..Default::default()
             },
-        )?,
+        )
+        .map_err(in_fe)?,
         _ => modal_analysis(
             &fe,
             &ModalOptions {
                 solver: EigenSolver::Dense,
                 ..Default::default()
             },
-        )?,
+        )
+        .map_err(in_fe)?,
     };
     // A connected free model has 6 rigid-body modes and a fixed one none; more means a part of
     // the model floats (a beam with no link, boxes that do not touch).

@@ -23,7 +23,7 @@ pub use load::parse_machine;
 /// Meshes with this many free DOFs or more, given a mode selection, are solved for the selected
 /// lowest modes only (the sparse eigensolver).
 pub use rcsa_fe::SPARSE_FROM;
-pub use validate::{validate, Machine, MAX_FE_DOFS};
+pub use validate::{validate, Machine, MAX_COORDINATE, MAX_FE_DOFS, MIN_ELEMENT_LENGTH};
 
 /// Parses and validates a machine description.
 pub fn load_machine(text: &str, file: &str) -> Result<Machine> {

@@ -211,6 +211,25 @@ fn check_law(r: &mut Report<'_>, path: &Path, law: &DirectionLaw) {
 /// exhausting memory while it meshes.
 pub const MAX_FE_DOFS: usize = 1_000_000;
 
+/// Largest coordinate of a built-in mesh (m). Coincident nodes are merged at 1 nm, so
+/// coordinates must stay far below the 9.2 × 10⁹ m where that key overflows; a machine is metres.
+pub const MAX_COORDINATE: f64 = 1e4;
+
+/// Shortest element of a built-in mesh, and thinnest beam (m): a thousand times the 1 nm at which
+/// coincident nodes are merged, so distinct nodes stay distinct.
+pub const MIN_ELEMENT_LENGTH: f64 = 1e-6;
+
+/// Why a mesh point is unusable: not finite, or beyond [`MAX_COORDINATE`].
+fn coordinate_problem(x: [f64; 3]) -> Option<String> {
+    if x.iter().any(|v| !v.is_finite()) {
+        Some(format!("{x:?} must be finite"))
+    } else if x.iter().any(|v| v.abs() > MAX_COORDINATE) {
+        Some(format!("{x:?} lies beyond ±{MAX_COORDINATE:e} m"))
+    } else {
+        None
+    }
+}
+
 /// An upper bound on the DOFs of an FE description (nodes shared by touching boxes counted
 /// twice), or `None` when even that count overflows.
 fn fe_dof_bound(fe: &crate::schema::FeSpec) -> Option<usize> {
@@ -404,10 +423,25 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                 r.add(&fp, "an FE model needs at least one box or beam");
             }
             for (b, bx) in fe.boxes.iter().enumerate() {
+                let bp = fp.key("boxes").index(b);
                 if bx.size.iter().any(|&v| !(v.is_finite() && v > 0.0)) || bx.divisions.contains(&0) {
+                    r.add(&bp, "box size must be positive and divisions at least 1");
+                    continue;
+                }
+                if let Some(message) = coordinate_problem(bx.origin) {
+                    r.add(&bp.key("origin"), message);
+                } else if let Some(message) = coordinate_problem(std::array::from_fn(|a| bx.origin[a] + bx.size[a])) {
+                    r.add(&bp.key("size"), format!("the far corner {message}"));
+                }
+                if let Some(a) = (0..3).find(|&a| bx.size[a] / (bx.divisions[a] as f64) < MIN_ELEMENT_LENGTH) {
                     r.add(
-                        &fp.key("boxes").index(b),
-                        "box size must be positive and divisions at least 1",
+                        &bp,
+                        format!(
+                            "elements {:e} m long along {} are shorter than {MIN_ELEMENT_LENGTH:e} m: nodes \
+                             closer than that cannot be told apart",
+                            bx.size[a] / (bx.divisions[a] as f64),
+                            ["x", "y", "z"][a]
+                        ),
                     );
                 }
             }
@@ -425,10 +459,35 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
             }
             let beams: Vec<&str> = fe.beams.iter().map(|b| b.name.as_str()).collect();
             for (b, bm) in fe.beams.iter().enumerate() {
-                if bm.elements == 0 || !(bm.diameter.is_finite() && bm.diameter > 0.0) {
+                let bp = fp.key("beams").index(b);
+                if bm.elements == 0 {
+                    r.add(&bp.key("elements"), "a beam needs at least one element");
+                }
+                if !(bm.diameter.is_finite() && (MIN_ELEMENT_LENGTH..=MAX_COORDINATE).contains(&bm.diameter)) {
                     r.add(
-                        &fp.key("beams").index(b),
-                        "a beam needs at least one element and a positive diameter",
+                        &bp.key("diameter"),
+                        format!(
+                            "diameter {:e} m must lie in [{MIN_ELEMENT_LENGTH:e}, {MAX_COORDINATE:e}] m",
+                            bm.diameter
+                        ),
+                    );
+                }
+                for (key, x) in [("from", bm.from), ("to", bm.to)] {
+                    if let Some(message) = coordinate_problem(x) {
+                        r.add(&bp.key(key), message);
+                    }
+                }
+                let length = (0..3).map(|a| (bm.to[a] - bm.from[a]).powi(2)).sum::<f64>().sqrt();
+                if length == 0.0 {
+                    r.add(&bp, format!("beam `{}` starts and ends at the same point", bm.name));
+                } else if bm.elements > 0 && length / (bm.elements as f64) < MIN_ELEMENT_LENGTH {
+                    r.add(
+                        &bp,
+                        format!(
+                            "beam `{}` is {length:e} m long in {} elements: elements must be at least \
+                             {MIN_ELEMENT_LENGTH:e} m long",
+                            bm.name, bm.elements
+                        ),
                     );
                 }
             }
@@ -438,8 +497,9 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                     r.add(&lp.key("beam"), unknown("beam", &link.beam, &beams));
                 }
                 check_region(&mut r, &lp.key("region"), &link.region);
-                if !(link.stiffness > 0.0 && link.rotational_stiffness > 0.0) {
-                    r.add(&lp, "link stiffnesses must be positive");
+                let stiff = |k: f64| k.is_finite() && k > 0.0;
+                if !(stiff(link.stiffness) && stiff(link.rotational_stiffness)) {
+                    r.add(&lp, "link stiffnesses must be positive and finite");
                 }
             }
             for (x, region) in fe.fixed.iter().enumerate() {

@@ -130,6 +130,89 @@ fn broken_descriptions_name_the_culprit() {
     }
 }
 
+/// Mesh geometry that would build a broken or meaningless FE model is refused at validation,
+/// at the value's path: before this, NaN corners and overflowing sizes surfaced from the FE code
+/// as "invalid node 1" with no substructure named.
+#[test]
+fn unusable_mesh_geometry_is_refused_at_its_path() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2]",
+            "origin: [-0.2, .nan, 0.0], size: [0.4, 0.4, 1.2]",
+            &["broken.yaml:23: substructures[1].fe.boxes[0].origin", "must be finite"],
+        ),
+        (
+            "size: [0.4, 0.4, 1.2]",
+            "size: [1e308, 0.4, 1.2]",
+            &["substructures[1].fe.boxes[0].size", "the far corner", "beyond ±1e4 m"],
+        ),
+        (
+            "size: [0.4, 0.4, 1.2], divisions: [4, 2, 12]",
+            "size: [0.4, 0.4, 1.2e-6], divisions: [4, 2, 12]",
+            &["substructures[1].fe.boxes[0]:", "along z are shorter than 1e-6 m"],
+        ),
+        (
+            "elements: 4, diameter: 0.1,",
+            "elements: 4, diameter: 1e-300,",
+            &[
+                "substructures[2].fe.beams[0].diameter",
+                "diameter 1e-300 m must lie in [1e-6, 1e4] m",
+            ],
+        ),
+        (
+            "to: [0.0, 0.275, -0.18]",
+            "to: [0.0, 0.275, 0.0]",
+            &[
+                "substructures[2].fe.beams[1]:",
+                "beam `nose` starts and ends at the same point",
+            ],
+        ),
+        (
+            "from: [0.0, 0.275, 0.5]",
+            "from: [0.0, -.inf, 0.5]",
+            &["substructures[2].fe.beams[0].from", "must be finite"],
+        ),
+        (
+            "stiffness: 5.0e9, rotational_stiffness: 5.0e8 }",
+            "stiffness: .inf, rotational_stiffness: 5.0e8 }",
+            &["substructures[2].fe.links[0]", "positive and finite"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let msg = broken(from, to);
+        for n in *needles {
+            assert!(msg.contains(n), "`{to}`: expected `{n}` in:\n{msg}");
+        }
+    }
+}
+
+/// A description that validates but whose FE model cannot be solved reports the substructure's
+/// path (bad input), not a bare FE error.
+#[test]
+fn fe_failures_while_building_name_the_substructure() {
+    // The fixed region swallows the whole bed.
+    let text = example().replacen("max: [0.6, 0.8, -0.3]", "max: [0.6, 0.8, 2.0]", 1);
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err();
+    assert!(matches!(e, MachineError::Invalid(_)), "{e:?}");
+    let e = e.to_string();
+    assert!(
+        e.contains("m.yaml: substructures[0].fe.fixed: the fixed regions hold every node of `bed`"),
+        "{e}"
+    );
+    // A link stiffness so large that the assembled matrices overflow.
+    let text = example().replacen(
+        "stiffness: 5.0e9, rotational_stiffness: 5.0e8 }",
+        "stiffness: 1.0e308, rotational_stiffness: 5.0e8 }",
+        1,
+    );
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err();
+    assert!(matches!(e, MachineError::Invalid(_)), "{e:?}");
+    let e = e.to_string();
+    assert!(e.contains("m.yaml: substructures[2].fe: model `spindle_head`"), "{e}");
+}
+
 #[test]
 fn unknown_fields_and_syntax_errors_carry_line_and_column() {
     let msg = broken("modal_damping: 0.02", "modal_damping: 0.02\nmodal_dampnig: 0.03");

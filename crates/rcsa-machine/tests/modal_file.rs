@@ -465,4 +465,24 @@ fn large_modal_file_keeps_part_of_its_modes_with_a_residual() {
     let (err, scale) = worst_entry_difference(got, want.as_ref());
     // The file holds the shapes exactly and the frequencies through Hz (a few ulps).
     assert!(err <= 1e-12 * scale, "residual differs by {err:e} of {scale:e}");
+
+    // The bolted base's carriage region grown to the whole column: every one of its 8 019 DOFs
+    // is then used, past the dense residual's limit, and the build says which substructure.
+    let bolts = "carriage: { substructure: column, region: { min: [-0.2, 0.4, 0.0], max: [0.2, 0.8, 0.0] } }";
+    assert!(text.contains(bolts));
+    let whole = text.replace(
+        bolts,
+        "carriage: { substructure: column, region: { min: [-0.2, 0.4, 0.0], max: [0.2, 0.8, 1.2] } }",
+    );
+    let path = dir.join("whole.yaml");
+    std::fs::write(&path, &whole).unwrap();
+    let name = path.to_str().unwrap().to_string();
+    let m = load_machine(&whole, &name).unwrap();
+    let e = build_all(&m, &name).unwrap_err().to_string();
+    assert!(
+        e.contains("substructures[1].modes.residual")
+            && e.contains(&format!("use {n} of its DOFs"))
+            && e.contains("at most 6000"),
+        "{e}"
+    );
 }
