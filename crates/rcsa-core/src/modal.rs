@@ -82,6 +82,22 @@ impl ModalModel {
                     return Err(bad(r, format!("mode shape is not finite at DOF {}", dofs.get(i))));
                 }
             }
+            // A receptance term is φ_i φ_j / (m_r (ω_r² − ω² + 2iζ_r ω_r ω)): data whose terms
+            // overflow f64 are corrupt (a subnormal modal mass, a shape of 1e300), not a structure.
+            let peak = (0..shapes.nrows()).map(|i| shapes[(i, r)].abs()).fold(0.0, f64::max);
+            let term = peak / modal_mass[r].sqrt();
+            if !(term * term).is_finite() {
+                return Err(bad(
+                    r,
+                    format!(
+                        "mode shape entries up to {peak:e} over modal mass {:e} overflow its receptance terms",
+                        modal_mass[r]
+                    ),
+                ));
+            }
+            if !(omega[r] * omega[r]).is_finite() {
+                return Err(bad(r, format!("natural frequency {:e} rad/s overflows ω²", omega[r])));
+            }
         }
         Ok(Self {
             name: name.to_string(),
@@ -395,6 +411,32 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(e, CoreError::InvalidModalData { mode: 0, .. }));
+    }
+
+    #[test]
+    fn modal_data_whose_terms_overflow_are_refused() {
+        let dofs = DofSet::of_points(&[1, 2], &[Direction::Ux], "t").unwrap();
+        let model = |shape: f64, hz: f64, mass: f64| {
+            ModalModel::from_hz(
+                "corrupt",
+                dofs.clone(),
+                Mat::from_fn(2, 2, |i, r| if (i, r) == (1, 1) { shape } else { 0.5 }),
+                &[10.0, hz],
+                vec![0.02; 2],
+                vec![1.0, mass],
+            )
+        };
+        // At the edge: |φ|² / m just representable.
+        assert!(model(1e154, 20.0, 1.0).is_ok());
+        for (shape, hz, mass, needle) in [
+            (1e300, 20.0, 1.0, "overflow its receptance terms"),
+            (0.5, 20.0, 1e-320, "over modal mass 1e-320"),
+            (0.5, 1e160, 1.0, "overflows ω²"),
+        ] {
+            let e = model(shape, hz, mass).unwrap_err();
+            assert!(matches!(e, CoreError::InvalidModalData { mode: 1, .. }), "{e:?}");
+            assert!(e.to_string().contains(needle), "{e}");
+        }
     }
 
     #[test]
