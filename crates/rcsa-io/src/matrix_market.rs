@@ -128,7 +128,9 @@ pub fn read_dof_map(path: &Path, n: usize) -> Result<DofSet> {
         location: format!("line {line}"),
         message,
     };
-    let mut rows: Vec<Option<Dof>> = vec![None; n];
+    // Rows are gathered before anything of size `n` is allocated: `n` comes from a size line
+    // and may be absurd, while the map's own length is bounded by its file.
+    let mut mapped: Vec<(usize, Dof, u64)> = Vec::new();
     for (k, rec) in csv_reader(path)?.records().enumerate() {
         let line = k as u64 + 2;
         let rec = rec.map_err(|e| bad(line, e.to_string()))?;
@@ -143,14 +145,16 @@ pub fn read_dof_map(path: &Path, n: usize) -> Result<DofSet> {
         if r == 0 || r > n {
             return Err(bad(line, format!("row {r} outside the matrices' 1…{n}")));
         }
-        if rows[r - 1].replace(Dof::new(node, dir)).is_some() {
-            return Err(bad(line, format!("row {r} mapped twice")));
-        }
+        mapped.push((r - 1, Dof::new(node, dir), line));
     }
-    if let Some(r) = rows.iter().position(|d| d.is_none()) {
+    mapped.sort_by_key(|&(r, _, line)| (r, line));
+    if let Some(w) = mapped.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(bad(w[1].2, format!("row {} mapped twice", w[1].0 + 1)));
+    }
+    if let Some(r) = (0..n).find(|&r| mapped.get(r).is_none_or(|m| m.0 != r)) {
         return Err(bad(1, format!("matrix row {} has no DOF", r + 1)));
     }
-    DofSet::new(rows.into_iter().map(|d| d.expect("checked")).collect(), &p).map_err(|source| IoError::Model {
+    DofSet::new(mapped.into_iter().map(|(_, d, _)| d).collect(), &p).map_err(|source| IoError::Model {
         path: p.clone(),
         source,
     })

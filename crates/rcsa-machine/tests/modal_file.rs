@@ -270,6 +270,20 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     );
     std::fs::write(dir.join("K.mtx"), &k_text).unwrap();
     broken("dofs.csv", "row,node,direction\n1,1,ux\n", "has no DOF");
+    // A size line of 10¹² rows: refused from the DOF map's length, before anything of that
+    // size is allocated (this aborted the process before).
+    let m_text = std::fs::read_to_string(dir.join("M.mtx")).unwrap();
+    let huge = "%%MatrixMarket matrix coordinate real symmetric\n1000000000000 1000000000000 1\n1 1 1.0\n";
+    std::fs::write(dir.join("K.mtx"), huge).unwrap();
+    std::fs::write(dir.join("M.mtx"), huge).unwrap();
+    broken("dofs.csv", "row,node,direction\n1,1,ux\n", "matrix row 2 has no DOF");
+    broken(
+        "dofs.csv",
+        "row,node,direction\n1,1,ux\n2,1,uy\n1,1,uz\n",
+        "line 4: row 1 mapped twice",
+    );
+    std::fs::write(dir.join("K.mtx"), &k_text).unwrap();
+    std::fs::write(dir.join("M.mtx"), &m_text).unwrap();
 }
 
 /// Data written in another frame and numbering (rotated 90° about z, shifted, node ids as the
