@@ -27,6 +27,12 @@ fn load(file: &Path) -> Result<(String, Machine)> {
     Ok((text, m))
 }
 
+/// Problems raised after validation (building, planning, sweeping), pointed at their lines of
+/// the machine file's text.
+fn located<T>(r: rcsa_machine::Result<T>, text: &str, f: &str) -> Result<T> {
+    r.map_err(|e| e.located_in(text, f).into())
+}
+
 fn name(file: &Path) -> String {
     file.display().to_string()
 }
@@ -147,14 +153,14 @@ fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
 
 /// `rcsa validate`.
 pub fn validate(file: &Path) -> Result<()> {
-    let (_, m) = load(file)?;
+    let (text, m) = load(file)?;
     let f = name(file);
-    let subs = build_all(&m, &f)?;
-    check_windows(&m, &subs, &f)?;
-    rcsa_machine::pose::named_points(&m, &subs, &f)?;
-    let plan = rcsa_machine::plan::plan(&m)?;
+    let subs = located(build_all(&m, &f), &text, &f)?;
+    located(check_windows(&m, &subs, &f), &text, &f)?;
+    located(rcsa_machine::pose::named_points(&m, &subs, &f), &text, &f)?;
+    let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let base = file.parent().unwrap_or(Path::new("."));
-    let n_poses = poses(&m, base, &f)?.len();
+    let n_poses = located(poses(&m, base, &f), &text, &f)?.len();
     let mf = &m.file;
     let subs_text = subs
         .iter()
@@ -217,8 +223,8 @@ pub fn validate(file: &Path) -> Result<()> {
 
 /// `rcsa plan`.
 pub fn plan(file: &Path, json: bool) -> Result<()> {
-    let (_, m) = load(file)?;
-    let p = rcsa_machine::plan::plan(&m)?;
+    let (text, m) = load(file)?;
+    let p = located(rcsa_machine::plan::plan(&m), &text, &name(file))?;
     if json {
         say!("{}", p.to_json());
     } else {
@@ -356,7 +362,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let list = match &args.positions {
         Some(spec) => cli_positions(&mut m, spec, &f)?,
-        None => poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f)?,
+        None => located(poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f), &text, &f)?,
     };
     if list.is_empty() {
         return Err(BadInput(format!("{f}: no positions to evaluate")).into());
@@ -370,9 +376,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
     // Before the build, which can take minutes on large meshes.
     not_a_file(&out, "`--out` names the directory the results go to")?;
-    let subs = build_all(&m, &f)?;
-    check_windows(&m, &subs, &f)?;
-    let plan = rcsa_machine::plan::plan(&m)?;
+    let subs = located(build_all(&m, &f), &text, &f)?;
+    located(check_windows(&m, &subs, &f), &text, &f)?;
+    let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let grid = grid_of(&m)?;
     let t_built = t_start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -589,7 +595,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     if let Some(e) = write_error {
         return Err(e);
     }
-    let stats = stats?;
+    let stats = located(stats, &text, &f)?;
     let t_swept = t_sweep.elapsed().as_secs_f64();
     for w in csvs {
         w.finish()?;
@@ -757,15 +763,15 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     if lines < 3 {
         return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
     }
-    let (_, mut m) = load(file)?;
+    let (text, mut m) = load(file)?;
     let f = name(file);
     let list = match positions {
         Some(spec) => cli_positions(&mut m, spec, &f)?,
         None => vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)],
     };
-    let subs: Vec<Substructure> = build_all(&m, &f)?;
-    check_windows(&m, &subs, &f)?;
-    let plan = rcsa_machine::plan::plan(&m)?;
+    let subs: Vec<Substructure> = located(build_all(&m, &f), &text, &f)?;
+    located(check_windows(&m, &subs, &f), &text, &f)?;
+    let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let full = grid_of(&m)?;
     let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
     let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
@@ -791,16 +797,20 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     }
     let mut fbs_at = Vec::new();
     for pose in &list {
-        let staged = couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f)?;
+        let staged = located(couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f), &text, &f)?;
         let (condition, modal_fbs) = if without_residual.is_some() {
-            let plain = couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f)?;
+            let plain = located(
+                couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f),
+                &text,
+                &f,
+            )?;
             (plain.worst_condition(), Some(plain.receptance))
         } else {
             (staged.worst_condition(), None)
         };
         let (fbs, named) = (staged.receptance, staged.named);
         let compared = modal_fbs.as_ref().unwrap_or(&fbs);
-        let reference = modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f)?;
+        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f), &text, &f)?;
         let mut worst = 0.0f64;
         for fi in 0..grid.len() {
             let scale = reference.at(fi).norm_max();
@@ -888,7 +898,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         }
         for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
             // The same output formulas on both (relative outputs need the cross terms).
-            let direct = direct_at_points(&m, &subs, pose, &grid, &node_points, &f)?;
+            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points, &f), &text, &f)?;
             let fbs_out = rcsa_machine::sweep::outputs(&checked, fbs, named)?;
             let direct_out = rcsa_machine::sweep::outputs(&checked, &direct, named)?;
             for ((name, a), (_, b)) in fbs_out.iter().zip(&direct_out) {

@@ -104,7 +104,13 @@ fn broken_inputs_exit_2_with_their_message() {
         (
             "frequency: { start_hz: 5,",
             "frequency: { start_hz: 0,",
-            "frequency.start_hz: the grid starts at 0 Hz, but substructure `column` (substructures[1]) has 6 rigid-body mode(s)",
+            ".yaml:7: frequency.start_hz: the grid starts at 0 Hz, but substructure `column` (substructures[1]) has 6 rigid-body mode(s)",
+        ),
+        // Caught while meshing, after validation, and still pointed at its line.
+        (
+            "max: [0.6, 0.8, -0.3] }",
+            "max: [0.6, 0.8, 0.0] }",
+            ".yaml:16: substructures[0].fe.fixed: the fixed regions hold every node of `bed`: nothing is left to move",
         ),
         // Would exhaust memory while meshing: rejected before.
         (

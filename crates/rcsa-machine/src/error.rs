@@ -54,5 +54,24 @@ pub enum MachineError {
     Fe(#[from] FeError),
 }
 
+impl MachineError {
+    /// Fills in what problems raised after validation (while building, planning or sweeping)
+    /// cannot know: the line of each problem's YAML path in `text`, the source of `file`, and
+    /// `file` itself where a problem left it empty. Problems of other files keep what they have.
+    pub fn located_in(mut self, text: &str, file: &str) -> Self {
+        if let MachineError::Invalid(problems) = &mut self {
+            for p in problems {
+                if p.file.is_empty() {
+                    p.file = file.to_string();
+                }
+                if p.line.is_none() && p.file == file {
+                    p.line = crate::load::parse_path(&p.path).and_then(|steps| crate::load::locate(text, &steps));
+                }
+            }
+        }
+        self
+    }
+}
+
 /// Result alias.
 pub type Result<T> = std::result::Result<T, MachineError>;

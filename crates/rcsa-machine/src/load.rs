@@ -76,6 +76,27 @@ pub fn locate(text: &str, path: &[Step<'_>]) -> Option<usize> {
     found
 }
 
+/// The steps of a displayed YAML path (`contacts[2].joint.directions[0]`, as [`crate::Problem`]s
+/// print them); `None` when the text is not one.
+pub fn parse_path(path: &str) -> Option<Vec<Step<'_>>> {
+    let mut steps = Vec::new();
+    for part in path.split('.') {
+        let key_end = part.find('[').unwrap_or(part.len());
+        let key = &part[..key_end];
+        if key.is_empty() || !key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return None;
+        }
+        steps.push(Step::Key(key));
+        let mut rest = &part[key_end..];
+        while !rest.is_empty() {
+            let (index, after) = rest.strip_prefix('[')?.split_once(']')?;
+            steps.push(Step::Index(index.parse().ok()?));
+            rest = after;
+        }
+    }
+    Some(steps)
+}
+
 /// Indentation of a line's first key, counting a leading "- " as indentation.
 fn item_indent(l: &str) -> usize {
     let lead = l.len() - l.trim_start().len();
@@ -115,6 +136,31 @@ mod tests {
             locate(TEXT, &[Key("contacts"), Index(0), Key("joint"), Key("nothing")]),
             Some(4)
         );
+    }
+
+    #[test]
+    fn displayed_paths_parse_back_into_steps() {
+        use Step::*;
+        assert_eq!(
+            parse_path("contacts[1].joint.directions[0]"),
+            Some(vec![
+                Key("contacts"),
+                Index(1),
+                Key("joint"),
+                Key("directions"),
+                Index(0)
+            ])
+        );
+        assert_eq!(parse_path("stages"), Some(vec![Key("stages")]));
+        assert_eq!(
+            parse_path("a[1][2].b_c"),
+            Some(vec![Key("a"), Index(1), Index(2), Key("b_c")])
+        );
+        for not_a_path in ["", "a..b", "a[x]", "a[1", "[1]", "a b", "a.[1]"] {
+            assert_eq!(parse_path(not_a_path), None, "{not_a_path}");
+        }
+        let located = parse_path("contacts[1].joint.directions[1]").and_then(|p| locate(TEXT, &p));
+        assert_eq!(located, Some(11));
     }
 
     #[test]

@@ -195,11 +195,23 @@ fn fe_failures_while_building_name_the_substructure() {
     let m = load_machine(&text, "m.yaml").unwrap();
     let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err();
     assert!(matches!(e, MachineError::Invalid(_)), "{e:?}");
-    let e = e.to_string();
     assert!(
-        e.contains("m.yaml: substructures[0].fe.fixed: the fixed regions hold every node of `bed`"),
+        e.to_string()
+            .contains("m.yaml: substructures[0].fe.fixed: the fixed regions hold every node of `bed`"),
         "{e}"
     );
+    // The building cannot know lines; the text can give them back. Another file's problems
+    // keep what they had.
+    let line = text.lines().position(|l| l.trim_start().starts_with("fixed:")).unwrap() + 1;
+    let e = e.located_in(&text, "m.yaml").to_string();
+    assert!(e.contains(&format!("m.yaml:{line}: substructures[0].fe.fixed:")), "{e}");
+    let elsewhere = MachineError::Invalid(vec![rcsa_machine::Problem {
+        file: "other.yaml".into(),
+        path: "substructures[0].fe.fixed".into(),
+        line: None,
+        message: "x".into(),
+    }]);
+    assert!(matches!(elsewhere.located_in(&text, "m.yaml"), MachineError::Invalid(p) if p[0].line.is_none()));
     // A link stiffness so large that the assembled matrices overflow.
     let text = example().replacen(
         "stiffness: 5.0e9, rotational_stiffness: 5.0e8 }",
