@@ -110,7 +110,21 @@ proptest! {
         hz.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * *b);
         let grid = FrequencyGrid::from_hz(hz).unwrap();
         let reference = direct(&sys, &grid);
-        let runs: Vec<CoupledFrf> = counts.iter().map(|c| fbs(&sys, c, false, &grid)).collect();
+        // A truncated basis can hold no mode that moves a rigidly joined direction (a spring–mass
+        // chain's shapes separate by direction): its interface system is then singular, and
+        // rcsa says so. That truncation has no error to compare. With flexible joints alone Z
+        // has the joints' compliance and must couple, as the full basis always must.
+        let truncated: Vec<rcsa::core::Result<CoupledFrf>> = counts[..2].iter().map(|c| try_fbs(&sys, c, false, &grid)).collect();
+        if truncated.iter().any(|r| matches!(r, Err(CoreError::SingularInterface { .. }))) {
+            let rigid = sys.joints.iter().any(|j| j.joint.directions().contains(&JointDirection::Rigid));
+            prop_assert!(rigid, "a truncated basis with flexible joints only is singular: {:?}", truncated.iter().find_map(|r| r.as_ref().err()));
+            prop_assume!(false, "a truncated basis cannot move a rigid interface direction");
+        }
+        let mut runs: Vec<CoupledFrf> = Vec::new();
+        for r in truncated {
+            runs.push(r.map_err(|e| TestCaseError::fail(e.to_string()))?);
+        }
+        runs.push(fbs(&sys, &counts[2], false, &grid));
         let errs: Vec<f64> = runs.iter().map(|r| rel_error(&r.receptance, &reference)).collect();
         // Undamped, the dropped modes' error is positive semi-definite below their resonances and
         // coupling is monotone in the Loewner order, so the error cannot grow. Damping tilts each
@@ -292,7 +306,7 @@ proptest! {
     }
 
     /// Property 8: the per-position fast path (every component synthesised lane-minor from
-    /// modal factors compressed to 1e-12, coupled batch by batch with `solve_batch`) equals the
+    /// modal factors compressed to 1e-15, coupled batch by batch with `solve_batch`) equals the
     /// plain path (exact synthesis, `couple`) to ≤ 1e-9, with residual flexibility, whether the
     /// blocks are packed upper triangles or full, whether the kernel is told that full
     /// blocks are symmetric (half of Z formed) or not, and with or without A (outputs from
@@ -311,11 +325,17 @@ proptest! {
         let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
         let lanes = batch_lu::LANES;
         let nb = grid.len().div_ceil(lanes);
-        // Each component's receptances on every line, lane-minor, from compressed factors.
+        // Each component's receptances on every line, lane-minor, from compressed factors. At
+        // 1e-15 the compression still cuts the rank of most parts (195 of 282 in the default
+        // run: the factors on 3–6 lines have rank ≤ 2 · lines) while its error stays at
+        // round-off, so the property checks the lane path's algebra. The compression's own bound
+        // is `synthesis.rs::compression_meets_its_bound…`'s: at 1e-12 each factor is kept to
+        // 1e-12 of its peak, which on a line far below a lightly damped peak, times κ(Z), gave
+        // 4.5e-8 here (PROPTEST_CASES=300).
         let mut buffers = Vec::new();
         for (c, model) in models.iter().enumerate() {
             let sub = model.restricted(plan.required_dofs(c)).unwrap();
-            let factors = ModalFactors::compressed(&sub, &grid, 1e-12).unwrap();
+            let factors = ModalFactors::compressed(&sub, &grid, 1e-15).unwrap();
             let mut ws = SynthesisWorkspace::default();
             factors.load_shapes(sub.shapes(), sub.residual(), &mut ws);
             let n = sub.dofs().len();
@@ -346,8 +366,15 @@ proptest! {
                     .collect();
                 plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);
             }
-            let err = rel_error(&fast, &plain);
-            prop_assert!(err <= 1e-9, "lane path (packed: {packed}, symmetric: {symmetric}, outputs only: {outputs_only}) vs plain path {err:e}");
+            for f in 0..grid.len() {
+                let err = line_error(&fast, &plain, f);
+                prop_assert!(
+                    err <= 1e-9,
+                    "lane path (packed: {packed}, symmetric: {symmetric}, outputs only: {outputs_only}) vs plain path \
+                     {err:e} at line {f} (rcond {:e})",
+                    rcond[f]
+                );
+            }
         }
     }
 }

@@ -406,6 +406,16 @@ pub fn component_models(sys: &ToySystem, modes: &[usize], residual: bool) -> (Ve
 
 /// One-shot FBS of the system at its outputs.
 pub fn fbs(sys: &ToySystem, modes: &[usize], residual: bool, grid: &FrequencyGrid) -> CoupledFrf {
+    try_fbs(sys, modes, residual, grid).unwrap()
+}
+
+/// [`fbs`], or the coupling's error (a singular interface of a truncated basis).
+pub fn try_fbs(
+    sys: &ToySystem,
+    modes: &[usize],
+    residual: bool,
+    grid: &FrequencyGrid,
+) -> rcsa::core::Result<CoupledFrf> {
     let (frfs, pairs) = component_frfs(sys, modes, residual, grid);
     let sets: Vec<&DofSet> = frfs.iter().map(|f| f.outputs()).collect();
     let outputs: Vec<OutputRef> = sys
@@ -415,7 +425,7 @@ pub fn fbs(sys: &ToySystem, modes: &[usize], residual: bool, grid: &FrequencyGri
         .collect();
     let plan = CouplingPlan::new(&sets, &pairs, &outputs).unwrap();
     let refs: Vec<&FrfArray> = frfs.iter().collect();
-    plan.couple(&refs, &CouplingOptions::default()).unwrap()
+    plan.couple(&refs, &CouplingOptions::default())
 }
 
 /// Full-basis mode counts.
@@ -445,20 +455,21 @@ pub fn lowest_coupled_hz(sys: &ToySystem) -> f64 {
 
 /// max over lines of max |a − b| / max |b| at that line.
 pub fn rel_error(a: &FrfArray, b: &FrfArray) -> f64 {
-    let mut worst = 0.0f64;
-    for f in 0..a.grid().len() {
-        let (x, y) = (a.at(f), b.at(f));
-        let mut scale = 0.0f64;
-        let mut err = 0.0f64;
-        for i in 0..x.nrows() {
-            for j in 0..x.ncols() {
-                scale = scale.max(y[(i, j)].norm());
-                err = err.max((x[(i, j)] - y[(i, j)]).norm());
-            }
+    (0..a.grid().len()).map(|f| line_error(a, b, f)).fold(0.0, f64::max)
+}
+
+/// [`rel_error`] on line `f` alone.
+pub fn line_error(a: &FrfArray, b: &FrfArray, f: usize) -> f64 {
+    let (x, y) = (a.at(f), b.at(f));
+    let mut scale = 0.0f64;
+    let mut err = 0.0f64;
+    for i in 0..x.nrows() {
+        for j in 0..x.ncols() {
+            scale = scale.max(y[(i, j)].norm());
+            err = err.max((x[(i, j)] - y[(i, j)]).norm());
         }
-        worst = worst.max(err / scale);
     }
-    worst
+    err / scale
 }
 
 /// Whether every entry is finite.
