@@ -110,7 +110,7 @@ proptest! {
         hz.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * *b);
         let grid = FrequencyGrid::from_hz(hz).unwrap();
         let reference = direct(&sys, &grid);
-        // A truncated basis can hold no mode that moves a rigidly joined direction (a spring–mass
+        // A truncated basis may keep no mode that moves a rigidly joined direction (a spring–mass
         // chain's shapes separate by direction): its interface system is then singular, and
         // rcsa says so. That truncation has no error to compare. With flexible joints alone Z
         // has the joints' compliance and must couple, as the full basis always must.
