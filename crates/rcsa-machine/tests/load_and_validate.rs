@@ -226,6 +226,32 @@ fn fe_failures_while_building_name_the_substructure() {
 }
 
 #[test]
+fn residual_flexibility_needs_an_interface_node() {
+    // A machine's contacts always reach their substructures (validation joins them all), so
+    // this is the library caller who builds a substructure with no interface at all.
+    let text = example().replacen(
+        "modes: { up_to_hz: 6000 }",
+        "modes: { up_to_hz: 6000, residual: true }",
+        1,
+    );
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let none = rcsa_machine::build::Interfaces::default();
+    let e = rcsa_machine::build::build_substructure(&m.file.substructures[0], 0, m.file.modal_damping, &none, "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("substructures[0].modes.residual: no contact or point of the machine uses a node of `bed`"),
+        "{e}"
+    );
+    // With the machine's own interfaces the same substructure builds, with its residual.
+    let own = rcsa_machine::build::Interfaces::of(&m.file, "bed");
+    let bed =
+        rcsa_machine::build::build_substructure(&m.file.substructures[0], 0, m.file.modal_damping, &own, "m.yaml")
+            .unwrap();
+    assert!(bed.modal.residual().is_some());
+}
+
+#[test]
 fn unknown_fields_and_syntax_errors_carry_line_and_column() {
     let msg = broken("modal_damping: 0.02", "modal_damping: 0.02\nmodal_dampnig: 0.03");
     assert!(msg.starts_with("broken.yaml:9:"), "{msg}");
