@@ -232,8 +232,8 @@ fn rel_error(a: &FrfArray, b: &FrfArray, lines: &[usize]) -> f64 {
 
 fn main() -> Result<()> {
     let grid = FrequencyGrid::linear(20.0, 2000.0, 2000)?;
-    // The full-order references are dense solves (modal damping makes C a full matrix), so they
-    // run on every 80th line; FBS runs on all 2000.
+    // The full-order references factor the whole coupled mesh per line (modal damping adds a
+    // dense block per substructure), so they run on every 80th line; FBS runs on all 2000.
     let step = 80;
     let ref_grid = grid.decimate(step);
     let ref_lines: Vec<usize> = (0..grid.len()).step_by(step).collect();

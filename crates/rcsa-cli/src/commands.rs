@@ -831,36 +831,32 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
         fbs_at.push((fbs, named));
     }
     // (b): truncation error against the full-order FE models.
-    // A sparse-solved model has only its lowest modes, and the reference's modal damping
-    // (C = M Φ diag(2ζω) Φᵀ M) needs them all.
-    let partial_basis = |s: &Substructure| -> Result<Option<usize>> {
-        let Some(fe) = &s.fe else { return Ok(None) };
-        let n = fe.assemble()?.nfree();
-        Ok((s.full_modal.nmodes() < n).then_some(n))
-    };
-    let mut partial = None;
-    for s in &subs {
-        if let Some(n) = partial_basis(s)? {
-            partial = Some((s, n));
-            break;
-        }
-    }
     if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
         say!(
             "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
             s.name
         );
-    } else if let Some((s, n)) = partial {
-        say!(
-            "(b) skipped: `{}` was solved for its lowest {} modes of {n} (the sparse eigensolver), and the \
-             full-order reference's modal damping needs every mode; check (b) runs on meshes under {} \
-             free DOFs or without a mode selection",
-            s.name,
-            s.full_modal.nmodes(),
-            rcsa_machine::SPARSE_FROM
-        );
     } else {
         say!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
+        // A sparse-solved model has only its lowest modes: the reference's modal damping
+        // (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped.
+        for s in &subs {
+            let Some(fe) = &s.fe else { continue };
+            let n = fe.assemble()?.nfree();
+            let computed = s.full_modal.nmodes();
+            if computed < n {
+                let top = s
+                    .full_modal
+                    .omega()
+                    .last()
+                    .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
+                say!(
+                    "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
+                     the higher modes are undamped)",
+                    s.name
+                );
+            }
+        }
         let nb = 3;
         let bands: Vec<(usize, usize)> = (0..nb)
             .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))

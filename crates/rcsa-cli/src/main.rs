@@ -51,7 +51,8 @@ enum Command {
         /// Largest accepted truncation error (b), relative to the largest |G| of each band.
         #[arg(long, default_value_t = 0.5)]
         tol: f64,
-        /// Frequency lines of the direct reference (dense solves; log-spaced over the file's band).
+        /// Frequency lines of the direct reference (one factorisation of the whole coupled mesh each;
+        /// log-spaced over the file's band).
         #[arg(long, default_value_t = 12)]
         lines: usize,
     },

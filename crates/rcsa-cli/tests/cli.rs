@@ -522,10 +522,10 @@ fn verify_with_residual_flexibility() {
 }
 
 /// A column meshed for the sparse eigensolver, with residual flexibility: `validate` reports the
-/// residual, check (a) runs, and check (b), whose full-order reference needs every mode for its
-/// modal damping, says why it is skipped instead of failing.
+/// residual, check (a) runs, and check (b) runs too, its reference damping the column's
+/// computed modes (a low-rank term around the sparse LU) and saying so.
 #[test]
-fn verify_skips_check_b_for_a_sparse_solved_mesh() {
+fn verify_runs_check_b_on_a_sparse_solved_mesh() {
     let tmp = scratch("sparse");
     let dir = tmp.path();
     let machine = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
@@ -560,9 +560,20 @@ fn verify_skips_check_b_for_a_sparse_solved_mesh() {
     assert_eq!(o.status.code(), Some(0), "{t}");
     assert!(t.contains("(residual flexibility left out here"), "{t}");
     assert!(
-        t.contains("(b) skipped: `column` was solved for its lowest 59 modes of 1125 (the sparse eigensolver)"),
+        t.contains(
+            "(`column`: the reference damps the 59 computed modes of 1125 DOFs, up to 5943 Hz; the higher \
+             modes are undamped)"
+        ),
         "{t}"
     );
+    // Two poses × two outputs × three directions, each within the default limit (measured: at
+    // most 0.38, tool_workpiece z in the top band).
+    let rows: Vec<&str> = t
+        .lines()
+        .filter(|l| l.trim_start().starts_with("x = 0, y = 0"))
+        .collect();
+    assert_eq!(rows.iter().filter(|l| l.ends_with(" ok")).count(), 2 + 12, "{t}");
+    assert!(t.contains("verification passed"), "{t}");
 }
 
 #[test]

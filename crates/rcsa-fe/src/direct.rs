@@ -4,12 +4,14 @@
 //! FBS with virtual points): K_tot = blockdiag(K_s) + Gᵀ k G, C_tot = blockdiag(C_s) + Gᵀ c G,
 //! rigid directions enter as Lagrange-multiplier constraints G u = 0. A second joint kind,
 //! distributed springs between node pairs, is the idealisation the paper compared against.
-//! Solved per frequency with faer's sparse LU (symbolic factorisation reused), or dense LU when
-//! a substructure has modal damping (its C = MΦ diag(2ζω) ΦᵀM is a full matrix).
+//! Solved per frequency with faer's sparse LU (symbolic factorisation reused). Modal damping
+//! (C = MΦ diag(2ζω) ΦᵀM, a full matrix) enters either densely, with a dense LU of the whole
+//! system, or as a low-rank term around the sparse LU (the `low_rank_damping` module), which is
+//! what a part known by its lowest modes only needs.
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat, Triplet};
 use faer::Mat;
 use rcsa_core::{
     c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint, JointDirection, ModalModel, PointKind, VirtualPoint,
@@ -17,7 +19,46 @@ use rcsa_core::{
 
 use crate::eigen::{modal_analysis, ModalOptions};
 use crate::error::{FeError, Result};
+use crate::low_rank_damping::{LowRankSolver, ModalDamping};
 use crate::model::{Damping, FeModel};
+
+/// Which modes a part's modal damping acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DampedModes {
+    /// Every mode: the modal basis given for a part must be complete (it is computed when
+    /// absent), so C = MΦ diag(2ζω) ΦᵀM is the damping of the whole structure.
+    #[default]
+    Every,
+    /// The modes given, which may be the lowest few of a sparse solve: C damps those modes
+    /// with their ratios, and the part's higher modes are undamped. A partial basis must be
+    /// M-orthogonal to the modes it leaves out (true of eigenvectors), so that C leaves them
+    /// undamped rather than coupling them.
+    Given,
+}
+
+/// How modal damping enters the per-frequency solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DampingSolve {
+    /// Part by part: a part with its every mode (small enough for dense modal analysis) adds
+    /// its C as a dense block of the sparse matrix; a part with its lowest modes only enters
+    /// as a low-rank term.
+    #[default]
+    Auto,
+    /// One dense LU of the whole system per frequency, C assembled as a full matrix.
+    Dense,
+    /// Every part's C as a low-rank (Woodbury) term around the sparse LU: the cost grows with
+    /// the number of damped modes, not with the square of the part's DOFs.
+    LowRank,
+}
+
+/// Options of [`CoupledFeSystem::with_options`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DirectOptions {
+    /// Which modes modal damping acts on.
+    pub damped_modes: DampedModes,
+    /// How modal damping is solved.
+    pub solve: DampingSolve,
+}
 
 /// Where one end of a joint attaches to its substructure.
 #[derive(Debug, Clone)]
@@ -67,6 +108,9 @@ pub struct CoupledFeSystem {
     k: Vec<(usize, usize, f64)>,
     m: Vec<(usize, usize, f64)>,
     c: Vec<(usize, usize, f64)>,
+    /// The modal C = U diag(d) Uᵀ of each part that enters as a low-rank term.
+    modal_damping: Vec<ModalDamping>,
+    /// Every modal C assembled densely, on the dense path only ([`DampingSolve::Dense`]).
     dense_c: Option<Mat<f64>>,
     constraints: Vec<Vec<(usize, f64)>>,
     /// Per part: rotation from its body frame to the frame joints are given in.
@@ -77,6 +121,19 @@ pub struct CoupledFeSystem {
 const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 type Row = Vec<(usize, f64)>;
+
+/// K (with the constraint rows and columns), M and C summed onto one CSC pattern, so each
+/// frequency fills the values of K − ω²M + iωC without sorting triplets.
+#[derive(Debug)]
+struct Pattern {
+    symbolic: SymbolicSparseColMat<usize>,
+    /// Row and column of each stored entry.
+    row: Vec<usize>,
+    col: Vec<usize>,
+    k: Vec<f64>,
+    m: Vec<f64>,
+    c: Vec<f64>,
+}
 
 impl CoupledFeSystem {
     /// Assembles the coupled system. `modal[i]` may supply the full modal basis of part i
@@ -104,6 +161,30 @@ impl CoupledFeSystem {
         joints: &[FeJoint],
         distributed: &[DistributedJoint],
     ) -> Result<Self> {
+        Self::with_options(
+            name,
+            parts,
+            modal,
+            rotations,
+            joints,
+            distributed,
+            &DirectOptions::default(),
+        )
+    }
+
+    /// [`CoupledFeSystem::with_rotations`] with a choice of which modes modal damping acts on
+    /// and how it is solved. With [`DampedModes::Given`], `modal[i]` may hold the lowest modes
+    /// of part i only (a sparse solve's): the reference then damps those modes and leaves the
+    /// others undamped, the structure FBS with those modes describes up to truncation.
+    pub fn with_options(
+        name: &str,
+        parts: &[&FeModel],
+        modal: &[Option<&ModalModel>],
+        rotations: &[[[f64; 3]; 3]],
+        joints: &[FeJoint],
+        distributed: &[DistributedJoint],
+        options: &DirectOptions,
+    ) -> Result<Self> {
         if rotations.len() != parts.len() {
             return Err(FeError::SolveFailed {
                 model: name.into(),
@@ -120,10 +201,11 @@ impl CoupledFeSystem {
             k: Vec::new(),
             m: Vec::new(),
             c: Vec::new(),
+            modal_damping: Vec::new(),
             dense_c: None,
             constraints: Vec::new(),
         };
-        let mut dense_blocks = Vec::new();
+        let mut dense_parts = Vec::new();
         for (p, fe) in parts.iter().enumerate() {
             let asm = fe.assemble()?;
             let off = sys.n;
@@ -148,7 +230,9 @@ impl CoupledFeSystem {
                             &owned
                         }
                     };
-                    if full.nmodes() != asm.nfree() {
+                    if full.nmodes() > asm.nfree()
+                        || (full.nmodes() < asm.nfree() && options.damped_modes == DampedModes::Every)
+                    {
                         return Err(FeError::InvalidDamping {
                             model: fe.name().into(),
                             reason: format!(
@@ -158,16 +242,12 @@ impl CoupledFeSystem {
                             ),
                         });
                     }
-                    let phi = full.restricted(asm.free.as_slice())?;
-                    let mphi = asm.m_dense() * phi.shapes();
-                    let d: Vec<f64> = (0..full.nmodes())
-                        .map(|r| 2.0 * full.zeta()[r] * full.omega()[r])
-                        .collect();
-                    let nf = asm.nfree();
-                    let cs = Mat::<f64>::from_fn(nf, nf, |i, j| {
-                        (0..d.len()).map(|r| mphi[(i, r)] * d[r] * mphi[(j, r)]).sum()
-                    });
-                    dense_blocks.push((off, cs));
+                    let md = ModalDamping::new(off, &asm, full)?;
+                    match options.solve {
+                        DampingSolve::Dense => dense_parts.push(md),
+                        DampingSolve::Auto if full.nmodes() == asm.nfree() => sys.c.extend(md.entries()),
+                        _ => sys.modal_damping.push(md),
+                    }
                 }
             }
             sys.n += asm.nfree();
@@ -181,16 +261,12 @@ impl CoupledFeSystem {
         for d in distributed {
             sys.add_distributed(d)?;
         }
-        if !dense_blocks.is_empty() {
+        if !dense_parts.is_empty() {
             // Only the modal blocks: the sparse C (Rayleigh parts, joint dampers) enters through
-            // the triplets on both solve paths.
+            // the triplets on every solve path.
             let mut c = Mat::<f64>::zeros(sys.n, sys.n);
-            for (off, cs) in dense_blocks {
-                for i in 0..cs.nrows() {
-                    for j in 0..cs.ncols() {
-                        c[(off + i, off + j)] += cs[(i, j)];
-                    }
-                }
+            for md in &dense_parts {
+                md.add_dense(&mut c);
             }
             sys.dense_c = Some(c);
         }
@@ -370,6 +446,17 @@ impl CoupledFeSystem {
             .collect())
     }
 
+    /// Whether [`CoupledFeSystem::frf`] solves with one dense LU of the whole system (modal
+    /// damping through [`DampingSolve::Dense`]) rather than a sparse LU.
+    pub fn is_dense(&self) -> bool {
+        self.dense_c.is_some()
+    }
+
+    /// The number of damped modes that enter the sparse solves as a low-rank term.
+    pub fn low_rank_modes(&self) -> usize {
+        self.modal_damping.iter().map(|md| md.d.len()).sum()
+    }
+
     /// Number of DOFs (free DOFs of all parts) and of rigid constraints.
     pub fn size(&self) -> (usize, usize) {
         (self.n, self.constraints.len())
@@ -397,6 +484,7 @@ impl CoupledFeSystem {
         let ilabels = DofSet::new(inputs.iter().map(|o| o.1).collect(), "direct inputs")?;
         let mut out = FrfArray::zeros(grid.clone(), olabels, ilabels);
         let nt = self.n + self.constraints.len();
+        let pattern = self.pattern()?;
         let mut symbolic: Option<SymbolicLu<usize>> = None;
         for f in 0..grid.len() {
             let w = grid.omega(f);
@@ -415,15 +503,14 @@ impl CoupledFeSystem {
                     rhs[(*g, i)] = c64::new(d[*g], 0.0);
                 }
             }
-            let trip: Vec<Triplet<usize, usize, c64>> = self
-                .triplets(w)
-                .into_iter()
-                .map(|t| Triplet::new(t.row, t.col, t.val * (d[t.row] * d[t.col])))
+            let p = &pattern;
+            let values: Vec<c64> = (0..p.row.len())
+                .map(|e| c64::new(p.k[e] - w * w * p.m[e], w * p.c[e]) * (d[p.row[e]] * d[p.col[e]]))
                 .collect();
             let scaled = if let Some(c) = &self.dense_c {
                 let mut z = Mat::<c64>::zeros(nt, nt);
-                for t in &trip {
-                    z[(t.row, t.col)] += t.val;
+                for (e, v) in values.iter().enumerate() {
+                    z[(p.row[e], p.col[e])] += v;
                 }
                 for i in 0..self.n {
                     for j in 0..self.n {
@@ -440,12 +527,7 @@ impl CoupledFeSystem {
                 }
                 x
             } else {
-                let a = SparseColMat::<usize, c64>::try_new_from_triplets(nt, nt, &trip).map_err(|e| {
-                    FeError::SolveFailed {
-                        model: self.name.clone(),
-                        reason: format!("sparse build: {e:?}"),
-                    }
-                })?;
+                let a = SparseColMat::<usize, c64>::new(p.symbolic.clone(), values);
                 let sym = match &symbolic {
                     Some(s) => s.clone(),
                     None => {
@@ -461,10 +543,14 @@ impl CoupledFeSystem {
                     model: self.name.clone(),
                     reason: format!("sparse LU at {} Hz: {e:?}", grid.hz()[f]),
                 })?;
-                let mut x = lu.solve(&rhs);
+                // Without modal damping this is the plain sparse solve; with it, the Woodbury
+                // form, whose two terms cancel near the undamped sparse part's resonances:
+                // the refinement against the whole operator recovers those digits.
+                let solver = LowRankSolver::new(&lu, &self.modal_damping, &d, w);
+                let mut x = solver.solve(rhs.as_ref());
                 for _ in 0..3 {
-                    let r = residual_triplets(nt, &trip, &x, &rhs);
-                    x += lu.solve(&r);
+                    let r = residual_sparse(p, a.val(), &x, &rhs, &solver.apply(x.as_ref()));
+                    x += solver.solve(r.as_ref());
                 }
                 x
             };
@@ -513,6 +599,9 @@ impl CoupledFeSystem {
                 diag[i] += w * c[(i, i)].abs();
             }
         }
+        for md in &self.modal_damping {
+            md.add_diagonal(w, &mut diag);
+        }
         let mut d: Vec<f64> = diag
             .iter()
             .map(|&x| if x > 0.0 && x.is_finite() { 1.0 / x.sqrt() } else { 1.0 })
@@ -524,29 +613,61 @@ impl CoupledFeSystem {
         d
     }
 
-    /// Complex triplets of [[K − ω²M + iωC, Gᵀ], [G, 0]] (the sparse part; dense C added apart).
-    fn triplets(&self, w: f64) -> Vec<Triplet<usize, usize, c64>> {
-        let mut t = Vec::with_capacity(self.k.len() + self.m.len() + self.c.len() + 2 * self.constraints.len() * 8);
-        t.extend(self.k.iter().map(|&(r, c, v)| Triplet::new(r, c, c64::new(v, 0.0))));
-        t.extend(
-            self.m
-                .iter()
-                .map(|&(r, c, v)| Triplet::new(r, c, c64::new(-w * w * v, 0.0))),
-        );
-        t.extend(self.c.iter().map(|&(r, c, v)| Triplet::new(r, c, c64::new(0.0, w * v))));
+    /// The merged pattern of [[K − ω²M + iωC, Gᵀ], [G, 0]] (the sparse part; a dense C is
+    /// added apart). Every matrix gets an explicit zero wherever another has an entry, so the
+    /// three share one symbolic structure and their value arrays line up.
+    fn pattern(&self) -> Result<Pattern> {
+        let nt = self.n + self.constraints.len();
+        let mut k: Vec<(usize, usize, f64)> = self.k.clone();
         for (l, row) in self.constraints.iter().enumerate() {
             let lr = self.n + l;
             for &(g, v) in row {
-                t.push(Triplet::new(lr, g, c64::new(v, 0.0)));
-                t.push(Triplet::new(g, lr, c64::new(v, 0.0)));
+                k.push((lr, g, v));
+                k.push((g, lr, v));
             }
+            // The multiplier block's diagonal is structurally present (zero) so the LU's
+            // pattern is the same at every frequency.
+            k.push((lr, lr, 0.0));
         }
-        // The multiplier block's diagonal is structurally present (zero) so the pattern is
-        // identical at every frequency and the symbolic factorisation can be reused.
-        for l in 0..self.constraints.len() {
-            t.push(Triplet::new(self.n + l, self.n + l, c64::new(0.0, 0.0)));
+        let at = |t: &[(usize, usize, f64)]| -> Vec<Triplet<usize, usize, f64>> {
+            t.iter().map(|&(r, c, _)| Triplet::new(r, c, 0.0)).collect()
+        };
+        let everywhere: Vec<Triplet<usize, usize, f64>> = [at(&k), at(&self.m), at(&self.c)].concat();
+        let merged = |own: &[(usize, usize, f64)]| -> Result<SparseColMat<usize, f64>> {
+            let mut t: Vec<Triplet<usize, usize, f64>> = own.iter().map(|&(r, c, v)| Triplet::new(r, c, v)).collect();
+            t.extend_from_slice(&everywhere);
+            SparseColMat::try_new_from_triplets(nt, nt, &t).map_err(|e| FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: format!("sparse build: {e:?}"),
+            })
+        };
+        let (km, mm, cm) = (merged(&k)?, merged(&self.m)?, merged(&self.c)?);
+        let same = |a: &SparseColMat<usize, f64>| {
+            a.symbolic().col_ptr() == km.symbolic().col_ptr() && a.symbolic().row_idx() == km.symbolic().row_idx()
+        };
+        if !(same(&mm) && same(&cm)) {
+            return Err(FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: "K, M and C did not merge onto one pattern".into(),
+            });
         }
-        t
+        let sym = km.symbolic();
+        let row: Vec<usize> = sym.row_idx().to_vec();
+        let mut col = Vec::with_capacity(row.len());
+        for j in 0..nt {
+            col.extend(std::iter::repeat_n(j, sym.col_ptr()[j + 1] - sym.col_ptr()[j]));
+        }
+        Ok(Pattern {
+            symbolic: sym.to_owned().map_err(|e| FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: format!("sparse pattern: {e:?}"),
+            })?,
+            row,
+            col,
+            k: km.val().to_vec(),
+            m: mm.val().to_vec(),
+            c: cm.val().to_vec(),
+        })
     }
 }
 
@@ -570,14 +691,31 @@ impl Dd {
     /// Adds a·b exactly (product and its rounding error).
     fn add_prod(&mut self, a: f64, b: f64) {
         let p = a * b;
-        let e = a.mul_add(b, -p);
         self.add(p);
-        self.lo += e;
+        self.lo += product_error(a, b, p);
     }
 
     fn value(self) -> f64 {
         self.hi + self.lo
     }
+}
+
+/// The rounding error a·b − p of p = fl(a·b), by Dekker's splitting: plain multiplies and adds,
+/// which stay inline and fast where `f64::mul_add` is a library call (this crate is compiled for
+/// baseline x86-64). Exact unless a or b is near the overflow limit, where `mul_add` takes over.
+fn product_error(a: f64, b: f64, p: f64) -> f64 {
+    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+    const LARGE: f64 = 1e290;
+    if !(a.abs() < LARGE && b.abs() < LARGE) {
+        return a.mul_add(b, -p);
+    }
+    let split = |x: f64| {
+        let c = SPLIT * x;
+        let hi = c - (c - x);
+        (hi, x - hi)
+    };
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    ((ah * bh - p) + ah * bl + al * bh) + al * bl
 }
 
 /// Accumulates −a·x (complex) into (re, im).
@@ -600,22 +738,59 @@ fn residual_dense(z: &Mat<c64>, x: &Mat<c64>, b: &Mat<c64>) -> Mat<c64> {
     })
 }
 
-fn residual_triplets(n: usize, a: &[Triplet<usize, usize, c64>], x: &Mat<c64>, b: &Mat<c64>) -> Mat<c64> {
-    let mut acc = vec![(Dd::default(), Dd::default()); n * b.ncols()];
+/// b − (A + L) x with A (`values` on `p`'s pattern) summed in double-double and `lx` = L x,
+/// the low-rank term, in working precision: a backward error of order nε in its factors, as
+/// rounding a dense C's entries is on the dense path.
+fn residual_sparse(p: &Pattern, values: &[c64], x: &Mat<c64>, b: &Mat<c64>, lx: &Mat<c64>) -> Mat<c64> {
+    let (n, nc) = (b.nrows(), b.ncols());
+    let mut acc = vec![(Dd::default(), Dd::default()); n * nc];
     for i in 0..n {
-        for j in 0..b.ncols() {
-            acc[i * b.ncols() + j].0.add(b[(i, j)].re);
-            acc[i * b.ncols() + j].1.add(b[(i, j)].im);
+        for j in 0..nc {
+            acc[i * nc + j].0.add(b[(i, j)].re);
+            acc[i * nc + j].1.add(b[(i, j)].im);
+            if lx.nrows() == n {
+                acc[i * nc + j].0.add(-lx[(i, j)].re);
+                acc[i * nc + j].1.add(-lx[(i, j)].im);
+            }
         }
     }
-    for t in a {
-        for j in 0..b.ncols() {
-            let (re, im) = &mut acc[t.row * b.ncols() + j];
-            sub_cprod(re, im, t.val, x[(t.col, j)]);
+    for (e, &v) in values.iter().enumerate() {
+        let (i, k) = (p.row[e], p.col[e]);
+        for j in 0..nc {
+            let (re, im) = &mut acc[i * nc + j];
+            sub_cprod(re, im, v, x[(k, j)]);
         }
     }
     Mat::from_fn(n, b.ncols(), |i, j| {
         let (re, im) = acc[i * b.ncols() + j];
         c64::new(re.value(), im.value())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::product_error;
+
+    /// Dekker's splitting gives the exact rounding error of a product, the value a fused
+    /// multiply–add computes, over magnitudes from 1e-140 to 1e140 and at the overflow guard.
+    #[test]
+    fn product_error_is_exact() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            let a = (next() - 0.5) * 10f64.powf(280.0 * next() - 140.0);
+            let b = (next() - 0.5) * 10f64.powf(280.0 * next() - 140.0);
+            let p = a * b;
+            assert_eq!(product_error(a, b, p), a.mul_add(b, -p), "{a:e} × {b:e}");
+        }
+        for (a, b) in [(3e300, 1e-10), (1.0 + f64::EPSILON, 1.0 - f64::EPSILON), (0.0, 5.0)] {
+            let p = a * b;
+            assert_eq!(product_error(a, b, p), a.mul_add(b, -p), "{a:e} × {b:e}");
+        }
+    }
 }

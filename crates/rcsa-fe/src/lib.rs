@@ -10,13 +10,14 @@ pub mod direct;
 pub mod eigen;
 pub mod element;
 pub mod error;
+mod low_rank_damping;
 pub mod material;
 pub mod mesh;
 pub mod model;
 pub mod residual;
 pub mod sparse_eigen;
 
-pub use direct::{Attachment, CoupledFeSystem, DistributedJoint, FeJoint};
+pub use direct::{Attachment, CoupledFeSystem, DampedModes, DampingSolve, DirectOptions, DistributedJoint, FeJoint};
 pub use eigen::{
     damping_ratios, modal_analysis, modal_analysis_of_matrices, residual_flexibility, EigenSolver, ModalOptions,
     DENSE_DOF_LIMIT, SPARSE_FROM,

@@ -139,8 +139,11 @@ pub fn modal_assembly_at_pose(
 
 /// The direct full-order reference (issue 3 check (b)): every substructure's full FE model
 /// coupled with the same idealisation as FBS (joints between the virtual-point motions of the
-/// pose's patches and windows), at the x, y, z of named point `point`. Dense solves (modal
-/// damping makes C full): meant for a few lines. Rotated bodies (rotary axes) keep their DOFs in
+/// pose's patches and windows), at the x, y, z of named point `point`. Dense solves when every
+/// substructure has its full modal basis (modal damping makes C full), meant for a few lines;
+/// a substructure solved for its lowest modes (the sparse eigensolver) is damped in those
+/// modes only, through a low-rank term around a sparse LU, and its higher modes are undamped.
+/// Rotated bodies (rotary axes) keep their DOFs in
 /// their body frames; the joints act in the machine frame through each body's rotation, and the
 /// point's block is rotated to the machine frame as FBS reports it.
 pub fn direct_at_pose(
@@ -215,7 +218,13 @@ pub fn direct_at_points(
         .collect::<Result<_>>()?;
     let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
     let rotations: Vec<[[f64; 3]; 3]> = frames.iter().map(|f| f.r).collect();
-    let sys = CoupledFeSystem::with_rotations(&m.file.name, &parts, &modal, &rotations, &joints, &[])?;
+    // A sparse-solved substructure has its lowest modes only: the reference damps those (a
+    // low-rank term around the sparse LU) and leaves its higher modes undamped.
+    let options = rcsa_fe::DirectOptions {
+        damped_modes: rcsa_fe::DampedModes::Given,
+        solve: rcsa_fe::DampingSolve::Auto,
+    };
+    let sys = CoupledFeSystem::with_options(&m.file.name, &parts, &modal, &rotations, &joints, &[], &options)?;
     let all = crate::pose::named_points(m, subs, file)?;
     let mut io: Vec<(usize, Dof)> = Vec::new();
     let mut labels = Vec::new();

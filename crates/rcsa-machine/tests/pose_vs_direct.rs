@@ -125,3 +125,45 @@ fn rotated_trunnion_pose_matches_direct_assembly() {
         }
     }
 }
+
+/// A column meshed finely enough for the sparse eigensolver (1125 DOFs, its 59 modes to 6 kHz):
+/// its direct reference damps those modes only, through the low-rank path around the sparse LU.
+/// The same mesh solved densely damps all 1125 modes; below 2 kHz the two differ only by the
+/// damping of modes above 6 kHz, which act almost statically there (a share of at most
+/// 2ζ ω/ω_r ≈ 1.3 % of their own small contribution).
+#[test]
+fn sparse_solved_column_reference_matches_the_densely_solved_one() {
+    use rcsa_machine::verify::direct_at_points;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
+    let text = std::fs::read_to_string(&root).unwrap();
+    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
+    assert!(text.contains(coarse), "the example's column changed; update this test");
+    let reference = |column: &str| {
+        let name = "fine.yaml";
+        let m = load_machine(&text.replace(coarse, column), name).unwrap();
+        let subs = build_all(&m, name).unwrap();
+        let pose: BTreeMap<String, f64> =
+            [("x".to_string(), 0.1), ("y".to_string(), -0.1), ("z".to_string(), 0.4)].into();
+        let grid = FrequencyGrid::from_hz(vec![30.0, 240.0, 900.0, 1900.0]).unwrap();
+        let points: Vec<usize> = (0..m.file.points.len()).collect();
+        let col = subs.iter().find(|s| s.name == "column").unwrap();
+        let modes = (
+            col.full_modal.nmodes(),
+            col.fe.as_ref().unwrap().assemble().unwrap().nfree(),
+        );
+        (modes, direct_at_points(&m, &subs, &pose, &grid, &points, name).unwrap())
+    };
+    let (sparse_modes, sparse) = reference("divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000 }");
+    let (dense_modes, dense) = reference("divisions: [4, 2, 24] }");
+    assert_eq!((sparse_modes, dense_modes), ((59, 1125), (1125, 1125)));
+    for f in 0..dense.grid().len() {
+        let scale = dense.at(f).norm_max();
+        let worst = (0..dense.at(f).nrows())
+            .flat_map(|i| (0..dense.at(f).ncols()).map(move |j| (i, j)))
+            .map(|(i, j)| (sparse.get(f, i, j) - dense.get(f, i, j)).norm() / scale)
+            .fold(0.0, f64::max);
+        // Measured: at most 6.2e-5 (240 Hz); with the column's damping left out of the
+        // low-rank path, 5.6e-3 there. 5e-4 separates the two.
+        assert!(worst <= 5e-4, "{} Hz: {worst:e}", dense.grid().hz()[f]);
+    }
+}
