@@ -4,10 +4,11 @@
 //! FBS with virtual points): K_tot = blockdiag(K_s) + Gᵀ k G, C_tot = blockdiag(C_s) + Gᵀ c G,
 //! rigid directions enter as Lagrange-multiplier constraints G u = 0. A second joint kind,
 //! distributed springs between node pairs, is the idealisation the paper compared against.
-//! Solved per frequency with faer's sparse LU (symbolic factorisation reused). Modal damping
-//! (C = MΦ diag(2ζω) ΦᵀM, a full matrix) enters either densely, with a dense LU of the whole
-//! system, or as a low-rank term around the sparse LU (the `low_rank_damping` module), which is
-//! what a part known by its lowest modes only needs.
+//! Solved per frequency with faer's sparse LU on one merged pattern (symbolic factorisation
+//! reused). Modal damping (C = MΦ diag(2ζω) ΦᵀM, a full matrix per part) enters as a dense block
+//! of the sparse matrix for a part with its every mode, as a low-rank term around the sparse LU
+//! for a part known by its lowest modes (the `low_rank_damping` module), or, on request, through
+//! one dense LU of the whole system.
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
@@ -236,9 +237,14 @@ impl CoupledFeSystem {
                         return Err(FeError::InvalidDamping {
                             model: fe.name().into(),
                             reason: format!(
-                                "modal damping needs the full modal basis ({} modes), got {}",
+                                "modal damping needs the full modal basis ({} modes), got {}{}",
                                 asm.nfree(),
-                                full.nmodes()
+                                full.nmodes(),
+                                if full.nmodes() < asm.nfree() {
+                                    " (DampedModes::Given damps the given modes only)"
+                                } else {
+                                    ""
+                                }
                             ),
                         });
                     }
@@ -548,9 +554,24 @@ impl CoupledFeSystem {
                 // the refinement against the whole operator recovers those digits.
                 let solver = LowRankSolver::new(&lu, &self.modal_damping, &d, w);
                 let mut x = solver.solve(rhs.as_ref());
+                let mut last = f64::INFINITY;
                 for _ in 0..3 {
                     let r = residual_sparse(p, a.val(), &x, &rhs, &solver.apply(x.as_ref()));
+                    last = r.norm_max();
                     x += solver.solve(r.as_ref());
+                }
+                // After two corrections the residual is at round-off unless the Woodbury form
+                // lost every digit (a line almost exactly on a resonance of the undamped sparse
+                // part), where the refinement diverges: say so rather than return noise.
+                let relative = last / rhs.norm_max();
+                if self.low_rank_modes() > 0 && !(relative <= 1e-6) {
+                    return Err(FeError::SolveFailed {
+                        model: self.name.clone(),
+                        reason: format!(
+                            "the low-rank damping solve did not converge at {} Hz (residual {relative:.1e} of the load)",
+                            grid.hz()[f]
+                        ),
+                    });
                 }
                 x
             };
@@ -702,7 +723,9 @@ impl Dd {
 
 /// The rounding error a·b − p of p = fl(a·b), by Dekker's splitting: plain multiplies and adds,
 /// which stay inline and fast where `f64::mul_add` is a library call (this crate is compiled for
-/// baseline x86-64). Exact unless a or b is near the overflow limit, where `mul_add` takes over.
+/// baseline x86-64; on the Zen 3 machine that call was 25× slower on some residuals, see
+/// docs/performance.md). Exact unless the product nears underflow (below about 1e-290, where
+/// the error no longer matters) or a factor nears overflow, where `mul_add` takes over.
 fn product_error(a: f64, b: f64, p: f64) -> f64 {
     const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
     const LARGE: f64 = 1e290;

@@ -262,3 +262,51 @@ fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
         }
     }
 }
+
+/// On lines exactly at damped modes' frequencies the undamped sparse part is singular to
+/// round-off and the Woodbury terms cancel almost completely. Each line either still refines to
+/// the dense LU's answer or is reported, naming its frequency, never returned as noise.
+/// Measured on the Zen 3 machine: modes 1, 3 and 6 converge (to 1e-15 of the dense answer);
+/// on mode 12's line the refinement diverges (residual 5e-4 of the load, the scaled solution's
+/// largest entry 8e7 where the other lines' stay below 1e-2) and is reported; without the check
+/// its outputs differ from the dense answer by 1.8e-8. Which lines diverge depends on rounding,
+/// so the test takes either outcome, but never a wrong value.
+#[test]
+fn lines_on_resonances_of_the_undamped_part_agree_or_are_reported() {
+    let (fe, mesh) = column();
+    let full = modal_analysis(&fe, &ModalOptions::default()).unwrap();
+    let partial = full.truncated(12);
+    let tip = mesh.nearest([0.4, 0.4, 1.2]).0;
+    let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS.iter().map(|&d| (0, Dof::new(tip, d))).collect();
+    let system = |solve: DampingSolve| {
+        let options = DirectOptions {
+            damped_modes: DampedModes::Given,
+            solve,
+        };
+        CoupledFeSystem::with_options("column", &[&fe], &[Some(&partial)], &[IDENTITY], &[], &[], &options).unwrap()
+    };
+    let (dense, low) = (system(DampingSolve::Dense), system(DampingSolve::LowRank));
+    let mut converged = 0;
+    for r in [0, 2, 5, 11] {
+        let grid = FrequencyGrid::from_hz(vec![hz_of(&full, r)]).unwrap();
+        let reference = dense.frf(&grid, &io, &io).unwrap();
+        match low.frf(&grid, &io, &io) {
+            Ok(y) => {
+                converged += 1;
+                let scale = reference.at(0).norm_max();
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let d = (y.get(0, i, j) - reference.get(0, i, j)).norm() / scale;
+                        assert!(d <= 1e-9, "mode {} ({i},{j}): {d:e}", r + 1);
+                    }
+                }
+            }
+            Err(e) => {
+                let t = e.to_string();
+                let hz = format!("{} Hz", grid.hz()[0]);
+                assert!(t.contains("did not converge") && t.contains(&hz), "{t}");
+            }
+        }
+    }
+    assert!(converged >= 1, "no line on a resonance converged");
+}
