@@ -771,10 +771,8 @@ fn residual_sparse(p: &Pattern, values: &[c64], x: &Mat<c64>, b: &Mat<c64>, lx: 
         for j in 0..nc {
             acc[i * nc + j].0.add(b[(i, j)].re);
             acc[i * nc + j].1.add(b[(i, j)].im);
-            if lx.nrows() == n {
-                acc[i * nc + j].0.add(-lx[(i, j)].re);
-                acc[i * nc + j].1.add(-lx[(i, j)].im);
-            }
+            acc[i * nc + j].0.add(-lx[(i, j)].re);
+            acc[i * nc + j].1.add(-lx[(i, j)].im);
         }
     }
     for (e, &v) in values.iter().enumerate() {

@@ -179,47 +179,31 @@ fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
     };
     use rcsa_core::{Joint, JointDirection};
     let k = 2e8;
+    // A guide block between z = zlo and zhi: the column's front face to the housing's back.
+    let guide = |name: &str, id: u64, (zlo, zhi): (f64, f64), directions: Vec<JointDirection>| FeJoint {
+        name: name.into(),
+        a: (
+            0,
+            Attachment::Patch(patch(
+                &format!("rail {name}"),
+                id,
+                on_face(&cmesh, Face::YMax, zlo, zhi),
+            )),
+        ),
+        b: (
+            1,
+            Attachment::Patch(patch(
+                &format!("block {name}"),
+                id + 1,
+                on_face(&hmesh, Face::YMin, zlo, zhi),
+            )),
+        ),
+        joint: Joint::axis_aligned(name, directions).unwrap(),
+    };
+    let flexible = JointDirection::flexible(k, 300.0);
     let joints = vec![
-        FeJoint {
-            name: "upper".into(),
-            a: (
-                0,
-                Attachment::Patch(patch("rail upper", 1, on_face(&cmesh, Face::YMax, 0.75, 0.9))),
-            ),
-            b: (
-                1,
-                Attachment::Patch(patch("block upper", 2, on_face(&hmesh, Face::YMin, 0.75, 0.9))),
-            ),
-            joint: Joint::axis_aligned(
-                "upper",
-                vec![
-                    JointDirection::flexible(k, 300.0),
-                    JointDirection::flexible(k, 300.0),
-                    JointDirection::Free,
-                ],
-            )
-            .unwrap(),
-        },
-        FeJoint {
-            name: "lower".into(),
-            a: (
-                0,
-                Attachment::Patch(patch("rail lower", 3, on_face(&cmesh, Face::YMax, 0.5, 0.6))),
-            ),
-            b: (
-                1,
-                Attachment::Patch(patch("block lower", 4, on_face(&hmesh, Face::YMin, 0.5, 0.6))),
-            ),
-            joint: Joint::axis_aligned(
-                "lower",
-                vec![
-                    JointDirection::flexible(k, 300.0),
-                    JointDirection::Rigid,
-                    JointDirection::flexible(k, 300.0),
-                ],
-            )
-            .unwrap(),
-        },
+        guide("upper", 1, (0.75, 0.9), vec![flexible, flexible, JointDirection::Free]),
+        guide("lower", 3, (0.5, 0.6), vec![flexible, JointDirection::Rigid, flexible]),
     ];
     let grid = FrequencyGrid::from_hz(vec![30.0, 410.0, 1234.5, 3000.0]).unwrap();
     let tip = hmesh.nearest([0.2, 0.6, 0.9]).0;
