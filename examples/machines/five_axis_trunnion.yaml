@@ -15,12 +15,12 @@ substructures:
       material: cast_iron
       boxes: [{ origin: [-0.6, -0.6, -0.3], size: [1.2, 1.4, 0.3], divisions: [6, 7, 2] }]
       fixed: [{ min: [-0.6, -0.6, -0.3], max: [0.6, 0.8, -0.3] }]
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: column
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [4, 2, 12] }]
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: spindle_head
     fe:
       material: cast_iron
@@ -31,12 +31,12 @@ substructures:
       links:
         - { beam: spindle, end: start, region: { min: [-0.15, 0.15, 0.5], max: [0.15, 0.4, 0.5] }, stiffness: 5.0e9, rotational_stiffness: 5.0e8 }
         - { beam: spindle, end: end, region: { min: [-0.15, 0.15, 0.0], max: [0.15, 0.4, 0.0] }, stiffness: 5.0e9, rotational_stiffness: 5.0e8 }
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: saddle
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.3, -0.3, 0.0], size: [0.6, 0.6, 0.1], divisions: [6, 6, 1] }]
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: x_carriage
     fe:
       material: cast_iron
@@ -45,18 +45,18 @@ substructures:
         - { origin: [-0.4, -0.2, 0.1], size: [0.8, 0.4, 0.08], divisions: [8, 4, 1] }
         - { origin: [-0.4, -0.1, 0.18], size: [0.1, 0.2, 0.2], divisions: [1, 2, 2] }
         - { origin: [0.3, -0.1, 0.18], size: [0.1, 0.2, 0.2], divisions: [1, 2, 2] }
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: cradle
     fe:
       material: cast_iron
       # The cradle between the supports; its end faces at x = ±0.3 carry the bearings.
       boxes: [{ origin: [-0.3, -0.1, 0.18], size: [0.6, 0.2, 0.2], divisions: [6, 2, 2] }]
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
   - name: rotary_table
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.1, -0.1, 0.38], size: [0.2, 0.2, 0.05], divisions: [2, 2, 1] }]
-    modes: { up_to_hz: 6000 }
+    modes: { up_to_hz: 6000, residual: true }
 
 axes:
   - name: x

@@ -14,32 +14,32 @@ substructures:
       material: cast_iron
       boxes: [{ origin: [-0.8, -0.6, -0.3], size: [1.6, 1.2, 0.3], divisions: [8, 6, 2] }]
       fixed: [{ min: [-0.8, -0.6, -0.3], max: [0.8, 0.6, -0.3] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
   - name: left_column
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.8, -0.6, 0.0], size: [0.2, 1.2, 0.6], divisions: [2, 6, 3] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
   - name: right_column
     fe:
       material: cast_iron
       boxes: [{ origin: [0.6, -0.6, 0.0], size: [0.2, 1.2, 0.6], divisions: [2, 6, 3] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
   - name: beam
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.8, -0.1, 0.6], size: [1.6, 0.2, 0.2], divisions: [8, 2, 2] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
   - name: carriage
     fe:
       material: cast_iron
       boxes: [{ origin: [-0.1, -0.2, 0.6], size: [0.2, 0.1, 0.2], divisions: [2, 1, 2] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
   - name: ram
     fe:
       material: steel
       boxes: [{ origin: [-0.05, -0.3, 0.2], size: [0.1, 0.1, 0.6], divisions: [1, 1, 6] }]
-    modes: { up_to_hz: 5000 }
+    modes: { up_to_hz: 5000, residual: true }
 
 axes:
   - name: x

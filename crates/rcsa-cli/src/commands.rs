@@ -13,7 +13,7 @@ use rcsa_machine::pose::{check_windows, pose_at, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
 use rcsa_machine::stages::{couple_stages, StageCache};
 use rcsa_machine::sweep::{poses, sweep};
-use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose};
+use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
 use rcsa_machine::{load_machine, Machine};
 
 use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
@@ -781,14 +781,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
     // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
     // checks the model as `run` couples it.
-    let without_residual: Option<Vec<Substructure>> = subs.iter().any(|s| s.modal.residual().is_some()).then(|| {
-        subs.iter()
-            .map(|s| Substructure {
-                modal: s.modal.clone().without_residual(),
-                ..s.clone()
-            })
-            .collect()
-    });
+    let without_residual = without_residuals(&subs);
     let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
     const ROUND_OFF: f64 = 1e-9;
     say!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");

@@ -482,6 +482,65 @@ fn truncation_errors(out: &str) -> Vec<f64> {
         .collect()
 }
 
+/// The (b) rows of `rcsa verify` output: each row's band errors and whether it passed.
+fn check_b_rows(out: &str) -> Vec<(Vec<f64>, bool)> {
+    out.lines()
+        .skip_while(|l| !l.starts_with("(b)"))
+        // Rows are indented; the closing "verification FAILED" is not.
+        .filter(|l| l.starts_with("  ") && (l.trim_end().ends_with(" ok") || l.trim_end().ends_with("FAILED")))
+        .map(|l| {
+            let errors = l
+                .split_whitespace()
+                .filter_map(|w| w.parse::<f64>().ok().filter(|_| w.contains('e')))
+                .collect();
+            (errors, l.trim_end().ends_with(" ok"))
+        })
+        .collect()
+}
+
+/// Every bundled machine passes `rcsa verify` as shipped, at its default poses (every axis at its
+/// minimum, middle and maximum) and lines: (a) to round-off and (b), the truncation error per
+/// output, direction and band, within the default limit of 0.5, because each substructure adds
+/// the residual flexibility of the modes it leaves out. Without that residual the three-axis
+/// machine fails (b) at the corner where it is largest.
+#[test]
+fn bundled_machines_pass_verify_at_their_defaults() {
+    let dir = root();
+    // Measured worst (b) errors: 1.2e-2, 1.0e-2, 4.7e-2.
+    for (file, worst_allowed) in [
+        ("three_axis_column.yaml", 0.05),
+        ("gantry.yaml", 0.05),
+        ("five_axis_trunnion.yaml", 0.1),
+    ] {
+        let path = example(file);
+        let o = rcsa(&["verify", &path], &dir);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{file}: {t}");
+        assert!(t.contains("(residual flexibility left out here"), "{file}: {t}");
+        let rows = check_b_rows(&t);
+        // 3 poses × 2 outputs (the tool point and the tool relative to the workpiece) × 3
+        // directions, 3 bands each.
+        assert_eq!(rows.len(), 18, "{file}: {t}");
+        assert!(rows.iter().all(|(e, ok)| e.len() == 3 && *ok), "{file}: {t}");
+        let worst = rows.iter().flat_map(|(e, _)| e).copied().fold(0.0, f64::max);
+        assert!(worst < worst_allowed, "{file}: worst (b) error {worst:e}\n{t}");
+    }
+    let tmp = scratch("bundled-plain");
+    let plain = std::fs::read_to_string(example("three_axis_column.yaml"))
+        .unwrap()
+        .replace(", residual: true }", " }");
+    std::fs::write(tmp.path().join("plain.yaml"), plain).unwrap();
+    let o = rcsa(
+        &["verify", "plain.yaml", "--positions", "x=-0.2,y=-0.2,z=0.1"],
+        tmp.path(),
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    // Measured: the tool point's y error in the middle band is 1.32.
+    let failed: Vec<_> = check_b_rows(&t).into_iter().filter(|(_, ok)| !ok).collect();
+    assert!(!failed.is_empty() && failed.iter().all(|(e, _)| e[1] > 1.0), "{t}");
+}
+
 /// The starter keeps its modes up to 5 kHz with `residual: true`: check (a) couples the retained
 /// modes alone (the modal-coordinate assembly has no residual) and passes to round-off, and
 /// check (b) shows the residual's gain over the same file without it.
@@ -529,7 +588,7 @@ fn verify_runs_check_b_on_a_sparse_solved_mesh() {
     let tmp = scratch("sparse");
     let dir = tmp.path();
     let machine = std::fs::read_to_string(example("three_axis_column.yaml")).unwrap();
-    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
+    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000, residual: true }";
     assert!(
         machine.contains(coarse),
         "the example's column changed; update this test"

@@ -16,10 +16,23 @@ use crate::error::Result;
 use crate::pose::{pose_models, Pose};
 use crate::validate::Machine;
 
+/// The substructures with their retained modes alone, or `None` when none has residual
+/// flexibility. [`modal_assembly_at_pose`] has no coordinate for a residual, so FBS is compared
+/// with it on these models.
+pub fn without_residuals(subs: &[Substructure]) -> Option<Vec<Substructure>> {
+    subs.iter().any(|s| s.modal.residual().is_some()).then(|| {
+        subs.iter()
+            .map(|s| Substructure {
+                modal: s.modal.clone().without_residual(),
+                ..s.clone()
+            })
+            .collect()
+    })
+}
+
 /// The receptance at every named point's x, y, z at `pose` (labels as in FBS results), from the
 /// modal-coordinate assembly of the retained modes. Residual flexibility has no modal
-/// coordinate and is left out: compare with FBS of the models
-/// [`without_residual`](rcsa_core::ModalModel::without_residual).
+/// coordinate and is left out: compare with FBS of the models [`without_residuals`] returns.
 pub fn modal_assembly_at_pose(
     m: &Machine,
     subs: &[Substructure],

@@ -131,7 +131,9 @@ fn cached_stages_report_the_conditions_they_were_computed_with() {
 #[test]
 fn first_probe_changes_only_the_reported_conditioning() {
     let machine = example();
-    let grid = FrequencyGrid::linear(5.0, 1500.0, 40).unwrap();
+    // On this band the first probe exceeds Hager–Higham's estimate in one stage's worst line at
+    // each pose (measured: 9 stage minima equal, 3 above).
+    let grid = FrequencyGrid::linear(5.0, 2000.0, 40).unwrap();
     let poses = [pose(0.0, 0.1), pose(0.2, 0.35), pose(-0.2, 0.6)];
     let run = |estimate: ConditionEstimate| {
         let options = CouplingOptions {

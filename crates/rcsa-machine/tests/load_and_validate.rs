@@ -475,11 +475,16 @@ fn residual_flexibility_needs_modes_left_out() {
         let m = load_machine(text, "m.yaml").unwrap();
         rcsa_machine::build::build_all(&m, "m.yaml")
     };
+    // The example asks for every substructure's residual; this test turns on the column's alone.
+    let plain = example().replace(", residual: true }", " }");
     let column_modes = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
-    assert!(example().contains(column_modes));
+    assert!(
+        plain.contains(column_modes),
+        "the example's column changed; update this test"
+    );
     // A dense-solved column keeps 56 of its modes and gets the residual of the others, at the
     // DOFs its contacts use (rails and bolted base), the model restricted to them.
-    let subs = build(&example().replacen(
+    let subs = build(&plain.replacen(
         column_modes,
         "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
         1,
@@ -496,7 +501,7 @@ fn residual_flexibility_needs_modes_left_out() {
         .all(|(i, s)| (i == 1) == s.modal.residual().is_some()));
     // A column of 1 000 free DOFs or more is solved for the selected modes only; its residual
     // comes from static solves at the DOFs its rails use, and the model keeps only those.
-    let subs = build(&example().replacen(
+    let subs = build(&plain.replacen(
         column_modes,
         "divisions: [8, 4, 12] }\n    modes: { up_to_hz: 6000, residual: true }",
         1,
@@ -507,7 +512,7 @@ fn residual_flexibility_needs_modes_left_out() {
     assert!(column.modal.dofs().len() < column.full_modal.dofs().len());
     assert_eq!(column.modal.residual().unwrap().nrows(), column.modal.dofs().len());
     // A free body's basis without its six rigid-body modes has no static flexibility to deflate.
-    let e = build(&example().replacen(
+    let e = build(&plain.replacen(
         column_modes,
         "divisions: [8, 4, 12] }\n    modes: { count: 3, residual: true }",
         1,
@@ -521,7 +526,7 @@ fn residual_flexibility_needs_modes_left_out() {
         "{e}"
     );
     // A selection that keeps every mode of a complete basis leaves nothing to add.
-    let e = build(&example().replacen(
+    let e = build(&plain.replacen(
         column_modes,
         "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 1.0e9, residual: true }",
         1,

@@ -1,8 +1,9 @@
 //! Issue 3 check (a): for every example machine, at three poses (every axis at its minimum,
-//! its middle, its maximum), staged FBS with the files' retained modes equals the coupled model
-//! assembled directly in those modal coordinates, to round-off. The two share the projected mode
-//! shapes but nothing of the coupling algebra (receptances and LU per interface vs one assembled
-//! modal system), so agreement shows the staged coupling exact whatever the truncation.
+//! its middle, its maximum), staged FBS with the files' retained modes (their residual
+//! flexibility left out) equals the coupled model assembled directly in those modal
+//! coordinates, to round-off. The two share the projected mode shapes but nothing of the
+//! coupling algebra (receptances and LU per interface vs one assembled modal system), so
+//! agreement shows the staged coupling exact whatever the truncation.
 
 mod common;
 
@@ -15,7 +16,7 @@ use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
 use rcsa_machine::stages::{couple_staged, StageCache};
-use rcsa_machine::verify::modal_assembly_at_pose;
+use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
 
 #[test]
 fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
@@ -23,7 +24,9 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
     for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let m = load_machine(&text, name).unwrap();
-        let subs: Vec<_> = build_all(&m, name).unwrap();
+        // The examples ask for residual flexibility, which has no modal coordinate: both sides
+        // take the retained modes alone.
+        let subs = without_residuals(&build_all(&m, name).unwrap()).expect("the examples ask for residual flexibility");
         let p = plan(&m).unwrap();
         let cache = StageCache::default();
         let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();

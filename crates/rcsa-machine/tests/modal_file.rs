@@ -60,9 +60,13 @@ const COLUMN_FE: &str = "    fe:
         - { origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [4, 2, 12] }
     modes: { up_to_hz: 6000 }";
 
+/// The three-axis example with its modes alone: these tests compare file-sourced columns with
+/// the FE one, mode for mode, and turn residual flexibility on where they test it.
 fn example() -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
-    let text = std::fs::read_to_string(path).unwrap();
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace(", residual: true }", " }");
     assert!(
         text.contains(COLUMN_FE),
         "the example's column changed; update this test"

@@ -14,7 +14,7 @@ use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::{couple_at_pose, pose_at, NamedPoint};
 use rcsa_machine::stages::{couple_staged, StageCache};
-use rcsa_machine::verify::modal_assembly_at_pose;
+use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
 
 const TOOL_NEAR: &str = "near: { at: [0.0, 0.275, -0.18], tolerance: 0.001 }";
 const WORKPIECE_NEAR: &str = "near: { at: [0.05, 0.05, 0.18], tolerance: 0.001 }";
@@ -92,15 +92,19 @@ fn multi_node_patch_agrees_across_coupling_paths() {
     let m = load_machine(&text, "t").unwrap();
     let subs = build_all(&m, "t").unwrap();
     let p = plan(&m).unwrap();
-    let cache = StageCache::default();
+    // The example's residual flexibility couples in both FBS paths; the modal assembly has the
+    // retained modes only, so it is compared with FBS of those.
+    let retained = without_residuals(&subs).expect("the example asks for residual flexibility");
+    let (cache, retained_cache) = (StageCache::default(), StageCache::default());
     let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
     for t in [0.0, 1.0] {
         let pose = pose_at(&m, t);
         let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
         assert!(named.iter().all(|n| n.patch.is_some()));
         let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap().coupled.receptance;
-        let modal = modal_assembly_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
-        let (e1, e2) = (worst(&staged, &one, &named), worst(&staged, &modal, &named));
+        let (staged_retained, _) = couple_staged(&m, &retained, &p, &pose, &grid, &retained_cache, "t").unwrap();
+        let modal = modal_assembly_at_pose(&m, &retained, &pose, &grid, "t").unwrap();
+        let (e1, e2) = (worst(&staged, &one, &named), worst(&staged_retained, &modal, &named));
         assert!(
             e1 <= 1e-9 && e2 <= 1e-9,
             "{pose:?}: staged vs one-shot {e1:e}, vs modal assembly {e2:e}"

@@ -136,7 +136,7 @@ fn sparse_solved_column_reference_matches_the_densely_solved_one() {
     use rcsa_machine::verify::direct_at_points;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
     let text = std::fs::read_to_string(&root).unwrap();
-    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000 }";
+    let coarse = "divisions: [4, 2, 12] }\n    modes: { up_to_hz: 6000, residual: true }";
     assert!(text.contains(coarse), "the example's column changed; update this test");
     let reference = |column: &str| {
         let name = "fine.yaml";

@@ -17,7 +17,7 @@ use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
 use rcsa_machine::stages::{couple_staged, StageCache};
-use rcsa_machine::verify::modal_assembly_at_pose;
+use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
 
 /// The three-axis example with its column meshed to 5 × 3 × 25 nodes = 1 125 DOFs: above
 /// SPARSE_FROM, still quick to check densely; the rail lines x = ±0.1 stay on nodes.
@@ -56,6 +56,8 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
         );
     }
 
+    // The modal assembly has the retained modes only: FBS without the example's residuals.
+    let subs = without_residuals(&subs).expect("the example asks for residual flexibility");
     let p = plan(&m).unwrap();
     let cache = StageCache::default();
     let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0]).unwrap();
@@ -71,7 +73,7 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
 
 #[test]
 fn sparse_column_residual_equals_the_dense_sum() {
-    let selection = "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000 }";
+    let selection = "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }";
     let text = fine_column_example();
     assert!(
         text.contains(selection),
@@ -81,12 +83,7 @@ fn sparse_column_residual_equals_the_dense_sum() {
     assert!(text.contains(points));
     // Two points on the column besides its contacts: a corner node by coordinate and a patch of
     // 3 × 3 nodes on its side face.
-    let text = text
-        .replace(
-            selection,
-            "divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000, residual: true }",
-        )
-        .replace(
+    let text = text.replace(
             points,
             "points:\n  - { name: column_top, substructure: column, near: { at: [0.2, 0.8, 1.2], tolerance: 0.001 } }\n  \
              - { name: column_side, substructure: column, patch: { region: { min: [-0.2, 0.4, 0.55], max: [-0.2, 0.8, 0.65] } } }\n",

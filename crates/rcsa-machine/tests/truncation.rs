@@ -1,8 +1,8 @@
-//! Issue 3 check (b): FBS with each file's retained modes against direct assembly of the
+//! Issue 3 check (b): FBS with each file's retained modes alone against direct assembly of the
 //! full-order models with the same idealisation, per output direction and frequency band; the
 //! error must fall when the retained modes are doubled (truncation is the only difference), and
-//! fall further when the file's modes are kept and the residual flexibility of the others is
-//! added (`modes: { …, residual: true }`). Run with `--nocapture` to print the table recorded in
+//! fall further with the file's modes and the residual flexibility of the others, as the files
+//! ask (`modes: { …, residual: true }`). Run with `--nocapture` to print the table recorded in
 //! docs/verification.md.
 
 use std::path::Path;
@@ -22,21 +22,24 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
         ("1000–2000 Hz", 1000.0, 2000.0),
     ];
     let grid = FrequencyGrid::from_hz(vec![40.0, 120.0, 250.0, 450.0, 700.0, 950.0, 1300.0, 1800.0]).unwrap();
-    println!("| machine | pose | band | modes as in file (x / y / z) | doubled (x / y / z) | as in file + residual (x / y / z) |");
+    println!("| machine | pose | band | the file's modes alone (x / y / z) | doubled (x / y / z) | the file's modes + residual, as the file asks (x / y / z) |");
     println!("| --- | --- | --- | --- | --- | --- |");
     for name in ["three_axis_column.yaml", "five_axis_trunnion.yaml", "gantry.yaml"] {
-        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let residual_text = std::fs::read_to_string(dir.join(name)).unwrap();
+        // The same file with its modes alone.
+        let text = residual_text.replace(", residual: true }", " }");
         let m = load_machine(&text, name).unwrap();
         let base: Vec<_> = build_all(&m, name).unwrap();
-        // The same file asking for the residual flexibility of the modes it leaves out.
-        let residual_text = with_residual_selections(&text);
         assert_eq!(
-            residual_text.matches("residual: true").count(),
+            residual_text.matches("modes: { up_to_hz:").count(),
             m.file.substructures.len(),
             "{name}: every substructure selects its modes by `up_to_hz`"
         );
         let with_residual = build_all(&load_machine(&residual_text, name).unwrap(), name).unwrap();
-        assert!(with_residual.iter().all(|s| s.modal.residual().is_some()));
+        assert!(
+            with_residual.iter().all(|s| s.modal.residual().is_some()),
+            "{name}: every substructure asks for residual flexibility"
+        );
         let mut doubled = base.clone();
         for (s, spec) in doubled.iter_mut().zip(&m.file.substructures) {
             let limit = spec
@@ -98,15 +101,4 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
             );
         }
     }
-}
-
-/// `modes: { up_to_hz: F }` → `modes: { up_to_hz: F, residual: true }` on every line.
-fn with_residual_selections(text: &str) -> String {
-    text.lines()
-        .map(|line| match line.strip_suffix(" }") {
-            Some(head) if line.trim_start().starts_with("modes: { up_to_hz:") => format!("{head}, residual: true }}"),
-            _ => line.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
 }
