@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let subs = build_all(&m, path)?;
     println!("substructures built and analysed in {:.2} s", t.elapsed().as_secs_f64());
     let p = plan(&m)?;
-    let fs = &m.file.frequency;
+    let fs = &m.file().frequency;
     let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
     println!(
         "{} lines, {} cores\n{:>4} {:>7} {:>10} {:>12} {:>12} {:>11} {:>11}",
@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for n in sizes {
         let mut poses = Vec::with_capacity(n * n * n);
         let values = |a: &str| -> Vec<f64> {
-            let spec = m.file.axes.iter().find(|x| x.name == a).expect("axis of the example");
+            let spec = m.file().axes.iter().find(|x| x.name == a).expect("axis of the example");
             let [lo, hi] = spec.range().expect("linear axis");
             (0..n)
                 .map(|i| {

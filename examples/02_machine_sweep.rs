@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     rcsa::machine::pose::check_windows(&m, &subs, &path)?;
     let p = plan(&m)?;
     print!("{}", p.to_text());
-    let fs = &m.file.frequency;
+    let fs = &m.file().frequency;
     let grid = match fs.spacing {
         Spacing::Linear => FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?,
         Spacing::Logarithmic => FrequencyGrid::logarithmic(fs.start_hz, fs.stop_hz, fs.lines)?,
@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::path::Path::new(&out_name);
     let tmp = out.with_extension("csv.tmp");
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
     writeln!(
         csv,
         "output,{},frequency_hz,xx_re,xx_im,yy_re,yy_im,zz_re,zz_im",

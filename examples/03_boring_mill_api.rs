@@ -214,11 +214,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = plan(&m)?;
     print!("{}", p.to_text());
     let grid = FrequencyGrid::linear(
-        m.file.frequency.start_hz,
-        m.file.frequency.stop_hz,
-        m.file.frequency.lines,
+        m.file().frequency.start_hz,
+        m.file().frequency.stop_hz,
+        m.file().frequency.lines,
     )?;
-    let poses = m.file.positions.list.clone().unwrap_or_default();
+    let poses = m.file().positions.list.clone().unwrap_or_default();
     println!("\n{:>6} {:>16} {:>20}", "w (m)", "tool peak (Hz)", "1/max|G_xx| (N/µm)");
     sweep(
         &m,

@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fe_name = fe_path.display().to_string();
     let fe = load_machine(&text, &fe_name)?;
     let fe_subs = build_all(&fe, &fe_name)?;
-    let fs = &fe.file.frequency;
+    let fs = &fe.file().frequency;
     let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
 
     // The "modal test": receptances at the guide-block patch nodes and the tool node, upper
@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .ok_or("no spindle_head")?;
     let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for c in fe
-        .file
+        .file()
         .contacts
         .iter()
         .filter(|c| c.carriage.substructure == "spindle_head")

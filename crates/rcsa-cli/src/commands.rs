@@ -39,7 +39,7 @@ fn name(file: &Path) -> String {
 
 /// The file's frequency grid.
 fn grid_of(m: &Machine) -> Result<FrequencyGrid> {
-    let fs = &m.file.frequency;
+    let fs = &m.file().frequency;
     Ok(match fs.spacing {
         Spacing::Linear => FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?,
         Spacing::Logarithmic => FrequencyGrid::logarithmic(fs.start_hz, fs.stop_hz, fs.lines)?,
@@ -63,16 +63,18 @@ fn axis_unit(a: &AxisSpec) -> &'static str {
 
 /// Positions from the command line: `axis=from:to:count` / `axis=value` items (a grid; axes
 /// not given sit at the middle of their range), or a CSV file with one column per axis.
-fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
+fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machine, Vec<Pose>)> {
     let bad = |msg: String| BadInput(format!("--positions `{spec}`: {msg}"));
-    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
     if spec.ends_with(".csv") || Path::new(spec).is_file() {
-        m.file.positions = PositionsSpec {
+        let positions = PositionsSpec {
             grid: None,
             list: None,
             csv: Some(spec.to_string()),
         };
-        return Ok(poses(m, Path::new("."), file)?);
+        let m = m.with_positions(positions, file)?;
+        let list = poses(&m, Path::new("."), file)?;
+        return Ok((m, list));
     }
     let mut grid = BTreeMap::new();
     for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -81,7 +83,7 @@ fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
             .ok_or_else(|| bad(format!("`{item}` is not `axis=from:to:count` or `axis=value`")))?;
         let axis = axis.trim();
         let a = m
-            .file
+            .file()
             .axes
             .iter()
             .find(|a| a.name == axis)
@@ -129,7 +131,7 @@ fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
     if grid.is_empty() {
         return Err(bad("no positions given".into()).into());
     }
-    for a in &m.file.axes {
+    for a in &m.file().axes {
         if !grid.contains_key(&a.name) {
             let [lo, hi] = axis_range(a);
             let mid = 0.5 * (lo + hi);
@@ -143,12 +145,14 @@ fn cli_positions(m: &mut Machine, spec: &str, file: &str) -> Result<Vec<Pose>> {
             );
         }
     }
-    m.file.positions = PositionsSpec {
+    let positions = PositionsSpec {
         grid: Some(grid),
         list: None,
         csv: None,
     };
-    Ok(poses(m, Path::new("."), file)?)
+    let m = m.with_positions(positions, file)?;
+    let list = poses(&m, Path::new("."), file)?;
+    Ok((m, list))
 }
 
 /// `rcsa validate`.
@@ -161,7 +165,7 @@ pub fn validate(file: &Path) -> Result<()> {
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let base = file.parent().unwrap_or(Path::new("."));
     let n_poses = located(poses(&m, base, &f), &text, &f)?.len();
-    let mf = &m.file;
+    let mf = m.file();
     let subs_text = subs
         .iter()
         .map(|s| match &s.frf {
@@ -343,9 +347,9 @@ fn label_of(axes: &[String], pose: &Pose) -> String {
 /// `rcsa run`.
 pub fn run(args: &RunArgs) -> Result<()> {
     let t_start = Instant::now();
-    let (text, mut m) = load(&args.file)?;
+    let (text, m) = load(&args.file)?;
     let f = name(&args.file);
-    let ks = args.ks.or(m.file.cutting_coefficient);
+    let ks = args.ks.or(m.file().cutting_coefficient);
     if let Some(k) = args.ks {
         if !(k.is_finite() && k > 0.0) {
             return Err(BadInput(format!("--ks {k}: a cutting coefficient must be positive (N/m²)")).into());
@@ -360,9 +364,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
             .build_global()
             .context("starting the thread pool")?;
     }
-    let list = match &args.positions {
-        Some(spec) => cli_positions(&mut m, spec, &f)?,
-        None => located(poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f), &text, &f)?,
+    let (m, list) = match &args.positions {
+        Some(spec) => cli_positions(m, spec, &f)?,
+        None => {
+            let list = located(poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f), &text, &f)?;
+            (m, list)
+        }
     };
     if list.is_empty() {
         return Err(BadInput(format!("{f}: no positions to evaluate")).into());
@@ -383,8 +390,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let t_built = t_start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
 
-    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
-    let outputs = &m.file.outputs;
+    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
+    let outputs = &m.file().outputs;
     // Channels: every direct entry (dd) of every output.
     let mut channels = Vec::new();
     let mut channel_index = Vec::new(); // (output index, direction index)
@@ -630,7 +637,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             &bode,
         )?);
         for (a, line) in &lines {
-            let spec = m.file.axes.iter().find(|x| &x.name == a).expect("an axis");
+            let spec = m.file().axes.iter().find(|x| &x.name == a).expect("an axis");
             let values: Vec<f64> = line.iter().map(|&i| list[i][a]).collect();
             let mags: Vec<Vec<f64>> = line
                 .iter()
@@ -662,11 +669,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let t_plotted = t_plots.elapsed().as_secs_f64();
 
-    let md = report.markdown(&m.file.name);
+    let md = report.markdown(&m.file().name);
     write_atomic(&out.join("report.md"), md.as_bytes())?;
     let summary = serde_json::json!({
         "rcsa_version": env!("CARGO_PKG_VERSION"),
-        "machine": m.file.name,
+        "machine": m.file().name,
         "file": f,
         "inputs_hash": fnv1a(&[text.as_bytes(), args.positions.as_deref().unwrap_or("").as_bytes()]),
         "positions": list.len(),
@@ -763,11 +770,14 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     if lines < 3 {
         return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
     }
-    let (text, mut m) = load(file)?;
+    let (text, m) = load(file)?;
     let f = name(file);
-    let list = match positions {
-        Some(spec) => cli_positions(&mut m, spec, &f)?,
-        None => vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)],
+    let (m, list) = match positions {
+        Some(spec) => cli_positions(m, spec, &f)?,
+        None => {
+            let list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
+            (m, list)
+        }
     };
     let subs: Vec<Substructure> = located(build_all(&m, &f), &text, &f)?;
     located(check_windows(&m, &subs, &f), &text, &f)?;
@@ -775,7 +785,7 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
     let full = grid_of(&m)?;
     let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
     let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
-    let axes: Vec<String> = m.file.axes.iter().map(|a| a.name.clone()).collect();
+    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
     let cache = StageCache::default();
     let mut failed = false;
     // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
@@ -866,32 +876,29 @@ pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> R
                 .join(" ")
         );
         // Outputs on node points only: the direct reference has no virtual points.
-        let point_index = |n: &str| m.file.points.iter().position(|p| p.name == n).expect("validated");
-        let node_points: Vec<usize> = (0..m.file.points.len())
-            .filter(|&p| m.file.points[p].patch.is_none())
+        let points = &m.file().points;
+        let on_node = |n: &str| points.iter().any(|p| p.name == n && p.patch.is_none());
+        let node_points: Vec<usize> = (0..points.len()).filter(|&p| points[p].patch.is_none()).collect();
+        let specs = &m.file().outputs;
+        let checked: Vec<usize> = (0..specs.len())
+            .filter(|&i| {
+                let o = &specs[i];
+                [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
+                    .into_iter()
+                    .flatten()
+                    .all(|p| on_node(p))
+            })
             .collect();
-        let mut checked = m.file.clone();
-        checked.outputs.retain(|o| {
-            [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
-                .into_iter()
-                .flatten()
-                .all(|p| node_points.contains(&point_index(p)))
-        });
-        for o in m
-            .file
-            .outputs
-            .iter()
-            .filter(|o| !checked.outputs.iter().any(|c| c.name == o.name))
-        {
+        for (_, o) in specs.iter().enumerate().filter(|(i, _)| !checked.contains(i)) {
             say!("  output {} skipped: it uses a patch point", o.name);
         }
         for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
             // The same output formulas on both (relative outputs need the cross terms).
             let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points, &f), &text, &f)?;
-            let fbs_out = rcsa_machine::sweep::outputs(&checked, fbs, named)?;
-            let direct_out = rcsa_machine::sweep::outputs(&checked, &direct, named)?;
-            for ((name, a), (_, b)) in fbs_out.iter().zip(&direct_out) {
-                let spec = checked.outputs.iter().find(|o| &o.name == name).expect("an output");
+            for &i in &checked {
+                let (spec, name) = (&specs[i], &specs[i].name);
+                let a = rcsa_machine::sweep::output(&m, i, fbs, named, &f)?;
+                let b = rcsa_machine::sweep::output(&m, i, &direct, named, &f)?;
                 for (d, dir) in spec.directions.iter().enumerate() {
                     let errs: Vec<f64> = bands
                         .iter()

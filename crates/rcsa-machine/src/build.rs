@@ -559,11 +559,22 @@ fn from_frf_file(
         let zeta = spec.modal_damping.unwrap_or(default_zeta);
         let omega: Vec<f64> = ce.modes_hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
         let zetas = ce.damping.clone().unwrap_or_else(|| vec![zeta; omega.len()]);
+        // `build_substructure` is public and may see a description `validate` never checked.
         let refs: Vec<rcsa_core::Dof> = ce
             .references
             .iter()
-            .map(|d| rcsa_core::Dof::new(d.node, Direction::parse(&d.direction).expect("validated")))
-            .collect();
+            .enumerate()
+            .map(|(i, d)| {
+                Direction::parse(&d.direction)
+                    .map(|dir| rcsa_core::Dof::new(d.node, dir))
+                    .ok_or_else(|| {
+                        fail(
+                            &format!("cross_estimate.references[{i}].direction"),
+                            format!("unknown direction `{}`; use x, y, z, rx, ry or rz", d.direction),
+                        )
+                    })
+            })
+            .collect::<Result<_>>()?;
         let est = rcsa_core::estimate_cross_receptances(&frf, &measured, &refs, &omega, &zetas)
             .map_err(|e| fail("cross_estimate", format!("{}: {e}", data_path.display())))?;
         frf = est.receptance;

@@ -12,7 +12,6 @@ use crate::build::Substructure;
 use crate::error::{MachineError, Problem, Result};
 use crate::plan::Plan;
 use crate::pose::{NamedPoint, Pose};
-use crate::schema::MachineFile;
 use crate::stages::{couple_stages, StageCache, StageCondition};
 use crate::validate::Machine;
 
@@ -159,57 +158,85 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
     Ok(out)
 }
 
-/// The receptances of the description's outputs from the coupled matrix at the named points.
-/// Rows and columns are labelled with the output's directions at point id 0 (response) and 1
-/// (excitation).
-pub fn outputs(file: &MachineFile, coupled: &FrfArray, named: &[NamedPoint]) -> Result<Vec<(String, FrfArray)>> {
-    let point = |name: &str| file.points.iter().position(|p| p.name == name).expect("validated");
-    file.outputs
-        .iter()
-        .map(|o| {
-            let dirs: Vec<Direction> = o
-                .directions
-                .iter()
-                .map(|d| Direction::parse(d).expect("validated"))
-                .collect();
-            let label = |p: usize, d: Direction| named[p].labels[d.index()];
-            let resp = point(&o.point);
-            let exc = o.excitation.as_deref().map_or(resp, point);
-            let wp = o.relative_to.as_deref().map(point);
-            let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), &o.name)?;
-            let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), &o.name)?;
-            let mut frf = FrfArray::zeros(coupled.grid().clone(), rows, cols);
-            // Label lookups once per output, not per line.
-            let row_of = |p: usize, d: Direction| coupled.outputs().require(&label(p, d), &o.name);
-            let col_of = |p: usize, d: Direction| coupled.inputs().require(&label(p, d), &o.name);
-            let mut terms: Vec<Vec<(usize, usize, f64)>> = Vec::with_capacity(dirs.len() * dirs.len());
-            for &di in &dirs {
-                for &dj in &dirs {
-                    // Relative receptance: displacement tool − workpiece for the force pair
-                    // +F at the tool, −F at the workpiece.
-                    let pairs = match wp {
-                        None => vec![(resp, exc, 1.0)],
-                        Some(w) => vec![(resp, exc, 1.0), (resp, w, -1.0), (w, exc, -1.0), (w, w, 1.0)],
-                    };
-                    terms.push(
-                        pairs
-                            .into_iter()
-                            .map(|(a, b, s)| Ok((row_of(a, di)?, col_of(b, dj)?, s)))
-                            .collect::<Result<_>>()?,
-                    );
-                }
-            }
-            let n = dirs.len();
-            for f in 0..coupled.grid().len() {
-                let g = coupled.at(f);
-                let mut dst = frf.at_mut(f);
-                for (t, term) in terms.iter().enumerate() {
-                    dst[(t / n, t % n)] = term.iter().map(|&(r, c, s)| g[(r, c)] * s).sum();
-                }
-            }
-            Ok((o.name.clone(), frf))
-        })
+/// The receptances of the machine's outputs from the coupled matrix at the named points, in the
+/// description's order. Rows and columns are labelled with the output's directions at point id 0
+/// (response) and 1 (excitation). `file` names the description in errors.
+pub fn outputs(m: &Machine, coupled: &FrfArray, named: &[NamedPoint], file: &str) -> Result<Vec<(String, FrfArray)>> {
+    (0..m.file.outputs.len())
+        .map(|i| Ok((m.file.outputs[i].name.clone(), output(m, i, coupled, named, file)?)))
         .collect()
+}
+
+/// The receptance of output `index` (into `m.file().outputs`), as [`outputs`] gives it.
+pub fn output(
+    m: &Machine,
+    index: usize,
+    coupled: &FrfArray,
+    named: &[NamedPoint],
+    file_name: &str,
+) -> Result<FrfArray> {
+    let file = &m.file;
+    let Some(o) = file.outputs.get(index) else {
+        return Err(problem(
+            file_name,
+            "outputs",
+            format!("no output {index}: the machine has {}", file.outputs.len()),
+        ));
+    };
+    if named.len() != file.points.len() {
+        return Err(problem(
+            file_name,
+            "points",
+            format!(
+                "{} named points given for the machine's {}",
+                named.len(),
+                file.points.len()
+            ),
+        ));
+    }
+    // Validation checked the names and directions: a `Machine` is always a valid one.
+    let point = |name: &str| file.points.iter().position(|p| p.name == name).expect("validated");
+    let dirs: Vec<Direction> = o
+        .directions
+        .iter()
+        .map(|d| Direction::parse(d).expect("validated"))
+        .collect();
+    let label = |p: usize, d: Direction| named[p].labels[d.index()];
+    let resp = point(&o.point);
+    let exc = o.excitation.as_deref().map_or(resp, point);
+    let wp = o.relative_to.as_deref().map(point);
+    let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), &o.name)?;
+    let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), &o.name)?;
+    let mut frf = FrfArray::zeros(coupled.grid().clone(), rows, cols);
+    // Label lookups once per output, not per line.
+    let row_of = |p: usize, d: Direction| coupled.outputs().require(&label(p, d), &o.name);
+    let col_of = |p: usize, d: Direction| coupled.inputs().require(&label(p, d), &o.name);
+    let mut terms: Vec<Vec<(usize, usize, f64)>> = Vec::with_capacity(dirs.len() * dirs.len());
+    for &di in &dirs {
+        for &dj in &dirs {
+            // Relative receptance: displacement tool − workpiece for the force pair +F at the
+            // tool, −F at the workpiece.
+            let pairs = match wp {
+                None => vec![(resp, exc, 1.0)],
+                Some(w) => vec![(resp, exc, 1.0), (resp, w, -1.0), (w, exc, -1.0), (w, w, 1.0)],
+            };
+            terms.push(
+                pairs
+                    .into_iter()
+                    .map(|(a, b, s)| Ok((row_of(a, di)?, col_of(b, dj)?, s)))
+                    .collect::<Result<_>>()?,
+            );
+        }
+    }
+    let n = dirs.len();
+    for f in 0..coupled.grid().len() {
+        let g = coupled.at(f);
+        let mut dst = frf.at_mut(f);
+        for (t, term) in terms.iter().enumerate() {
+            dst[(t / n, t % n)] = term.iter().map(|&(r, c, s)| g[(r, c)] * s).sum();
+        }
+    }
+    Ok(frf)
 }
 
 /// The outputs at one pose.
@@ -262,7 +289,7 @@ pub fn sweep(
             .enumerate()
             .map(|(i, pose)| {
                 let staged = couple_stages(m, subs, plan, pose, grid, &cache, file)?;
-                let outs = outputs(&m.file, &staged.receptance, &staged.named)?;
+                let outs = outputs(m, &staged.receptance, &staged.named, file)?;
                 on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 Ok(PoseOutputs {
                     index: c * chunk.max(1) + i,

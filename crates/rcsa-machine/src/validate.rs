@@ -14,21 +14,62 @@ use crate::schema::*;
 use rcsa_core::Direction;
 
 /// A validated machine: the schema data plus the contact graph (substructures as nodes,
-/// contacts as edges) and name indices.
+/// contacts as edges) and name indices. Only [`validate`] makes one, and its parts are read
+/// through methods, so every `Machine` is a valid one (the crate's functions rely on that). To
+/// change a description, take it back with [`Machine::into_file`], edit it and validate again.
 #[derive(Debug, Clone)]
 pub struct Machine {
+    pub(crate) file: MachineFile,
+    pub(crate) graph: UnGraph<usize, usize>,
+    pub(crate) nodes: Vec<NodeIndex>,
+    pub(crate) root: usize,
+    pub(crate) parent: Vec<Option<usize>>,
+    pub(crate) axis_of: Vec<Option<usize>>,
+}
+
+impl Machine {
     /// The description as parsed.
-    pub file: MachineFile,
-    /// Substructure nodes and contact edges (edge weight: index into `file.contacts`).
-    pub graph: UnGraph<usize, usize>,
-    /// Graph node of each substructure, by index into `file.substructures`.
-    pub nodes: Vec<NodeIndex>,
+    pub fn file(&self) -> &MachineFile {
+        &self.file
+    }
+
+    /// The description, to edit and [`validate`] again.
+    pub fn into_file(self) -> MachineFile {
+        self.file
+    }
+
+    /// Substructure nodes and contact edges (edge weight: index into `file().contacts`).
+    pub fn graph(&self) -> &UnGraph<usize, usize> {
+        &self.graph
+    }
+
+    /// Graph node of each substructure, by index into `file().substructures`.
+    pub fn nodes(&self) -> &[NodeIndex] {
+        &self.nodes
+    }
+
     /// Index of the root (fixed base) substructure.
-    pub root: usize,
+    pub fn root(&self) -> usize {
+        self.root
+    }
+
     /// Parent of each substructure in the kinematic tree (`None` for the root).
-    pub parent: Vec<Option<usize>>,
-    /// Axis moving each substructure relative to its parent.
-    pub axis_of: Vec<Option<usize>>,
+    pub fn parent(&self) -> &[Option<usize>] {
+        &self.parent
+    }
+
+    /// Axis moving each substructure relative to its parent (index into `file().axes`).
+    pub fn axis_of(&self) -> &[Option<usize>] {
+        &self.axis_of
+    }
+
+    /// The same machine swept over other positions, checked as [`validate`] checks a file's
+    /// (every axis given, values inside the strokes); `file_name` names the source in errors.
+    pub fn with_positions(self, positions: PositionsSpec, file_name: &str) -> Result<Machine> {
+        let mut file = self.file;
+        file.positions = positions;
+        validate(file, "", file_name)
+    }
 }
 
 /// Collects problems with their YAML location.

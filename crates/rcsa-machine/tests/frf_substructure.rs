@@ -86,7 +86,7 @@ fn export_head(dir: &Path, fe: &Built, keep: Option<&dyn Fn(Dof, Dof) -> bool>, 
     let head = fe.subs.iter().find(|s| s.name == "spindle_head").unwrap();
     let mut nodes: Vec<(u64, [f64; 3])> = Vec::new();
     for c in
-        fe.m.file
+        fe.m.file()
             .contacts
             .iter()
             .filter(|c| c.carriage.substructure == "spindle_head")
@@ -185,7 +185,7 @@ fn frf_only_head_errors_name_grid_pairs_and_settings() {
     let first = head
         .solid_nodes
         .iter()
-        .find(|n| in_region(&fe.m.file.contacts[0].carriage.region, n.1))
+        .find(|n| in_region(&fe.m.file().contacts[0].carriage.region, n.1))
         .unwrap()
         .0;
     let gap = (Dof::new(first, Direction::Ux), Dof::new(first, Direction::Uz));
@@ -451,7 +451,7 @@ fn frf_only_table_on_rotary_axes_reproduces_the_fe_table() {
     let text = std::fs::read_to_string(path).unwrap();
     let fe = build_at(dir, "fe.yaml", &text).unwrap();
     let table = fe.subs.iter().find(|s| s.name == "rotary_table").unwrap();
-    let bearing = fe.m.file.contacts.iter().find(|c| c.name == "c_bearing").unwrap();
+    let bearing = fe.m.file().contacts.iter().find(|c| c.name == "c_bearing").unwrap();
     let mut nodes: Vec<(u64, [f64; 3])> = table
         .solid_nodes
         .iter()

@@ -30,8 +30,8 @@ fn bundled_examples_validate() {
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         let m = load_machine(&text, &path.display().to_string()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert_eq!(m.graph.node_count(), m.file.substructures.len());
-        assert_eq!(m.graph.edge_count(), m.file.contacts.len());
+        assert_eq!(m.graph().node_count(), m.file().substructures.len());
+        assert_eq!(m.graph().edge_count(), m.file().contacts.len());
     }
 }
 
@@ -236,17 +236,18 @@ fn residual_flexibility_needs_an_interface_node() {
     );
     let m = load_machine(&text, "m.yaml").unwrap();
     let none = rcsa_machine::build::Interfaces::default();
-    let e = rcsa_machine::build::build_substructure(&m.file.substructures[0], 0, m.file.modal_damping, &none, "m.yaml")
-        .unwrap_err()
-        .to_string();
+    let e =
+        rcsa_machine::build::build_substructure(&m.file().substructures[0], 0, m.file().modal_damping, &none, "m.yaml")
+            .unwrap_err()
+            .to_string();
     assert!(
         e.contains("substructures[0].modes.residual: no contact or point of the machine uses a node of `bed`"),
         "{e}"
     );
     // With the machine's own interfaces the same substructure builds, with its residual.
-    let own = rcsa_machine::build::Interfaces::of(&m.file, "bed");
+    let own = rcsa_machine::build::Interfaces::of(m.file(), "bed");
     let bed =
-        rcsa_machine::build::build_substructure(&m.file.substructures[0], 0, m.file.modal_damping, &own, "m.yaml")
+        rcsa_machine::build::build_substructure(&m.file().substructures[0], 0, m.file().modal_damping, &own, "m.yaml")
             .unwrap();
     assert!(bed.modal.residual().is_some());
 }
@@ -302,13 +303,13 @@ fn floating_parts_of_a_model_are_reported() {
     );
     let m = load_machine(&text, "m.yaml").unwrap();
     let head = m
-        .file
+        .file()
         .substructures
         .iter()
         .position(|s| s.name == "spindle_head")
         .unwrap();
-    let interfaces = rcsa_machine::build::Interfaces::of(&m.file, "spindle_head");
-    let e = rcsa_machine::build::build_substructure(&m.file.substructures[head], head, 0.02, &interfaces, "m.yaml")
+    let interfaces = rcsa_machine::build::Interfaces::of(m.file(), "spindle_head");
+    let e = rcsa_machine::build::build_substructure(&m.file().substructures[head], head, 0.02, &interfaces, "m.yaml")
         .unwrap_err()
         .to_string();
     assert!(
@@ -426,12 +427,17 @@ fn examples_validate_against_the_json_schema() {
 #[test]
 fn toolpath_csv_poses_are_read_in_order_and_checked() {
     let dir = tempfile::tempdir().unwrap();
-    let mut m = load_machine(&example(), "m.yaml").unwrap();
-    m.file.positions = rcsa_machine::schema::PositionsSpec {
-        grid: None,
-        list: None,
-        csv: Some("path.csv".into()),
-    };
+    let m = load_machine(&example(), "m.yaml")
+        .unwrap()
+        .with_positions(
+            rcsa_machine::schema::PositionsSpec {
+                grid: None,
+                list: None,
+                csv: Some("path.csv".into()),
+            },
+            "m.yaml",
+        )
+        .unwrap();
     let poses_of = |m: &Machine, text: &str| {
         std::fs::write(dir.path().join("path.csv"), text).unwrap();
         rcsa_machine::sweep::poses(m, dir.path(), "m.yaml").map_err(|e| e.to_string())
@@ -537,6 +543,95 @@ fn residual_flexibility_needs_modes_left_out() {
         e.contains("m.yaml: substructures[1].modes.residual")
             && e.contains("`column` keeps all")
             && e.contains("no residual to add"),
+        "{e}"
+    );
+}
+
+/// A `Machine` is valid by construction: positions given afterwards are checked as a file's are,
+/// an edited description goes through `validate` again, and an output is asked for by a checked
+/// index.
+#[test]
+fn machines_stay_valid_after_validation() {
+    use rcsa_machine::schema::{AxisRange, DirectionLaw, PositionsSpec};
+    let m = load_machine(&example(), "m.yaml").unwrap();
+    let grid = |axes: &[(&str, f64)]| PositionsSpec {
+        grid: Some(
+            axes.iter()
+                .map(|&(a, v)| {
+                    let r = AxisRange {
+                        from: v,
+                        to: v,
+                        count: 1,
+                    };
+                    (a.to_string(), r)
+                })
+                .collect(),
+        ),
+        list: None,
+        csv: None,
+    };
+    let moved = m
+        .clone()
+        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.6)]), "m.yaml")
+        .unwrap();
+    let poses = rcsa_machine::sweep::poses(&moved, root(), "m.yaml").unwrap();
+    assert_eq!(poses.len(), 1);
+    assert_eq!(poses[0]["z"], 0.6);
+    // z's stroke is [0.1, 0.6]; a grid must give every axis.
+    let e = m
+        .clone()
+        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.9)]), "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.yaml: positions.grid") && e.contains("value 0.9 of axis `z` lies outside its range [0.1, 0.6]"),
+        "{e}"
+    );
+    let e = m
+        .clone()
+        .with_positions(grid(&[("x", 0.1), ("z", 0.3)]), "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("positions.grid") && e.contains("no value for axis `y`"),
+        "{e}"
+    );
+
+    // An edit made on the description is checked when it becomes a machine again.
+    let mut file = m.clone().into_file();
+    file.contacts[0].joint.directions[0] = DirectionLaw::Flexible {
+        stiffness: -1.0,
+        damping: None,
+        damping_ratio: Some(0.1),
+        reference_mass: None,
+    };
+    let e = validate(file, "", "edited").unwrap_err().to_string();
+    assert!(
+        e.contains("edited: contacts[0].joint.directions[0]") && e.contains("stiffness -1 must be positive"),
+        "{e}"
+    );
+
+    // Outputs by index, the index checked.
+    let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
+    let pose = rcsa_machine::pose::pose_at(&m, 0.5);
+    let grid = rcsa_core::FrequencyGrid::from_hz(vec![100.0]).unwrap();
+    let one = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid, "m.yaml").unwrap();
+    let named = rcsa_machine::pose::named_points(&m, &subs, "m.yaml").unwrap();
+    let labels: Vec<_> = one.point_dofs.iter().flatten().copied().collect();
+    let coupled = one.coupled.receptance.select(&labels, &labels).unwrap();
+    let all = rcsa_machine::sweep::outputs(&m, &coupled, &named, "m.yaml").unwrap();
+    assert_eq!(all.len(), m.file().outputs.len());
+    let last = rcsa_machine::sweep::output(&m, all.len() - 1, &coupled, &named, "m.yaml").unwrap();
+    assert_eq!(last.at(0), all[all.len() - 1].1.at(0));
+    let e = rcsa_machine::sweep::output(&m, all.len(), &coupled, &named, "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("m.yaml: outputs: no output 2: the machine has 2"), "{e}");
+    let e = rcsa_machine::sweep::output(&m, 0, &coupled, &named[..1], "m.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.yaml: points: 1 named points given for the machine's 2"),
         "{e}"
     );
 }

@@ -27,9 +27,9 @@ fn three_axis_column_pose_matches_direct_assembly() {
             [("x".to_string(), 0.2), ("y".to_string(), -0.2), ("z".to_string(), z)].into();
         let fbs = couple_at_pose(&m, &subs, &pose, &grid, "three_axis_column.yaml").unwrap();
         let frames = body_frames(&m, &pose, "t").unwrap();
-        let idx = |n: &str| m.file.substructures.iter().position(|s| s.name == n).unwrap();
+        let idx = |n: &str| m.file().substructures.iter().position(|s| s.name == n).unwrap();
         let joints: Vec<FeJoint> = m
-            .file
+            .file()
             .contacts
             .iter()
             .enumerate()
@@ -106,7 +106,7 @@ fn rotated_trunnion_pose_matches_direct_assembly() {
         let fbs = couple_at_pose(&m, &subs, &pose, &grid, name).unwrap();
         // Both points at once: their blocks and the cross terms between them (tool on the
         // head, workpiece on the turned and tilted table).
-        let points: Vec<usize> = (0..m.file.points.len()).collect();
+        let points: Vec<usize> = (0..m.file().points.len()).collect();
         let direct = direct_at_points(&m, &subs, &pose, &grid, &points, name).unwrap();
         let labels: Vec<_> = points.iter().flat_map(|&p| fbs.point_dofs[p]).collect();
         for f in 0..grid.len() {
@@ -145,7 +145,7 @@ fn sparse_solved_column_reference_matches_the_densely_solved_one() {
         let pose: BTreeMap<String, f64> =
             [("x".to_string(), 0.1), ("y".to_string(), -0.1), ("z".to_string(), 0.4)].into();
         let grid = FrequencyGrid::from_hz(vec![30.0, 240.0, 900.0, 1900.0]).unwrap();
-        let points: Vec<usize> = (0..m.file.points.len()).collect();
+        let points: Vec<usize> = (0..m.file().points.len()).collect();
         let col = subs.iter().find(|s| s.name == "column").unwrap();
         let modes = (
             col.full_modal.nmodes(),

@@ -246,7 +246,7 @@ proptest! {
         let m = validate(file, "", "random").map_err(|e| TestCaseError::fail(e.to_string()))?;
         let subs = build_all(&m, "random").unwrap();
         let p = plan(&m).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let pose: BTreeMap<String, f64> = m.file.axes.iter().enumerate().map(|(i, a)| (a.name.clone(), 0.02 * c.values[i % c.values.len()])).collect();
+        let pose: BTreeMap<String, f64> = m.file().axes.iter().enumerate().map(|(i, a)| (a.name.clone(), 0.02 * c.values[i % c.values.len()])).collect();
         let grid = FrequencyGrid::from_hz(vec![150.0, 1200.0]).unwrap();
         let one = couple_at_pose(&m, &subs, &pose, &grid, "random").unwrap();
         let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), "random").unwrap();

@@ -90,7 +90,7 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     // Tilting and turning the workpiece changes the tool–workpiece dynamics.
     let rel = |pose| {
         let (s, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
-        rcsa_machine::sweep::outputs(&m.file, &s, &named).unwrap()[1]
+        rcsa_machine::sweep::outputs(&m, &s, &named, "t").unwrap()[1]
             .1
             .get(0, 1, 1)
     };

@@ -63,9 +63,10 @@ fn sweep_is_ordered_exact_and_cached() {
         let labels: Vec<_> = one.point_dofs.iter().flatten().copied().collect();
         let named = rcsa_machine::pose::named_points(&m, &subs, "t").unwrap();
         let expect = outputs(
-            &m.file,
+            &m,
             &one.coupled.receptance.select(&labels, &labels).unwrap(),
             &named,
+            "t",
         )
         .unwrap();
         for ((name, a), (_, b)) in r.outputs.iter().zip(&expect) {

@@ -32,7 +32,7 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
         let base: Vec<_> = build_all(&m, name).unwrap();
         assert_eq!(
             residual_text.matches("modes: { up_to_hz:").count(),
-            m.file.substructures.len(),
+            m.file().substructures.len(),
             "{name}: every substructure selects its modes by `up_to_hz`"
         );
         let with_residual = build_all(&load_machine(&residual_text, name).unwrap(), name).unwrap();
@@ -41,7 +41,7 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
             "{name}: every substructure asks for residual flexibility"
         );
         let mut doubled = base.clone();
-        for (s, spec) in doubled.iter_mut().zip(&m.file.substructures) {
+        for (s, spec) in doubled.iter_mut().zip(&m.file().substructures) {
             let limit = spec
                 .modes
                 .as_ref()
