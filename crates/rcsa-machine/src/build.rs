@@ -751,6 +751,37 @@ fn selected_modes(
     Ok(modal.restricted(at)?.with_residual(residual)?)
 }
 
+/// Checks that `subs` are `m`'s substructures as [`build_all`] builds them: one per entry of the
+/// description, in its order, with its names. The functions that take both index one by the
+/// other, so each public one checks first rather than panic on a mismatched pair.
+pub(crate) fn check_built(m: &crate::validate::Machine, subs: &[Substructure], file: &str) -> Result<()> {
+    let specs = &m.file.substructures;
+    if subs.len() != specs.len() {
+        return Err(problem(
+            file,
+            "substructures".into(),
+            format!(
+                "{} built substructures given for the machine's {}: build them from this machine \
+                 (`build_all`)",
+                subs.len(),
+                specs.len()
+            ),
+        ));
+    }
+    if let Some(i) = (0..subs.len()).find(|&i| subs[i].name != specs[i].name) {
+        return Err(problem(
+            file,
+            format!("substructures[{i}]"),
+            format!(
+                "built substructure {i} is `{}` where the machine has `{}`: build them from this \
+                 machine (`build_all`)",
+                subs[i].name, specs[i].name
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Builds every substructure of a validated machine, in description order. Fails, naming the
 /// substructure, when the description's grid starts at 0 Hz and a substructure has rigid-body
 /// modes (infinite receptance there): validation cannot know that before the modes are solved,

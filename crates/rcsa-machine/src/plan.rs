@@ -69,6 +69,22 @@ fn sub_index(m: &Machine, name: &str) -> usize {
         .expect("validated")
 }
 
+/// Checks that `p` is `m`'s plan (what [`plan`] gives: the stages index the machine's contacts,
+/// so one made for another machine would couple the wrong ones or index past them).
+pub(crate) fn check_plan(m: &Machine, p: &Plan, file: &str) -> Result<()> {
+    if *p == plan(m)? {
+        return Ok(());
+    }
+    Err(MachineError::Invalid(vec![Problem {
+        file: file.into(),
+        path: "stages".into(),
+        line: None,
+        message: "the plan given is not this machine's: make it with `plan::plan` from the machine \
+                  (a custom order belongs in the description's `stages`)"
+            .into(),
+    }]))
+}
+
 /// The plan: the file's `stages` override if given, else the default strategy.
 pub fn plan(m: &Machine) -> Result<Plan> {
     let f = &m.file;

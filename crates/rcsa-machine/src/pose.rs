@@ -221,6 +221,18 @@ pub fn contact_points(
     pose: &Pose,
     file: &str,
 ) -> Result<Vec<ContactPoints>> {
+    crate::build::check_built(m, subs, file)?;
+    if frames.len() != subs.len() {
+        return Err(problem(
+            file,
+            "substructures".into(),
+            format!(
+                "{} body frames given for the machine's {} substructures (`body_frames`)",
+                frames.len(),
+                subs.len()
+            ),
+        ));
+    }
     let f: &MachineFile = &m.file;
     let idx = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
     f.contacts
@@ -422,6 +434,7 @@ impl NamedPoint {
 
 /// Resolves every named point to a node (by id, or the nearest node within the tolerance).
 pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Vec<NamedPoint>> {
+    crate::build::check_built(m, subs, file)?;
     let f = &m.file;
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
     let mut out = Vec::new();
@@ -553,6 +566,7 @@ pub struct PoseModels {
 
 /// The projected models, pairs and outputs of a pose.
 pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) -> Result<PoseModels> {
+    crate::build::check_built(m, subs, file)?;
     let f = &m.file;
     if let Some(i) = subs.iter().position(|s| s.frf.is_some()) {
         return Err(problem(
@@ -705,6 +719,7 @@ pub fn pose_at(m: &Machine, t: f64) -> Pose {
 /// their middle), the window must hold track nodes that form a non-degenerate patch. Returns
 /// every problem, naming the contact and the pose.
 pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
+    crate::build::check_built(m, subs, file)?;
     let f = &m.file;
     let mid = pose_at(m, 0.5);
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");

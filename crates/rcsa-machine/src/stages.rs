@@ -126,6 +126,8 @@ impl StageCache {
     /// then valid for these poses only (or any pose whose windows stay on those nodes); for
     /// arbitrary poses use `StageCache::default()`.
     pub fn for_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
+        crate::build::check_built(m, subs, file)?;
+        crate::plan::check_plan(m, plan, file)?;
         let layout = Layout::new(m, plan);
         let candidates: Vec<Vec<(u64, [f64; 3])>> = (0..m.file.contacts.len())
             .map(|k| track_candidates(m, subs, &layout.track_sub, k))
@@ -866,6 +868,8 @@ pub fn couple_stages(
     cache: &StageCache,
     file: &str,
 ) -> Result<StagedCoupling> {
+    crate::build::check_built(m, subs, file)?;
+    crate::plan::check_plan(m, plan, file)?;
     let Layout {
         stage_of,
         carriage_sub,

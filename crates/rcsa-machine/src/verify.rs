@@ -182,6 +182,13 @@ pub fn direct_at_points(
     file: &str,
 ) -> Result<FrfArray> {
     use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
+    if let Some(&p) = named.iter().find(|&&p| p >= m.file.points.len()) {
+        return Err(crate::pose::problem(
+            file,
+            "points".into(),
+            format!("no named point {p}: the machine has {}", m.file.points.len()),
+        ));
+    }
     let frames = crate::pose::body_frames(m, pose, file)?;
     let points = crate::pose::contact_points(m, subs, &frames, pose, file)?;
     let idx = |n: &str| {

@@ -634,4 +634,47 @@ fn machines_stay_valid_after_validation() {
         e.contains("m.yaml: points: 1 named points given for the machine's 2"),
         "{e}"
     );
+
+    // Built substructures, plans and point indices that are not this machine's are refused.
+    let err = |r: Result<()>| r.unwrap_err().to_string();
+    let couple = |subs: &[rcsa_machine::build::Substructure], p: &rcsa_machine::plan::Plan| {
+        let cache = rcsa_machine::stages::StageCache::default();
+        rcsa_machine::stages::couple_stages(&m, subs, p, &pose, &grid, &cache, "m.yaml").map(|_| ())
+    };
+    let own_plan = rcsa_machine::plan::plan(&m).unwrap();
+    let e = err(couple(&subs[..4], &own_plan));
+    assert!(
+        e.contains("m.yaml: substructures: 4 built substructures given for the machine's 5"),
+        "{e}"
+    );
+    let mut swapped = subs.clone();
+    swapped.swap(1, 2);
+    let e = err(couple(&swapped, &own_plan));
+    assert!(
+        e.contains("substructures[1]: built substructure 1 is `spindle_head` where the machine has `column`"),
+        "{e}"
+    );
+    let gantry = std::fs::read_to_string(root().join("examples/machines/gantry.yaml")).unwrap();
+    let other_plan = rcsa_machine::plan::plan(&load_machine(&gantry, "g.yaml").unwrap()).unwrap();
+    let e = err(couple(&subs, &other_plan));
+    assert!(
+        e.contains("m.yaml: stages: the plan given is not this machine's"),
+        "{e}"
+    );
+    let e =
+        err(
+            rcsa_machine::stages::StageCache::for_poses(&m, &other_plan, &subs, std::slice::from_ref(&pose), "m.yaml")
+                .map(|_| ()),
+        );
+    assert!(e.contains("not this machine's"), "{e}");
+    let e = err(rcsa_machine::pose::check_windows(&m, &subs[1..], "m.yaml"));
+    assert!(e.contains("4 built substructures"), "{e}");
+    let frames = rcsa_machine::pose::body_frames(&m, &pose, "m.yaml").unwrap();
+    let e = err(rcsa_machine::pose::contact_points(&m, &subs, &frames[1..], &pose, "m.yaml").map(|_| ()));
+    assert!(
+        e.contains("4 body frames given for the machine's 5 substructures"),
+        "{e}"
+    );
+    let e = err(rcsa_machine::verify::direct_at_points(&m, &subs, &pose, &grid, &[0, 2], "m.yaml").map(|_| ()));
+    assert!(e.contains("m.yaml: points: no named point 2: the machine has 2"), "{e}");
 }
