@@ -344,6 +344,20 @@ fn label_of(axes: &[String], pose: &Pose) -> String {
         .join(", ")
 }
 
+/// `--threads N`: the worker pool of the sweep (`run`) or of the reference's lines (`verify`).
+fn start_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(BadInput("--threads 0: give at least one thread".into()).into());
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("starting the thread pool")?;
+    }
+    Ok(())
+}
+
 /// `rcsa run`.
 pub fn run(args: &RunArgs) -> Result<()> {
     let t_start = Instant::now();
@@ -355,15 +369,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             return Err(BadInput(format!("--ks {k}: a cutting coefficient must be positive (N/m²)")).into());
         }
     }
-    if let Some(n) = args.threads {
-        if n == 0 {
-            return Err(BadInput("--threads 0: give at least one thread".into()).into());
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .context("starting the thread pool")?;
-    }
+    start_threads(args.threads)?;
     let (m, list) = match &args.positions {
         Some(spec) => cli_positions(m, spec, &f)?,
         None => {
@@ -763,13 +769,14 @@ fn diagonal(frf: &FrfArray, d: usize) -> Vec<c64> {
 }
 
 /// `rcsa verify`.
-pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize) -> Result<()> {
+pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize, threads: Option<usize>) -> Result<()> {
     if !(tol.is_finite() && tol > 0.0) {
         return Err(BadInput(format!("--tol {tol}: give a positive tolerance")).into());
     }
     if lines < 3 {
         return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
     }
+    start_threads(threads)?;
     let (text, m) = load(file)?;
     let f = name(file);
     let (m, list) = match positions {

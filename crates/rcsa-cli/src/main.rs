@@ -55,6 +55,10 @@ enum Command {
         /// log-spaced over the file's band).
         #[arg(long, default_value_t = 12)]
         lines: usize,
+        /// Worker threads (default: all cores). The reference solves that many lines at once,
+        /// each with its own factorisation: bound it where memory is short.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Print what a data file holds: each UFF dataset with its type and key values, or a
     /// modal-data JSON file's nodes and modes.
@@ -132,7 +136,8 @@ fn main() -> ExitCode {
             positions,
             tol,
             lines,
-        } => commands::verify(&file, positions.as_deref(), tol, lines),
+            threads,
+        } => commands::verify(&file, positions.as_deref(), tol, lines, threads),
         Command::Schema => {
             emit(&rcsa_machine::json_schema());
             Ok(())

@@ -160,6 +160,7 @@ fn bad_arguments_exit_2() {
         (vec!["run", &ex, "--threads", "0"], "--threads 0"),
         (vec!["run", &ex, "--ks=-1"], "--ks"),
         (vec!["verify", &ex, "--tol", "0"], "--tol"),
+        (vec!["verify", &ex, "--threads", "0"], "--threads 0"),
         (vec!["frobnicate"], "unrecognized subcommand"),
     ] {
         let o = rcsa(&args, &root());
@@ -562,6 +563,9 @@ fn verify_with_residual_flexibility() {
     let with = rcsa(&args("machine.yaml"), dir);
     let t = text(&with);
     assert_eq!(with.status.code(), Some(0), "{t}");
+    // The reference's lines are solved in parallel; one thread gives the same figures.
+    let one_thread = rcsa(&[&args("machine.yaml")[..], &["--threads", "1"]].concat(), dir);
+    assert_eq!(text(&one_thread), t);
     assert!(t.contains("(residual flexibility left out here"), "{t}");
     let plain = rcsa(&args("plain.yaml"), dir);
     let p = text(&plain);

@@ -14,6 +14,7 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat, Triplet};
 use faer::Mat;
+use rayon::prelude::*;
 use rcsa_core::{
     c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint, JointDirection, ModalModel, PointKind, VirtualPoint,
 };
@@ -491,8 +492,19 @@ impl CoupledFeSystem {
         let mut out = FrfArray::zeros(grid.clone(), olabels, ilabels);
         let nt = self.n + self.constraints.len();
         let pattern = self.pattern()?;
-        let mut symbolic: Option<SymbolicLu<usize>> = None;
-        for f in 0..grid.len() {
+        // The sparse LU's symbolic analysis depends on the pattern only: once for every line.
+        let symbolic = match self.dense_c {
+            Some(_) => None,
+            None => Some(
+                SymbolicLu::try_new(pattern.symbolic.as_ref()).map_err(|e| FeError::SolveFailed {
+                    model: self.name.clone(),
+                    reason: format!("symbolic LU: {e:?}"),
+                })?,
+            ),
+        };
+        // Lines are independent: solved in parallel (each holds its own factorization), written
+        // in line order, and the first failing line in order is the error reported.
+        let line = |f: usize| -> Result<Mat<c64>> {
             let w = grid.omega(f);
             let mut rhs = Mat::<c64>::zeros(nt, inputs.len());
             for (j, g) in ii.iter().enumerate() {
@@ -534,17 +546,7 @@ impl CoupledFeSystem {
                 x
             } else {
                 let a = SparseColMat::<usize, c64>::new(p.symbolic.clone(), values);
-                let sym = match &symbolic {
-                    Some(s) => s.clone(),
-                    None => {
-                        let s = SymbolicLu::try_new(a.symbolic()).map_err(|e| FeError::SolveFailed {
-                            model: self.name.clone(),
-                            reason: format!("symbolic LU: {e:?}"),
-                        })?;
-                        symbolic = Some(s.clone());
-                        s
-                    }
-                };
+                let sym = symbolic.clone().expect("analysed for the sparse path");
                 let lu = Lu::try_new_with_symbolic(sym, a.as_ref()).map_err(|e| FeError::SolveFailed {
                     model: self.name.clone(),
                     reason: format!("sparse LU at {} Hz: {e:?}", grid.hz()[f]),
@@ -575,15 +577,10 @@ impl CoupledFeSystem {
                 }
                 x
             };
-            let sol = Mat::<c64>::from_fn(nt, inputs.len(), |i, j| scaled[(i, j)] * d[i]);
-            let mut blk = out.at_mut(f);
-            for (i, g) in oi.iter().enumerate() {
-                for j in 0..inputs.len() {
-                    blk[(i, j)] = g.map_or(c64::new(0.0, 0.0), |g| sol[(g, j)]);
-                }
-            }
-            if out
-                .at(f)
+            let blk = Mat::<c64>::from_fn(oi.len(), inputs.len(), |i, j| {
+                oi[i].map_or(c64::new(0.0, 0.0), |g| scaled[(g, j)] * d[g])
+            });
+            if blk
                 .col_iter()
                 .any(|c| c.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()))
             {
@@ -592,6 +589,11 @@ impl CoupledFeSystem {
                     reason: format!("singular coupled system at {} Hz", grid.hz()[f]),
                 });
             }
+            Ok(blk)
+        };
+        let blocks: Vec<Result<Mat<c64>>> = (0..grid.len()).into_par_iter().map(line).collect();
+        for (f, blk) in blocks.into_iter().enumerate() {
+            out.at_mut(f).copy_from(blk?);
         }
         Ok(out)
     }
