@@ -470,7 +470,9 @@ impl CoupledFeSystem {
     }
 
     /// Receptances from `inputs` to `outputs` (part index, DOF). Output labels are the DOFs,
-    /// so they must be unique across parts. A fixed DOF gives a zero row/column.
+    /// so they must be unique across parts. A fixed DOF gives a zero row/column. The lines are
+    /// solved on the rayon pool, as many at once as it has threads, each with its own
+    /// factorisation (memory grows with the pool); the result does not depend on the count.
     pub fn frf(&self, grid: &FrequencyGrid, outputs: &[(usize, Dof)], inputs: &[(usize, Dof)]) -> Result<FrfArray> {
         let locate = |list: &[(usize, Dof)]| -> Result<Vec<Option<usize>>> {
             list.iter()
