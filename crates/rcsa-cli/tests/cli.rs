@@ -470,21 +470,17 @@ fn inspect_matches_the_independent_reader_on_the_samples() {
     );
 }
 
-/// The band errors of `rcsa verify`'s check (b), every figure of every row.
+/// The band errors of `rcsa verify`'s check (b) at the tool point, every figure of its rows.
 fn truncation_errors(out: &str) -> Vec<f64> {
-    out.lines()
-        .filter(|l| l.trim_end().ends_with(" ok") || l.trim_end().ends_with("FAILED"))
-        .filter(|l| l.contains("tool_point"))
-        .flat_map(|l| {
-            l.split_whitespace()
-                .filter_map(|w| w.parse::<f64>().ok().filter(|_| w.contains('e')))
-                .collect::<Vec<_>>()
-        })
+    check_b_rows(out)
+        .into_iter()
+        .filter(|(line, ..)| line.contains("tool_point"))
+        .flat_map(|(_, errors, _)| errors)
         .collect()
 }
 
-/// The (b) rows of `rcsa verify` output: each row's band errors and whether it passed.
-fn check_b_rows(out: &str) -> Vec<(Vec<f64>, bool)> {
+/// The (b) rows of `rcsa verify` output: each row's line, band errors and whether it passed.
+fn check_b_rows(out: &str) -> Vec<(&str, Vec<f64>, bool)> {
     out.lines()
         .skip_while(|l| !l.starts_with("(b)"))
         // Rows are indented; the closing "verification FAILED" is not.
@@ -494,7 +490,7 @@ fn check_b_rows(out: &str) -> Vec<(Vec<f64>, bool)> {
                 .split_whitespace()
                 .filter_map(|w| w.parse::<f64>().ok().filter(|_| w.contains('e')))
                 .collect();
-            (errors, l.trim_end().ends_with(" ok"))
+            (l, errors, l.trim_end().ends_with(" ok"))
         })
         .collect()
 }
@@ -522,8 +518,8 @@ fn bundled_machines_pass_verify_at_their_defaults() {
         // 3 poses × 2 outputs (the tool point and the tool relative to the workpiece) × 3
         // directions, 3 bands each.
         assert_eq!(rows.len(), 18, "{file}: {t}");
-        assert!(rows.iter().all(|(e, ok)| e.len() == 3 && *ok), "{file}: {t}");
-        let worst = rows.iter().flat_map(|(e, _)| e).copied().fold(0.0, f64::max);
+        assert!(rows.iter().all(|(_, e, ok)| e.len() == 3 && *ok), "{file}: {t}");
+        let worst = rows.iter().flat_map(|(_, e, _)| e).copied().fold(0.0, f64::max);
         assert!(worst < worst_allowed, "{file}: worst (b) error {worst:e}\n{t}");
     }
     let tmp = scratch("bundled-plain");
@@ -538,8 +534,8 @@ fn bundled_machines_pass_verify_at_their_defaults() {
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     // Measured: the tool point's y error in the middle band is 1.32.
-    let failed: Vec<_> = check_b_rows(&t).into_iter().filter(|(_, ok)| !ok).collect();
-    assert!(!failed.is_empty() && failed.iter().all(|(e, _)| e[1] > 1.0), "{t}");
+    let failed: Vec<_> = check_b_rows(&t).into_iter().filter(|(_, _, ok)| !ok).collect();
+    assert!(!failed.is_empty() && failed.iter().all(|(_, e, _)| e[1] > 1.0), "{t}");
 }
 
 /// The starter keeps its modes up to 5 kHz with `residual: true`: check (a) couples the retained

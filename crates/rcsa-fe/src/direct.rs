@@ -509,11 +509,6 @@ impl CoupledFeSystem {
         let line = |f: usize| -> Result<Mat<c64>> {
             let w = grid.omega(f);
             let mut rhs = Mat::<c64>::zeros(nt, inputs.len());
-            for (j, g) in ii.iter().enumerate() {
-                if let Some(g) = g {
-                    rhs[(*g, j)] = c64::new(1.0, 0.0);
-                }
-            }
             // Symmetric diagonal scaling D Z D: substructures of very different stiffness (a
             // steel box next to a soft spring chain) make Z badly graded, and scaling keeps the
             // reference accurate to far below the tolerances it is used for.

@@ -870,6 +870,20 @@ pub fn couple_stages(
 ) -> Result<StagedCoupling> {
     crate::build::check_built(m, subs, file)?;
     crate::plan::check_plan(m, plan, file)?;
+    couple_checked_stages(m, subs, plan, pose, grid, cache, file)
+}
+
+/// [`couple_stages`] for inputs already checked to belong to `m` (a sweep checks them once, in
+/// [`StageCache::for_poses`], rather than once per pose).
+pub(crate) fn couple_checked_stages(
+    m: &Machine,
+    subs: &[Substructure],
+    plan: &Plan,
+    pose: &Pose,
+    grid: &FrequencyGrid,
+    cache: &StageCache,
+    file: &str,
+) -> Result<StagedCoupling> {
     let Layout {
         stage_of,
         carriage_sub,

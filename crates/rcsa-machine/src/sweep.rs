@@ -12,7 +12,7 @@ use crate::build::Substructure;
 use crate::error::{MachineError, Problem, Result};
 use crate::plan::Plan;
 use crate::pose::{NamedPoint, Pose};
-use crate::stages::{couple_stages, StageCache, StageCondition};
+use crate::stages::{couple_checked_stages, StageCache, StageCondition};
 use crate::validate::Machine;
 
 fn problem(file: &str, path: &str, message: String) -> MachineError {
@@ -288,7 +288,8 @@ pub fn sweep(
             .par_iter()
             .enumerate()
             .map(|(i, pose)| {
-                let staged = couple_stages(m, subs, plan, pose, grid, &cache, file)?;
+                // `for_poses` checked that `subs` and `plan` are this machine's.
+                let staged = couple_checked_stages(m, subs, plan, pose, grid, &cache, file)?;
                 let outs = outputs(m, &staged.receptance, &staged.named, file)?;
                 on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 Ok(PoseOutputs {
