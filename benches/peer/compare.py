@@ -14,8 +14,12 @@ import numpy as np
 try:
     # pyFBS (distribution `pyFBS`, module `pyfbs` since 1.0) ships no LM-FBS function: its
     # documentation couples with plain numpy, as below. Importing it records the version.
-    import pyfbs
-    PYFBS = getattr(pyfbs, "__version__", "installed")
+    import importlib.metadata
+
+    import pyfbs  # noqa: F401 - imported to show it loads
+
+    # The distribution's version: pyFBS 1.0.7's module still says `__version__ = "1.0.0"`.
+    PYFBS = importlib.metadata.version("pyFBS")
 except Exception as exc:  # pragma: no cover - informative only
     PYFBS = f"not importable ({exc.__class__.__name__})"
 
