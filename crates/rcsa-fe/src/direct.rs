@@ -23,6 +23,7 @@ use crate::eigen::{modal_analysis, ModalOptions};
 use crate::error::{FeError, Result};
 use crate::low_rank_damping::{LowRankSolver, ModalDamping};
 use crate::model::{Damping, FeModel};
+use crate::refinement::refine;
 
 /// Which modes a part's modal damping acts on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -533,14 +534,9 @@ impl CoupledFeSystem {
                     }
                 }
                 let lu = z.partial_piv_lu();
-                let mut x = lu.solve(&rhs);
                 // Iterative refinement with residuals in double-double precision: the reference
                 // must be more accurate than what it checks, also near lightly damped resonances.
-                for _ in 0..3 {
-                    let r = residual_dense(&z, &x, &rhs);
-                    x += lu.solve(&r);
-                }
-                x
+                refine(lu.solve(&rhs), |r| lu.solve(r), |x| residual_dense(&z, x, &rhs)).x
             } else {
                 let a = SparseColMat::<usize, c64>::new(p.symbolic.clone(), values);
                 let sym = symbolic.clone().expect("analysed for the sparse path");
@@ -552,17 +548,16 @@ impl CoupledFeSystem {
                 // form, whose two terms cancel near the undamped sparse part's resonances:
                 // the refinement against the whole operator recovers those digits.
                 let solver = LowRankSolver::new(&lu, &self.modal_damping, &d, w);
-                let mut x = solver.solve(rhs.as_ref());
-                let mut last = f64::INFINITY;
-                for _ in 0..3 {
-                    let r = residual_sparse(p, a.val(), &x, &rhs, &solver.apply(x.as_ref()));
-                    last = r.norm_max();
-                    x += solver.solve(r.as_ref());
-                }
-                // After two corrections the residual is at round-off unless the Woodbury form
-                // lost every digit (a line almost exactly on a resonance of the undamped sparse
-                // part), where the refinement diverges: say so rather than return noise.
-                let relative = last / rhs.norm_max();
+                let refined = refine(
+                    solver.solve(rhs.as_ref()),
+                    |r| solver.solve(r),
+                    |x| residual_sparse(p, a.val(), x, &rhs, &solver.apply(x.as_ref())),
+                );
+                // The residual of the solution returned is at round-off unless the Woodbury
+                // form lost every digit (a line almost exactly on a resonance of the undamped
+                // sparse part), where refinement cannot recover it: say so rather than return
+                // noise.
+                let relative = refined.residual / rhs.norm_max();
                 if self.low_rank_modes() > 0 && !(relative <= 1e-6) {
                     return Err(FeError::SolveFailed {
                         model: self.name.clone(),
@@ -572,7 +567,7 @@ impl CoupledFeSystem {
                         ),
                     });
                 }
-                x
+                refined.x
             };
             let blk = Mat::<c64>::from_fn(oi.len(), inputs.len(), |i, j| {
                 oi[i].map_or(c64::new(0.0, 0.0), |g| scaled[(g, j)] * d[g])

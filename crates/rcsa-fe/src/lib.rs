@@ -14,6 +14,7 @@ mod low_rank_damping;
 pub mod material;
 pub mod mesh;
 pub mod model;
+mod refinement;
 pub mod residual;
 pub mod sparse_eigen;
 

@@ -253,8 +253,11 @@ fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
 /// Measured on the Zen 3 machine: modes 1, 3 and 6 converge (to 1e-15 of the dense answer);
 /// on mode 12's line the refinement diverges (residual 5e-4 of the load, the scaled solution's
 /// largest entry 8e7 where the other lines' stay below 1e-2) and is reported; without the check
-/// its outputs differ from the dense answer by 1.8e-8. Which lines diverge depends on rounding,
-/// so the test takes either outcome, but never a wrong value.
+/// its outputs differ from the dense answer by 1.8e-8. On the Zen 5 machine, with refinement
+/// keeping its best step (`refinement.rs`), modes 1, 3 and 6 agree to 2e-15 and mode 12's line
+/// is reported with the residual of the solution it would have returned, 2.5e-4 of the load.
+/// Which lines diverge depends on rounding, so the test takes either outcome, but never a wrong
+/// value.
 #[test]
 fn lines_on_resonances_of_the_undamped_part_agree_or_are_reported() {
     let (fe, mesh) = column();
