@@ -8,20 +8,18 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray};
-use rcsa_machine::build::{build_all, Substructure};
-use rcsa_machine::pose::{check_windows, pose_at, Pose};
+use rcsa_machine::build::build_all;
+use rcsa_machine::pose::{check_windows, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
-use rcsa_machine::stages::{couple_stages, StageCache};
 use rcsa_machine::sweep::{poses, sweep};
-use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
 use rcsa_machine::{load_machine, Machine};
 
 use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
 use crate::write::{write_atomic, AtomicFile};
-use crate::{plots, say, BadInput, VerificationFailed};
+use crate::{plots, say, BadInput};
 
 /// The machine file's text and its validated model.
-fn load(file: &Path) -> Result<(String, Machine)> {
+pub(crate) fn load(file: &Path) -> Result<(String, Machine)> {
     let text = std::fs::read_to_string(file).map_err(|e| BadInput(format!("{}: {e}", file.display())))?;
     let m = load_machine(&text, &file.display().to_string())?;
     Ok((text, m))
@@ -29,16 +27,16 @@ fn load(file: &Path) -> Result<(String, Machine)> {
 
 /// Problems raised after validation (building, planning, sweeping), pointed at their lines of
 /// the machine file's text.
-fn located<T>(r: rcsa_machine::Result<T>, text: &str, f: &str) -> Result<T> {
+pub(crate) fn located<T>(r: rcsa_machine::Result<T>, text: &str, f: &str) -> Result<T> {
     r.map_err(|e| e.located_in(text, f).into())
 }
 
-fn name(file: &Path) -> String {
+pub(crate) fn name(file: &Path) -> String {
     file.display().to_string()
 }
 
 /// The file's frequency grid.
-fn grid_of(m: &Machine) -> Result<FrequencyGrid> {
+pub(crate) fn grid_of(m: &Machine) -> Result<FrequencyGrid> {
     let fs = &m.file().frequency;
     Ok(match fs.spacing {
         Spacing::Linear => FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?,
@@ -63,7 +61,7 @@ fn axis_unit(a: &AxisSpec) -> &'static str {
 
 /// Positions from the command line: `axis=from:to:count` / `axis=value` items (a grid; axes
 /// not given sit at the middle of their range), or a CSV file with one column per axis.
-fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machine, Vec<Pose>)> {
+pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machine, Vec<Pose>)> {
     let bad = |msg: String| BadInput(format!("--positions `{spec}`: {msg}"));
     let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
     if spec.ends_with(".csv") || Path::new(spec).is_file() {
@@ -336,7 +334,7 @@ fn axis_line(axes: &[String], poses: &[Pose], axis: &str) -> Vec<usize> {
     r.axis_line(axis)
 }
 
-fn label_of(axes: &[String], pose: &Pose) -> String {
+pub(crate) fn label_of(axes: &[String], pose: &Pose) -> String {
     axes.iter()
         .filter_map(|a| pose.get(a).map(|v| format!("{a} = {v:.4}")))
         .map(|s| s.trim_end_matches('0').trim_end_matches('.').to_string())
@@ -345,7 +343,7 @@ fn label_of(axes: &[String], pose: &Pose) -> String {
 }
 
 /// `--threads N`: the worker pool of the sweep (`run`) or of the reference's lines (`verify`).
-fn start_threads(threads: Option<usize>) -> Result<()> {
+pub(crate) fn start_threads(threads: Option<usize>) -> Result<()> {
     if let Some(n) = threads {
         if n == 0 {
             return Err(BadInput("--threads 0: give at least one thread".into()).into());
@@ -769,173 +767,6 @@ fn diagonal(frf: &FrfArray, d: usize) -> Vec<c64> {
 }
 
 /// `rcsa verify`.
-pub fn verify(file: &Path, positions: Option<&str>, tol: f64, lines: usize, threads: Option<usize>) -> Result<()> {
-    if !(tol.is_finite() && tol > 0.0) {
-        return Err(BadInput(format!("--tol {tol}: give a positive tolerance")).into());
-    }
-    if lines < 3 {
-        return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
-    }
-    start_threads(threads)?;
-    let (text, m) = load(file)?;
-    let f = name(file);
-    let (m, list) = match positions {
-        Some(spec) => cli_positions(m, spec, &f)?,
-        None => {
-            let list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
-            (m, list)
-        }
-    };
-    let subs: Vec<Substructure> = located(build_all(&m, &f), &text, &f)?;
-    located(check_windows(&m, &subs, &f), &text, &f)?;
-    let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
-    let full = grid_of(&m)?;
-    let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
-    let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
-    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
-    let cache = StageCache::default();
-    let mut failed = false;
-    // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
-    // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
-    // checks the model as `run` couples it.
-    let without_residual = without_residuals(&subs);
-    let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
-    const ROUND_OFF: f64 = 1e-9;
-    say!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
-    if without_residual.is_some() {
-        say!("  (residual flexibility left out here: the assembly has the retained modes only)");
-    }
-    let mut fbs_at = Vec::new();
-    for pose in &list {
-        let staged = located(couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f), &text, &f)?;
-        let (condition, modal_fbs) = if without_residual.is_some() {
-            let plain = located(
-                couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f),
-                &text,
-                &f,
-            )?;
-            (plain.worst_condition(), Some(plain.receptance))
-        } else {
-            (staged.worst_condition(), None)
-        };
-        let (fbs, named) = (staged.receptance, staged.named);
-        let compared = modal_fbs.as_ref().unwrap_or(&fbs);
-        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f), &text, &f)?;
-        let mut worst = 0.0f64;
-        for fi in 0..grid.len() {
-            let scale = reference.at(fi).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let d = compared.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
-                    worst = worst.max(d.norm() / scale);
-                }
-            }
-        }
-        let ok = worst <= ROUND_OFF;
-        failed |= !ok;
-        let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
-        say!(
-            "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
-            label_of(&axes, pose)
-        );
-        fbs_at.push((fbs, named));
-    }
-    // (b): truncation error against the full-order FE models.
-    if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
-        say!(
-            "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
-            s.name
-        );
-    } else {
-        say!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
-        // A sparse-solved model has only its lowest modes: the reference's modal damping
-        // (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped.
-        for s in &subs {
-            let Some(fe) = &s.fe else { continue };
-            let n = fe.assemble()?.nfree();
-            let computed = s.full_modal.nmodes();
-            if computed < n {
-                let top = s
-                    .full_modal
-                    .omega()
-                    .last()
-                    .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
-                say!(
-                    "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
-                     the higher modes are undamped)",
-                    s.name
-                );
-            }
-        }
-        let nb = 3;
-        let bands: Vec<(usize, usize)> = (0..nb)
-            .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
-            .collect();
-        say!(
-            "  {:<40} {:<16} {:<4} {}",
-            "pose",
-            "output",
-            "dir",
-            bands
-                .iter()
-                .map(|&(a, b)| format!("{:>7.0}–{:<7.0} Hz", grid.hz()[a], grid.hz()[b - 1]))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
-        // Outputs on node points only: the direct reference has no virtual points.
-        let points = &m.file().points;
-        let on_node = |n: &str| points.iter().any(|p| p.name == n && p.patch.is_none());
-        let node_points: Vec<usize> = (0..points.len()).filter(|&p| points[p].patch.is_none()).collect();
-        let specs = &m.file().outputs;
-        let checked: Vec<usize> = (0..specs.len())
-            .filter(|&i| {
-                let o = &specs[i];
-                [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
-                    .into_iter()
-                    .flatten()
-                    .all(|p| on_node(p))
-            })
-            .collect();
-        for (_, o) in specs.iter().enumerate().filter(|(i, _)| !checked.contains(i)) {
-            say!("  output {} skipped: it uses a patch point", o.name);
-        }
-        for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
-            // The same output formulas on both (relative outputs need the cross terms).
-            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points, &f), &text, &f)?;
-            for &i in &checked {
-                let (spec, name) = (&specs[i], &specs[i].name);
-                let a = rcsa_machine::sweep::output(&m, i, fbs, named, &f)?;
-                let b = rcsa_machine::sweep::output(&m, i, &direct, named, &f)?;
-                for (d, dir) in spec.directions.iter().enumerate() {
-                    let errs: Vec<f64> = bands
-                        .iter()
-                        .map(|&(lo, hi)| {
-                            let scale = (lo..hi).map(|fi| b.at(fi)[(d, d)].norm()).fold(0.0, f64::max);
-                            (lo..hi)
-                                .map(|fi| (a.at(fi)[(d, d)] - b.at(fi)[(d, d)]).norm() / scale)
-                                .fold(0.0, f64::max)
-                        })
-                        .collect();
-                    let ok = errs.iter().all(|&e| e <= tol);
-                    failed |= !ok;
-                    say!(
-                        "  {:<40} {name:<16} {dir:<4} {} {}",
-                        label_of(&axes, pose),
-                        errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
-                        if ok { "ok" } else { "FAILED" }
-                    );
-                }
-            }
-        }
-    }
-    if failed {
-        say!("verification FAILED");
-        return Err(VerificationFailed.into());
-    }
-    say!("verification passed");
-    Ok(())
-}
-
 /// `rcsa inspect`.
 pub fn inspect(file: &Path, json: bool) -> Result<()> {
     let f = name(file);

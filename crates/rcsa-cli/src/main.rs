@@ -8,6 +8,7 @@
 mod commands;
 mod plots;
 mod report;
+mod verify;
 mod write;
 
 use std::path::PathBuf;
@@ -59,6 +60,10 @@ enum Command {
         /// each with its own factorisation: bound it where memory is short.
         #[arg(long)]
         threads: Option<usize>,
+        /// Print one JSON document (`rcsa-verify-1`: every figure of both checks and whether
+        /// they pass) instead of the table; the exit code is the same.
+        #[arg(long)]
+        json: bool,
     },
     /// Print what a data file holds: each UFF dataset with its type and key values, or a
     /// modal-data JSON file's nodes and modes.
@@ -137,7 +142,15 @@ fn main() -> ExitCode {
             tol,
             lines,
             threads,
-        } => commands::verify(&file, positions.as_deref(), tol, lines, threads),
+            json,
+        } => verify::verify(&verify::VerifyArgs {
+            file: &file,
+            positions: positions.as_deref(),
+            tol,
+            lines,
+            threads,
+            json,
+        }),
         Command::Schema => {
             emit(&rcsa_machine::json_schema());
             Ok(())

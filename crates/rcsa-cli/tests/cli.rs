@@ -538,6 +538,76 @@ fn bundled_machines_pass_verify_at_their_defaults() {
     assert!(!failed.is_empty() && failed.iter().all(|(_, e, _)| e[1] > 1.0), "{t}");
 }
 
+/// `verify --json` prints one JSON document and nothing else, with the table's figures (the
+/// table rounds them to three digits) and the table's verdicts, and exits as the table does:
+/// the gantry at four lines passes; the three-axis machine without its residual flexibility
+/// fails (b) at the corner.
+#[test]
+fn verify_json_carries_the_tables_figures_and_verdicts() {
+    let tmp = scratch("verify-json");
+    let plain = std::fs::read_to_string(example("three_axis_column.yaml"))
+        .unwrap()
+        .replace(", residual: true }", " }");
+    std::fs::write(tmp.path().join("plain.yaml"), plain).unwrap();
+    let gantry = example("gantry.yaml");
+    for (args, code) in [
+        (vec!["verify", gantry.as_str(), "--lines", "4"], 0),
+        (vec!["verify", "plain.yaml", "--positions", "x=-0.2,y=-0.2,z=0.1"], 1),
+    ] {
+        let table = rcsa(&args, tmp.path());
+        let o = rcsa(&[&args[..], &["--json"]].concat(), tmp.path());
+        let (t, j) = (text(&table), String::from_utf8_lossy(&o.stdout).to_string());
+        assert_eq!(
+            (table.status.code(), o.status.code()),
+            (Some(code), Some(code)),
+            "{t}\n{j}"
+        );
+        assert!(o.stderr.is_empty(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_str(&j).expect("verify --json is one JSON document");
+        assert_eq!(v["format"], "rcsa-verify-1");
+        assert_eq!(v["passed"], code == 0);
+        // (a): one entry per table row, same figure and verdict.
+        let table_a: Vec<&str> = t.lines().filter(|l| l.contains("worst relative difference")).collect();
+        let json_a = v["round_off"]["poses"].as_array().unwrap();
+        assert_eq!(json_a.len(), table_a.len(), "{j}");
+        for (row, entry) in table_a.iter().zip(json_a) {
+            let worst = entry["worst"].as_f64().unwrap();
+            assert!(row.contains(&format!("difference {worst:.2e}")), "{row} vs {entry}");
+            assert!(
+                row.trim_end().ends_with(entry["verdict"].as_str().unwrap()),
+                "{row} vs {entry}"
+            );
+            let rcond = entry["worst_interface"]["rcond"].as_f64().unwrap();
+            assert!(row.contains(&format!("rcond {rcond:.2e}")), "{row} vs {entry}");
+        }
+        // (b): the same rows in the same order, each band's error to the table's digits.
+        let table_b = check_b_rows(&t);
+        let json_b = v["truncation"]["rows"].as_array().unwrap();
+        assert_eq!(json_b.len(), table_b.len(), "{j}");
+        assert!(!json_b.is_empty());
+        for ((row, errors, ok), entry) in table_b.iter().zip(json_b) {
+            assert_eq!(entry["ok"].as_bool(), Some(*ok), "{row} vs {entry}");
+            let output = entry["output"].as_str().unwrap();
+            let direction = entry["direction"].as_str().unwrap();
+            assert!(
+                row.contains(&format!(" {output} ")) && row.contains(&format!(" {direction} ")),
+                "{row}"
+            );
+            let exact: Vec<f64> = entry["errors"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| e.as_f64().unwrap())
+                .collect();
+            assert_eq!(exact.len(), errors.len());
+            for (e, printed) in exact.iter().zip(errors) {
+                assert_eq!(format!("{e:.2e}").parse::<f64>().unwrap(), *printed, "{row} vs {entry}");
+            }
+        }
+        assert_eq!(v["truncation"]["bands_hz"].as_array().map(|b| b.len()), Some(3), "{j}");
+    }
+}
+
 /// The starter keeps its modes up to 5 kHz with `residual: true`: check (a) couples the retained
 /// modes alone (the modal-coordinate assembly has no residual) and passes to round-off, and
 /// check (b) shows the residual's gain over the same file without it.

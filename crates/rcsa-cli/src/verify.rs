@@ -1,0 +1,284 @@
+//! `rcsa verify`: FBS against (a) the modal-coordinate assembly of the same modes and (b) the
+//! full-order FE models, as a table or, with `--json`, one JSON document (`rcsa-verify-1`) for
+//! scripts and CI. Both forms carry the same figures; the exit code says whether they pass.
+
+use std::path::Path;
+
+use anyhow::Result;
+use rcsa_core::FrequencyGrid;
+use rcsa_machine::build::{build_all, Substructure};
+use rcsa_machine::pose::{check_windows, pose_at, Pose};
+use rcsa_machine::stages::{couple_stages, StageCache, StageCondition};
+use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
+use serde_json::{json, Map, Value};
+
+use crate::commands::{cli_positions, grid_of, label_of, load, located, name, start_threads};
+use crate::{say, BadInput, VerificationFailed};
+
+/// Largest accepted difference of check (a), relative to the largest |G| of each line: the
+/// two computations differ by round-off only.
+const ROUND_OFF: f64 = 1e-9;
+
+/// Arguments of `rcsa verify` after parsing.
+pub struct VerifyArgs<'a> {
+    pub file: &'a Path,
+    pub positions: Option<&'a str>,
+    pub tol: f64,
+    pub lines: usize,
+    pub threads: Option<usize>,
+    pub json: bool,
+}
+
+/// A pose as `{axis: value}`, in the file's axis order.
+fn pose_json(axes: &[String], pose: &Pose) -> Value {
+    let mut o = Map::new();
+    for a in axes {
+        if let Some(v) = pose.get(a) {
+            o.insert(a.clone(), json!(v));
+        }
+    }
+    Value::Object(o)
+}
+
+fn condition_json(c: Option<StageCondition>) -> Value {
+    match c {
+        Some(c) => json!({ "rcond": c.rcond, "stage": c.stage + 1, "hz": c.hz }),
+        None => Value::Null,
+    }
+}
+
+/// `rcsa verify`.
+pub fn verify(args: &VerifyArgs) -> Result<()> {
+    let VerifyArgs {
+        file,
+        positions,
+        tol,
+        lines,
+        threads,
+        json,
+    } = *args;
+    // The table is printed as it is computed (check (b) can take minutes); JSON at the end.
+    macro_rules! line {
+        ($($t:tt)*) => {
+            if !json {
+                say!($($t)*);
+            }
+        };
+    }
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(BadInput(format!("--tol {tol}: give a positive tolerance")).into());
+    }
+    if lines < 3 {
+        return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
+    }
+    start_threads(threads)?;
+    let (text, m) = load(file)?;
+    let f = name(file);
+    let (m, list) = match positions {
+        Some(spec) => cli_positions(m, spec, &f)?,
+        None => {
+            let list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
+            (m, list)
+        }
+    };
+    let subs: Vec<Substructure> = located(build_all(&m, &f), &text, &f)?;
+    located(check_windows(&m, &subs, &f), &text, &f)?;
+    let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
+    let full = grid_of(&m)?;
+    let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
+    let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
+    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
+    let cache = StageCache::default();
+    let mut failed = false;
+    // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
+    // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
+    // checks the model as `run` couples it.
+    let without_residual = without_residuals(&subs);
+    let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
+    line!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
+    if without_residual.is_some() {
+        line!("  (residual flexibility left out here: the assembly has the retained modes only)");
+    }
+    let mut fbs_at = Vec::new();
+    let mut round_off_rows = Vec::new();
+    for pose in &list {
+        let staged = located(couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f), &text, &f)?;
+        let (condition, modal_fbs) = if without_residual.is_some() {
+            let plain = located(
+                couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f),
+                &text,
+                &f,
+            )?;
+            (plain.worst_condition(), Some(plain.receptance))
+        } else {
+            (staged.worst_condition(), None)
+        };
+        let (fbs, named) = (staged.receptance, staged.named);
+        let compared = modal_fbs.as_ref().unwrap_or(&fbs);
+        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f), &text, &f)?;
+        let mut worst = 0.0f64;
+        for fi in 0..grid.len() {
+            let scale = reference.at(fi).norm_max();
+            for a in named.iter().flat_map(|n| n.labels) {
+                for b in named.iter().flat_map(|n| n.labels) {
+                    let d = compared.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
+                    worst = worst.max(d.norm() / scale);
+                }
+            }
+        }
+        let ok = worst <= ROUND_OFF;
+        failed |= !ok;
+        let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
+        line!(
+            "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
+            label_of(&axes, pose)
+        );
+        round_off_rows.push(json!({
+            "pose": pose_json(&axes, pose),
+            "worst": worst,
+            "worst_interface": condition_json(condition),
+            "ok": ok,
+            "verdict": verdict,
+        }));
+        fbs_at.push((fbs, named));
+    }
+    // (b): truncation error against the full-order FE models.
+    let truncation = if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
+        line!(
+            "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
+            s.name
+        );
+        json!({
+            "limit": tol,
+            "skipped": format!("`{}` is known by modal data only; the full-order reference needs FE models", s.name),
+            "rows": [],
+        })
+    } else {
+        line!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
+        // A sparse-solved model has only its lowest modes: the reference's modal damping
+        // (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped.
+        let mut partially_damped = Vec::new();
+        for s in &subs {
+            let Some(fe) = &s.fe else { continue };
+            let n = fe.assemble()?.nfree();
+            let computed = s.full_modal.nmodes();
+            if computed < n {
+                let top = s
+                    .full_modal
+                    .omega()
+                    .last()
+                    .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
+                line!(
+                    "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
+                     the higher modes are undamped)",
+                    s.name
+                );
+                partially_damped.push(json!({
+                    "substructure": s.name,
+                    "damped_modes": computed,
+                    "dofs": n,
+                    "up_to_hz": top,
+                }));
+            }
+        }
+        let nb = 3;
+        let bands: Vec<(usize, usize)> = (0..nb)
+            .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
+            .collect();
+        line!(
+            "  {:<40} {:<16} {:<4} {}",
+            "pose",
+            "output",
+            "dir",
+            bands
+                .iter()
+                .map(|&(a, b)| format!("{:>7.0}–{:<7.0} Hz", grid.hz()[a], grid.hz()[b - 1]))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        // Outputs on node points only: the direct reference has no virtual points.
+        let points = &m.file().points;
+        let on_node = |n: &str| points.iter().any(|p| p.name == n && p.patch.is_none());
+        let node_points: Vec<usize> = (0..points.len()).filter(|&p| points[p].patch.is_none()).collect();
+        let specs = &m.file().outputs;
+        let checked: Vec<usize> = (0..specs.len())
+            .filter(|&i| {
+                let o = &specs[i];
+                [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
+                    .into_iter()
+                    .flatten()
+                    .all(|p| on_node(p))
+            })
+            .collect();
+        let mut skipped_outputs = Vec::new();
+        for (_, o) in specs.iter().enumerate().filter(|(i, _)| !checked.contains(i)) {
+            line!("  output {} skipped: it uses a patch point", o.name);
+            skipped_outputs.push(json!(o.name));
+        }
+        let mut rows = Vec::new();
+        for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
+            // The same output formulas on both (relative outputs need the cross terms).
+            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points, &f), &text, &f)?;
+            for &i in &checked {
+                let (spec, name) = (&specs[i], &specs[i].name);
+                let a = rcsa_machine::sweep::output(&m, i, fbs, named, &f)?;
+                let b = rcsa_machine::sweep::output(&m, i, &direct, named, &f)?;
+                for (d, dir) in spec.directions.iter().enumerate() {
+                    let errs: Vec<f64> = bands
+                        .iter()
+                        .map(|&(lo, hi)| {
+                            let scale = (lo..hi).map(|fi| b.at(fi)[(d, d)].norm()).fold(0.0, f64::max);
+                            (lo..hi)
+                                .map(|fi| (a.at(fi)[(d, d)] - b.at(fi)[(d, d)]).norm() / scale)
+                                .fold(0.0, f64::max)
+                        })
+                        .collect();
+                    let ok = errs.iter().all(|&e| e <= tol);
+                    failed |= !ok;
+                    line!(
+                        "  {:<40} {name:<16} {dir:<4} {} {}",
+                        label_of(&axes, pose),
+                        errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
+                        if ok { "ok" } else { "FAILED" }
+                    );
+                    rows.push(json!({
+                        "pose": pose_json(&axes, pose),
+                        "output": name,
+                        "direction": dir.to_string(),
+                        "errors": errs,
+                        "ok": ok,
+                    }));
+                }
+            }
+        }
+        json!({
+            "limit": tol,
+            "skipped": null,
+            "bands_hz": bands.iter().map(|&(lo, hi)| [grid.hz()[lo], grid.hz()[hi - 1]]).collect::<Vec<_>>(),
+            "partially_damped": partially_damped,
+            "skipped_outputs": skipped_outputs,
+            "rows": rows,
+        })
+    };
+    if json {
+        let document = json!({
+            "format": "rcsa-verify-1",
+            "file": f,
+            "lines": { "count": grid.len(), "from_hz": start, "to_hz": stop, "spacing": "logarithmic" },
+            "round_off": {
+                "limit": ROUND_OFF,
+                "residual_flexibility_left_out": without_residual.is_some(),
+                "poses": round_off_rows,
+            },
+            "truncation": truncation,
+            "passed": !failed,
+        });
+        say!("{}", serde_json::to_string_pretty(&document)?);
+    }
+    if failed {
+        line!("verification FAILED");
+        return Err(VerificationFailed.into());
+    }
+    line!("verification passed");
+    Ok(())
+}
