@@ -49,7 +49,7 @@ impl FrequencyGrid {
             return Self::from_hz(vec![start_hz]);
         }
         let step = (stop_hz - start_hz) / (n - 1) as f64;
-        Self::from_hz((0..n).map(|i| start_hz + step * i as f64).collect())
+        Self::from_hz(pinned(n, start_hz, stop_hz, |i| start_hz + step * i as f64))
     }
 
     /// `n` logarithmically spaced lines from `start_hz` (> 0) to `stop_hz` inclusive.
@@ -65,7 +65,7 @@ impl FrequencyGrid {
         }
         let (l0, l1) = (start_hz.ln(), stop_hz.ln());
         let step = (l1 - l0) / (n - 1) as f64;
-        Self::from_hz((0..n).map(|i| (l0 + step * i as f64).exp()).collect())
+        Self::from_hz(pinned(n, start_hz, stop_hz, |i| (l0 + step * i as f64).exp()))
     }
 
     fn check_range(start_hz: f64, stop_hz: f64, n: usize) -> Result<()> {
@@ -121,6 +121,18 @@ impl FrequencyGrid {
     }
 }
 
+/// `n` ≥ 2 lines from `line(i)`, the first and last exactly the range's ends: `exp(ln 5)` is
+/// 4.999999999999999, and a grid asked to start at 5 Hz should start there.
+fn pinned(n: usize, start_hz: f64, stop_hz: f64, line: impl Fn(usize) -> f64) -> Vec<f64> {
+    (0..n)
+        .map(|i| match i {
+            0 => start_hz,
+            _ if i == n - 1 => stop_hz,
+            _ => line(i),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,6 +146,15 @@ mod tests {
         let l = FrequencyGrid::logarithmic(1.0, 1000.0, 4).unwrap();
         for (a, b) in l.hz().iter().zip([1.0, 10.0, 100.0, 1000.0]) {
             assert!((a - b).abs() < 1e-9 * b);
+        }
+        // The ends are the ones asked for, to the bit (exp(ln 5) alone is 4.999999999999999).
+        for (start, stop, n) in [(5.0, 2000.0, 12), (5.0, 1500.0, 1000), (0.1, 7.3, 3)] {
+            for g in [
+                FrequencyGrid::logarithmic(start, stop, n).unwrap(),
+                FrequencyGrid::linear(start, stop, n).unwrap(),
+            ] {
+                assert_eq!((g.hz()[0], g.hz()[n - 1], g.len()), (start, stop, n));
+            }
         }
         assert!((g.omega(0) - 20.0 * std::f64::consts::PI).abs() < 1e-12);
     }
