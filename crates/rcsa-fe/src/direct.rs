@@ -8,7 +8,9 @@
 //! reused). Modal damping (C = MΦ diag(2ζω) ΦᵀM, a full matrix per part) enters as a dense block
 //! of the sparse matrix for a part with its every mode, as a low-rank term around the sparse LU
 //! for a part known by its lowest modes (the `low_rank_damping` module), or, on request, through
-//! one dense LU of the whole system.
+//! one dense LU of the whole system. Where every damping can be a low-rank term (joint dampers
+//! as rank-one columns), each line factors the real K − ω²M instead of a complex matrix
+//! ([`CoupledFeSystem::factors_real`]).
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
@@ -21,7 +23,7 @@ use rcsa_core::{
 
 use crate::eigen::{modal_analysis, ModalOptions};
 use crate::error::{FeError, Result};
-use crate::low_rank_damping::{LowRankSolver, ModalDamping};
+use crate::low_rank_damping::{LowRankSolver, ModalDamping, SparseFactor};
 use crate::model::{Damping, FeModel};
 use crate::refinement::refine;
 
@@ -116,9 +118,18 @@ pub struct CoupledFeSystem {
     /// Every modal C assembled densely, on the dense path only ([`DampingSolve::Dense`]).
     dense_c: Option<Mat<f64>>,
     constraints: Vec<Vec<(usize, f64)>>,
+    /// Each damped flexible joint direction: its row g and coefficient c (C gets c g gᵀ).
+    /// Its entries are in `c` too; this is the same damping as a rank-one term each.
+    dampers: Vec<(Row, f64)>,
+    /// How many of `c`'s triplets the dampers contributed (pushed after every part's).
+    damper_entries: usize,
     /// Per part: rotation from its body frame to the frame joints are given in.
     rotations: Vec<[[f64; 3]; 3]>,
 }
+
+/// The most damped joint directions [`CoupledFeSystem::factors_real`] takes as rank-one terms:
+/// each costs a solve per line, and distributed springs can bring thousands.
+pub const REAL_FACTOR_MAX_DAMPERS: usize = 256;
 
 /// The identity rotation: parts whose body frames are the joints' frame.
 const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -207,6 +218,8 @@ impl CoupledFeSystem {
             modal_damping: Vec::new(),
             dense_c: None,
             constraints: Vec::new(),
+            dampers: Vec::new(),
+            damper_entries: 0,
         };
         let mut dense_parts = Vec::new();
         for (p, fe) in parts.iter().enumerate() {
@@ -367,8 +380,12 @@ impl CoupledFeSystem {
                         self.k.push((a, b, stiffness * va * vb));
                         if damping != 0.0 {
                             self.c.push((a, b, damping * va * vb));
+                            self.damper_entries += 1;
                         }
                     }
+                }
+                if damping != 0.0 {
+                    self.dampers.push((row, damping));
                 }
             }
         }
@@ -465,6 +482,17 @@ impl CoupledFeSystem {
         self.modal_damping.iter().map(|md| md.d.len()).sum()
     }
 
+    /// Whether [`CoupledFeSystem::frf`] factors a real matrix per line: K − ω²M with the
+    /// constraints, every damping (modal and joint dampers) entering as a low-rank term. True
+    /// when the sparse path is taken, no part damps through the sparse matrix (Rayleigh
+    /// damping, dashpot elements, a complete basis's modal C as a dense block) and there are at
+    /// most [`REAL_FACTOR_MAX_DAMPERS`] damped joint directions. A real factorization has a
+    /// quarter of a complex one's arithmetic and half its memory. A line whose refinement does
+    /// not converge on it is solved again with the complex factorization.
+    pub fn factors_real(&self) -> bool {
+        self.dense_c.is_none() && self.c.len() == self.damper_entries && self.dampers.len() <= REAL_FACTOR_MAX_DAMPERS
+    }
+
     /// Number of DOFs (free DOFs of all parts) and of rigid constraints.
     pub fn size(&self) -> (usize, usize) {
         (self.n, self.constraints.len())
@@ -540,33 +568,56 @@ impl CoupledFeSystem {
             } else {
                 let a = SparseColMat::<usize, c64>::new(p.symbolic.clone(), values);
                 let sym = symbolic.clone().expect("analysed for the sparse path");
-                let lu = Lu::try_new_with_symbolic(sym, a.as_ref()).map_err(|e| FeError::SolveFailed {
+                let lu_failed = |e: faer::sparse::linalg::LuError| FeError::SolveFailed {
                     model: self.name.clone(),
                     reason: format!("sparse LU at {} Hz: {e:?}", grid.hz()[f]),
-                })?;
-                // Without modal damping this is the plain sparse solve; with it, the Woodbury
-                // form, whose two terms cancel near the undamped sparse part's resonances:
-                // the refinement against the whole operator recovers those digits.
-                let solver = LowRankSolver::new(&lu, &self.modal_damping, &d, w);
-                let refined = refine(
-                    solver.solve(rhs.as_ref()),
-                    |r| solver.solve(r),
-                    |x| residual_sparse(p, a.val(), x, &rhs, &solver.apply(x.as_ref())),
-                );
-                // The residual of the solution returned is at round-off unless the Woodbury
-                // form lost every digit (a line almost exactly on a resonance of the undamped
-                // sparse part), where refinement cannot recover it: say so rather than return
-                // noise.
-                let relative = refined.residual / rhs.norm_max();
-                if self.low_rank_modes() > 0 && !(relative <= 1e-6) {
-                    return Err(FeError::SolveFailed {
-                        model: self.name.clone(),
-                        reason: format!(
-                            "the low-rank damping solve did not converge at {} Hz (residual {relative:.1e} of the load)",
-                            grid.hz()[f]
-                        ),
-                    });
+                };
+                // Without damping this is the plain sparse solve; with it, the Woodbury form,
+                // whose two terms cancel near the undamped sparse part's resonances: the
+                // refinement against the whole operator (the joint dampers in `a`, the modal
+                // damping as its low-rank term) recovers those digits. The residual of the
+                // solution returned is at round-off unless the Woodbury form lost every digit (a
+                // line almost exactly on such a resonance), where refinement cannot recover it.
+                let solve_with = |factor: SparseFactor<'_>, dampers: &[(Row, f64)]| {
+                    let solver = LowRankSolver::new(factor, &self.modal_damping, dampers, &d, w);
+                    let refined = refine(
+                        solver.solve(rhs.as_ref()),
+                        |r| solver.solve(r),
+                        |x| residual_sparse(p, a.val(), x, &rhs, &solver.apply_modal(x.as_ref())),
+                    );
+                    let relative = refined.residual / rhs.norm_max();
+                    (refined, relative, solver.rank())
+                };
+                let mut on_real = None;
+                if self.factors_real() {
+                    let real =
+                        SparseColMat::<usize, f64>::new(p.symbolic.clone(), a.val().iter().map(|v| v.re).collect());
+                    let lu = Lu::try_new_with_symbolic(sym.clone(), real.as_ref()).map_err(lu_failed)?;
+                    let (refined, relative, rank) = solve_with(SparseFactor::Real(&lu), &self.dampers);
+                    if rank == 0 || relative <= 1e-6 {
+                        on_real = Some(refined);
+                    }
                 }
+                let refined = match on_real {
+                    Some(refined) => refined,
+                    // The complex factorization, joint dampers inside it: what a line the real
+                    // one could not refine falls back to, and every line of a system it does not
+                    // apply to.
+                    None => {
+                        let lu = Lu::try_new_with_symbolic(sym, a.as_ref()).map_err(lu_failed)?;
+                        let (refined, relative, _) = solve_with(SparseFactor::Complex(&lu), &[]);
+                        if self.low_rank_modes() > 0 && !(relative <= 1e-6) {
+                            return Err(FeError::SolveFailed {
+                                model: self.name.clone(),
+                                reason: format!(
+                                    "the low-rank damping solve did not converge at {} Hz (residual {relative:.1e} of the load)",
+                                    grid.hz()[f]
+                                ),
+                            });
+                        }
+                        refined
+                    }
+                };
                 refined.x
             };
             let blk = Mat::<c64>::from_fn(oi.len(), inputs.len(), |i, j| {

@@ -150,11 +150,11 @@ fn a_partial_basis_needs_damped_modes_given() {
 }
 
 /// A free-free housing on the column's front face at two patches (one flexible in two
-/// directions and free along z, one rigid along y): partial bases on both parts, so the
-/// low-rank terms meet joints, a rigid constraint and six undamped rigid-body modes (left out
-/// of U). The dense LU of the same operator is the reference.
-#[test]
-fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
+/// directions and free along z, one rigid along y), damped joints: partial bases on both
+/// parts (25 and 20 modes), so the low-rank terms meet joints, a rigid constraint and six
+/// undamped rigid-body modes (left out of U). Also returns the tool point's and the column
+/// top's DOFs.
+fn column_and_housing(solve: DampingSolve) -> (CoupledFeSystem, Vec<(usize, Dof)>) {
     let (column, cmesh) = column();
     let mut housing = FeModel::new("housing");
     let hmesh = BoxMesh::new([0.05, 0.4, 0.5], [0.3, 0.2, 0.4], [3, 2, 4], 10_000);
@@ -205,46 +205,107 @@ fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
         guide("upper", 1, (0.75, 0.9), vec![flexible, flexible, JointDirection::Free]),
         guide("lower", 3, (0.5, 0.6), vec![flexible, JointDirection::Rigid, flexible]),
     ];
-    let grid = FrequencyGrid::from_hz(vec![30.0, 410.0, 1234.5, 3000.0]).unwrap();
     let tip = hmesh.nearest([0.2, 0.6, 0.9]).0;
     let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
         .iter()
         .map(|&d| (1, Dof::new(tip, d)))
         .chain([(0, Dof::new(cmesh.nearest([0.4, 0.4, 1.2]).0, Direction::Ux))])
         .collect();
-    let solved = |solve: DampingSolve| {
-        let options = DirectOptions {
-            damped_modes: DampedModes::Given,
-            solve,
-        };
-        let sys = CoupledFeSystem::with_options(
-            "column and housing",
-            &[&column, &housing],
-            &[Some(&cpart), Some(&hpart)],
-            &[IDENTITY, IDENTITY],
-            &joints,
-            &[],
-            &options,
-        )
-        .unwrap();
-        assert_eq!(sys.size().1, 1, "one rigid constraint");
-        (sys.low_rank_modes(), sys.frf(&grid, &io, &io).unwrap())
+    let options = DirectOptions {
+        damped_modes: DampedModes::Given,
+        solve,
     };
-    let (dense_modes, dense) = solved(DampingSolve::Dense);
-    let (low_modes, low) = solved(DampingSolve::Auto);
+    let sys = CoupledFeSystem::with_options(
+        "column and housing",
+        &[&column, &housing],
+        &[Some(&cpart), Some(&hpart)],
+        &[IDENTITY, IDENTITY],
+        &joints,
+        &[],
+        &options,
+    )
+    .unwrap();
+    assert_eq!(sys.size().1, 1, "one rigid constraint");
+    (sys, io)
+}
+
+/// The dense LU of the same operator is the reference. The default path factors the real
+/// K − ω²M (every damping, joint dampers included, in the low-rank term).
+#[test]
+fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
+    let grid = FrequencyGrid::from_hz(vec![30.0, 410.0, 1234.5, 3000.0]).unwrap();
+    let solved = |solve: DampingSolve| {
+        let (sys, io) = column_and_housing(solve);
+        (
+            sys.low_rank_modes(),
+            sys.factors_real(),
+            sys.frf(&grid, &io, &io).unwrap(),
+        )
+    };
+    let (dense_modes, dense_real, dense) = solved(DampingSolve::Dense);
+    let (low_modes, low_real, low) = solved(DampingSolve::Auto);
     // The housing's six rigid-body modes carry no damping and stay out of U.
     assert_eq!((dense_modes, low_modes), (0, 25 + 14));
+    assert_eq!((dense_real, low_real), (false, true));
+    let n = dense.outputs().len();
     for f in 0..grid.len() {
         let scale = dense.at(f).norm_max();
-        for i in 0..io.len() {
-            for j in 0..io.len() {
+        for i in 0..n {
+            for j in 0..n {
                 let d = (dense.get(f, i, j) - low.get(f, i, j)).norm() / scale;
-                // Measured: at most 6e-17; both paths refine against the same operator, and
+                // Measured: at most 5e-16; both paths refine against the same operator, and
                 // no line is near a resonance here.
                 assert!(d <= 1e-10, "{} Hz ({i},{j}): {d:e}", grid.hz()[f]);
             }
         }
     }
+}
+
+/// On lines exactly at the coupled system's undamped natural frequencies the real K − ω²M is
+/// singular to round-off. A line must still give the dense LU's answer: refined on the real
+/// factorization if it can be, solved again with the complex one (joint dampers inside it) if
+/// not, and reported only if that fails too. The lowest modes ride on the joints, whose
+/// dampers keep the complex operator regular, so those lines always succeed. Measured on the
+/// Zen 5 machine: of the first 40 lines, the real factorization refines 39 to 1.4e-8 of the load
+/// or better; on the 40th (4851 Hz, residual 9.3e-6) the complex one takes over, and without
+/// it that line's answer is off by 1.7e-6. All 40 agree with the dense LU to 1e-9.
+#[test]
+fn lines_on_undamped_coupled_resonances_agree_with_the_dense_solve() {
+    let (dense, io) = column_and_housing(DampingSolve::Dense);
+    let (real, _) = column_and_housing(DampingSolve::Auto);
+    assert!(real.factors_real());
+    let hz: Vec<f64> = dense
+        .natural_frequencies_hz()
+        .unwrap()
+        .into_iter()
+        .filter(|&f| f > 0.0)
+        .take(40)
+        .collect();
+    let mut agreed = 0;
+    for (r, &line) in hz.iter().enumerate() {
+        let grid = FrequencyGrid::from_hz(vec![line]).unwrap();
+        let a = dense.frf(&grid, &io, &io).unwrap();
+        match real.frf(&grid, &io, &io) {
+            Ok(b) => {
+                let scale = a.at(0).norm_max();
+                let worst = (0..io.len())
+                    .flat_map(|i| (0..io.len()).map(move |j| (i, j)))
+                    .map(|(i, j)| (a.get(0, i, j) - b.get(0, i, j)).norm() / scale)
+                    .fold(0.0, f64::max);
+                assert!(worst <= 1e-9, "mode {} at {line:.3} Hz: {worst:e}", r + 1);
+                agreed += 1;
+            }
+            Err(e) => {
+                let t = e.to_string();
+                assert!(r >= 3, "mode {} rides on the joints: {t}", r + 1);
+                assert!(
+                    t.contains("did not converge") && t.contains(&format!("{line} Hz")),
+                    "{t}"
+                );
+            }
+        }
+    }
+    assert!(agreed >= 30, "{agreed} of {} lines", hz.len());
 }
 
 /// On lines exactly at damped modes' frequencies the undamped sparse part is singular to
