@@ -14,7 +14,7 @@
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::Mat;
 use rayon::prelude::*;
 use rcsa_core::{
@@ -681,58 +681,62 @@ impl CoupledFeSystem {
 
     /// The merged pattern of [[K − ω²M + iωC, Gᵀ], [G, 0]] (the sparse part; a dense C is
     /// added apart). Every matrix gets an explicit zero wherever another has an entry, so the
-    /// three share one symbolic structure and their value arrays line up.
+    /// three share one symbolic structure and their value arrays line up. The triplets of all
+    /// three are sorted once, by column then row, and summed into the shared positions: joint
+    /// rows are dense over their patches, so a machine's joints bring millions of them.
     fn pattern(&self) -> Result<Pattern> {
         let nt = self.n + self.constraints.len();
-        let mut k: Vec<(usize, usize, f64)> = self.k.clone();
+        let (k_len, m_len, c_len) = (self.k.len(), self.m.len(), self.c.len());
+        let g_len: usize = self.constraints.iter().map(|row| 2 * row.len() + 1).sum();
+        // (column, row, which matrix, value); the multiplier block's diagonal is structurally
+        // present (zero) so the LU's pattern is the same at every frequency.
+        let mut entries: Vec<(usize, usize, u8, f64)> = Vec::with_capacity(k_len + g_len + m_len + c_len);
+        entries.extend(self.k.iter().map(|&(r, c, v)| (c, r, 0, v)));
         for (l, row) in self.constraints.iter().enumerate() {
             let lr = self.n + l;
             for &(g, v) in row {
-                k.push((lr, g, v));
-                k.push((g, lr, v));
+                entries.push((g, lr, 0, v));
+                entries.push((lr, g, 0, v));
             }
-            // The multiplier block's diagonal is structurally present (zero) so the LU's
-            // pattern is the same at every frequency.
-            k.push((lr, lr, 0.0));
+            entries.push((lr, lr, 0, 0.0));
         }
-        let at = |t: &[(usize, usize, f64)]| -> Vec<Triplet<usize, usize, f64>> {
-            t.iter().map(|&(r, c, _)| Triplet::new(r, c, 0.0)).collect()
-        };
-        let everywhere: Vec<Triplet<usize, usize, f64>> = [at(&k), at(&self.m), at(&self.c)].concat();
-        let merged = |own: &[(usize, usize, f64)]| -> Result<SparseColMat<usize, f64>> {
-            let mut t: Vec<Triplet<usize, usize, f64>> = own.iter().map(|&(r, c, v)| Triplet::new(r, c, v)).collect();
-            t.extend_from_slice(&everywhere);
-            SparseColMat::try_new_from_triplets(nt, nt, &t).map_err(|e| FeError::SolveFailed {
-                model: self.name.clone(),
-                reason: format!("sparse build: {e:?}"),
-            })
-        };
-        let (km, mm, cm) = (merged(&k)?, merged(&self.m)?, merged(&self.c)?);
-        let same = |a: &SparseColMat<usize, f64>| {
-            a.symbolic().col_ptr() == km.symbolic().col_ptr() && a.symbolic().row_idx() == km.symbolic().row_idx()
-        };
-        if !(same(&mm) && same(&cm)) {
+        entries.extend(self.m.iter().map(|&(r, c, v)| (c, r, 1, v)));
+        entries.extend(self.c.iter().map(|&(r, c, v)| (c, r, 2, v)));
+        if let Some(&(c, r, _, _)) = entries.iter().find(|e| e.0 >= nt || e.1 >= nt) {
             return Err(FeError::SolveFailed {
                 model: self.name.clone(),
-                reason: "K, M and C did not merge onto one pattern".into(),
+                reason: format!("sparse build: entry ({r}, {c}) outside the {nt} × {nt} system"),
             });
         }
-        let sym = km.symbolic();
-        let row: Vec<usize> = sym.row_idx().to_vec();
-        let mut col = Vec::with_capacity(row.len());
-        for j in 0..nt {
-            col.extend(std::iter::repeat_n(j, sym.col_ptr()[j + 1] - sym.col_ptr()[j]));
+        // Stable, so duplicates are summed in the order they were assembled.
+        entries.sort_by_key(|e| (e.0, e.1));
+        let mut col_ptr = vec![0usize; nt + 1];
+        let (mut row, mut col) = (Vec::new(), Vec::new());
+        let mut values = [Vec::new(), Vec::new(), Vec::new()];
+        let mut last = None;
+        for (c, r, which, v) in entries {
+            if last != Some((c, r)) {
+                last = Some((c, r));
+                row.push(r);
+                col.push(c);
+                col_ptr[c + 1] += 1;
+                for a in &mut values {
+                    a.push(0.0);
+                }
+            }
+            *values[which as usize].last_mut().expect("pushed above") += v;
         }
+        for j in 0..nt {
+            col_ptr[j + 1] += col_ptr[j];
+        }
+        let [k, m, c] = values;
         Ok(Pattern {
-            symbolic: sym.to_owned().map_err(|e| FeError::SolveFailed {
-                model: self.name.clone(),
-                reason: format!("sparse pattern: {e:?}"),
-            })?,
+            symbolic: SymbolicSparseColMat::new_checked(nt, nt, col_ptr, None, row.clone()),
             row,
             col,
-            k: km.val().to_vec(),
-            m: mm.val().to_vec(),
-            c: cm.val().to_vec(),
+            k,
+            m,
+            c,
         })
     }
 }
@@ -761,6 +765,13 @@ impl Dd {
         self.lo += product_error(a, b, p);
     }
 
+    /// [`Dd::add_prod`] of factors split beforehand: the same bits.
+    fn add_split_prod(&mut self, a: Halves, b: Halves) {
+        let p = a.v * b.v;
+        self.add(p);
+        self.lo += a.product_error(b, p);
+    }
+
     fn value(self) -> f64 {
         self.hi + self.lo
     }
@@ -772,18 +783,61 @@ impl Dd {
 /// docs/performance.md). Exact unless the product nears underflow (below about 1e-290, where
 /// the error no longer matters) or a factor nears overflow, where `mul_add` takes over.
 fn product_error(a: f64, b: f64, p: f64) -> f64 {
-    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
-    const LARGE: f64 = 1e290;
-    if !(a.abs() < LARGE && b.abs() < LARGE) {
-        return a.mul_add(b, -p);
+    Halves::of(a).product_error(Halves::of(b), p)
+}
+
+/// A factor split for [`product_error`] once, where it enters many products: a sparse entry
+/// meets every right-hand side, a solution entry every stored entry of its column.
+#[derive(Clone, Copy)]
+struct Halves {
+    v: f64,
+    hi: f64,
+    lo: f64,
+    /// |v| below the overflow guard, so Dekker's product is exact.
+    exact: bool,
+}
+
+impl Halves {
+    fn of(x: f64) -> Self {
+        const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+        const LARGE: f64 = 1e290;
+        if x.abs() < LARGE {
+            let c = SPLIT * x;
+            let hi = c - (c - x);
+            Self {
+                v: x,
+                hi,
+                lo: x - hi,
+                exact: true,
+            }
+        } else {
+            Self {
+                v: x,
+                hi: 0.0,
+                lo: 0.0,
+                exact: false,
+            }
+        }
     }
-    let split = |x: f64| {
-        let c = SPLIT * x;
-        let hi = c - (c - x);
-        (hi, x - hi)
-    };
-    let ((ah, al), (bh, bl)) = (split(a), split(b));
-    ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+    /// −v, split alike (the splitting commutes with negation).
+    fn neg(self) -> Self {
+        Self {
+            v: -self.v,
+            hi: -self.hi,
+            lo: -self.lo,
+            exact: self.exact,
+        }
+    }
+
+    /// a·b − p for p = fl(a·b).
+    fn product_error(self, b: Halves, p: f64) -> f64 {
+        if self.exact && b.exact {
+            ((self.hi * b.hi - p) + self.hi * b.lo + self.lo * b.hi) + self.lo * b.lo
+        } else {
+            self.v.mul_add(b.v, -p)
+        }
+    }
 }
 
 /// Accumulates −a·x (complex) into (re, im).
@@ -820,11 +874,22 @@ fn residual_sparse(p: &Pattern, values: &[c64], x: &Mat<c64>, b: &Mat<c64>, lx: 
             acc[i * nc + j].1.add(-lx[(i, j)].im);
         }
     }
+    // −a·x per entry and right-hand side, as `sub_cprod` sums it, each factor split once.
+    let xs: Vec<(Halves, Halves)> = (0..n)
+        .flat_map(|k| (0..nc).map(move |j| (k, j)))
+        .map(|(k, j)| (Halves::of(x[(k, j)].re), Halves::of(x[(k, j)].im)))
+        .collect();
     for (e, &v) in values.iter().enumerate() {
         let (i, k) = (p.row[e], p.col[e]);
+        let (re_neg, im) = (Halves::of(v.re).neg(), Halves::of(v.im));
+        let im_neg = im.neg();
         for j in 0..nc {
-            let (re, im) = &mut acc[i * nc + j];
-            sub_cprod(re, im, v, x[(k, j)]);
+            let (xr, xi) = xs[k * nc + j];
+            let (acc_re, acc_im) = &mut acc[i * nc + j];
+            acc_re.add_split_prod(re_neg, xr);
+            acc_re.add_split_prod(im, xi);
+            acc_im.add_split_prod(re_neg, xi);
+            acc_im.add_split_prod(im_neg, xr);
         }
     }
     Mat::from_fn(n, b.ncols(), |i, j| {
