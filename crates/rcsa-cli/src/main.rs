@@ -43,28 +43,7 @@ enum Command {
     Run(commands::RunArgs),
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
     /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
-    Verify {
-        /// Machine description (YAML).
-        file: PathBuf,
-        /// Positions as for `run` (default: every axis at its minimum, middle and maximum).
-        #[arg(long)]
-        positions: Option<String>,
-        /// Largest accepted truncation error (b), relative to the largest |G| of each band.
-        #[arg(long, default_value_t = 0.5)]
-        tol: f64,
-        /// Frequency lines of the direct reference (one factorisation of the whole coupled mesh each;
-        /// log-spaced over the file's band).
-        #[arg(long, default_value_t = 12)]
-        lines: usize,
-        /// Worker threads (default: all cores). The reference solves that many lines at once,
-        /// each with its own factorisation: bound it where memory is short.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Print one JSON document (`rcsa-verify-1`: every figure of both checks and whether
-        /// they pass) instead of the table; the exit code is the same.
-        #[arg(long)]
-        json: bool,
-    },
+    Verify(verify::VerifyArgs),
     /// Print what a data file holds: each UFF dataset with its type and key values, or a
     /// modal-data JSON file's nodes and modes.
     Inspect {
@@ -136,21 +115,7 @@ fn main() -> ExitCode {
         Command::Plan { file, json } => commands::plan(&file, json),
         Command::Run(args) => commands::run(&args),
         Command::Inspect { file, json } => commands::inspect(&file, json),
-        Command::Verify {
-            file,
-            positions,
-            tol,
-            lines,
-            threads,
-            json,
-        } => verify::verify(&verify::VerifyArgs {
-            file: &file,
-            positions: positions.as_deref(),
-            tol,
-            lines,
-            threads,
-            json,
-        }),
+        Command::Verify(args) => verify::verify(&args),
         Command::Schema => {
             emit(&rcsa_machine::json_schema());
             Ok(())

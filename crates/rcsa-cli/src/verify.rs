@@ -2,7 +2,7 @@
 //! full-order FE models, as a table or, with `--json`, one JSON document (`rcsa-verify-1`) for
 //! scripts and CI. Both forms carry the same figures; the exit code says whether they pass.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use anyhow::Result;
 use rcsa_core::FrequencyGrid;
@@ -19,13 +19,28 @@ use crate::{say, BadInput, VerificationFailed};
 /// two computations differ by round-off only.
 const ROUND_OFF: f64 = 1e-9;
 
-/// Arguments of `rcsa verify` after parsing.
-pub struct VerifyArgs<'a> {
-    pub file: &'a Path,
-    pub positions: Option<&'a str>,
+/// Arguments of `rcsa verify` (also its `--help`).
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    /// Machine description (YAML).
+    pub file: PathBuf,
+    /// Positions as for `run` (default: every axis at its minimum, middle and maximum).
+    #[arg(long)]
+    pub positions: Option<String>,
+    /// Largest accepted truncation error (b), relative to the largest |G| of each band.
+    #[arg(long, default_value_t = 0.5)]
     pub tol: f64,
+    /// Frequency lines of the direct reference (one factorisation of the whole coupled mesh each;
+    /// log-spaced over the file's band).
+    #[arg(long, default_value_t = 12)]
     pub lines: usize,
+    /// Worker threads (default: all cores). The reference solves that many lines at once,
+    /// each with its own factorisation: bound it where memory is short.
+    #[arg(long)]
     pub threads: Option<usize>,
+    /// Print one JSON document (`rcsa-verify-1`: every figure of both checks and whether
+    /// they pass) instead of the table; the exit code is the same.
+    #[arg(long)]
     pub json: bool,
 }
 
@@ -49,14 +64,7 @@ fn condition_json(c: Option<StageCondition>) -> Value {
 
 /// `rcsa verify`.
 pub fn verify(args: &VerifyArgs) -> Result<()> {
-    let VerifyArgs {
-        file,
-        positions,
-        tol,
-        lines,
-        threads,
-        json,
-    } = *args;
+    let (file, tol, lines, json) = (args.file.as_path(), args.tol, args.lines, args.json);
     // The table is printed as it is computed (check (b) can take minutes); JSON at the end.
     macro_rules! line {
         ($($t:tt)*) => {
@@ -71,10 +79,10 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     if lines < 3 {
         return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
     }
-    start_threads(threads)?;
+    start_threads(args.threads)?;
     let (text, m) = load(file)?;
     let f = name(file);
-    let (m, list) = match positions {
+    let (m, list) = match args.positions.as_deref() {
         Some(spec) => cli_positions(m, spec, &f)?,
         None => {
             let list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
