@@ -66,7 +66,7 @@ fn condition_json(c: Option<StageCondition>) -> Value {
 pub fn verify(args: &VerifyArgs) -> Result<()> {
     let (file, tol, lines, json) = (args.file.as_path(), args.tol, args.lines, args.json);
     // The table is printed as it is computed (check (b) can take minutes); JSON at the end.
-    macro_rules! line {
+    macro_rules! table {
         ($($t:tt)*) => {
             if !json {
                 say!($($t)*);
@@ -103,9 +103,9 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     // checks the model as `run` couples it.
     let without_residual = without_residuals(&subs);
     let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
-    line!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
+    table!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
     if without_residual.is_some() {
-        line!("  (residual flexibility left out here: the assembly has the retained modes only)");
+        table!("  (residual flexibility left out here: the assembly has the retained modes only)");
     }
     let mut fbs_at = Vec::new();
     let mut round_off_rows = Vec::new();
@@ -137,7 +137,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         let ok = worst <= ROUND_OFF;
         failed |= !ok;
         let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
-        line!(
+        table!(
             "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
             label_of(&axes, pose)
         );
@@ -152,17 +152,14 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     }
     // (b): truncation error against the full-order FE models.
     let truncation = if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
-        line!(
-            "(b) skipped: `{}` is known by modal data only; the full-order reference needs FE models",
+        let reason = format!(
+            "`{}` is known by modal data only; the full-order reference needs FE models",
             s.name
         );
-        json!({
-            "limit": tol,
-            "skipped": format!("`{}` is known by modal data only; the full-order reference needs FE models", s.name),
-            "rows": [],
-        })
+        table!("(b) skipped: {reason}");
+        json!({ "limit": tol, "skipped": reason, "rows": [] })
     } else {
-        line!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
+        table!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
         // A sparse-solved model has only its lowest modes: the reference's modal damping
         // (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped.
         let mut partially_damped = Vec::new();
@@ -176,7 +173,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
                     .omega()
                     .last()
                     .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
-                line!(
+                table!(
                     "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
                      the higher modes are undamped)",
                     s.name
@@ -193,7 +190,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         let bands: Vec<(usize, usize)> = (0..nb)
             .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
             .collect();
-        line!(
+        table!(
             "  {:<40} {:<16} {:<4} {}",
             "pose",
             "output",
@@ -220,7 +217,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
             .collect();
         let mut skipped_outputs = Vec::new();
         for (_, o) in specs.iter().enumerate().filter(|(i, _)| !checked.contains(i)) {
-            line!("  output {} skipped: it uses a patch point", o.name);
+            table!("  output {} skipped: it uses a patch point", o.name);
             skipped_outputs.push(json!(o.name));
         }
         let mut rows = Vec::new();
@@ -243,7 +240,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
                         .collect();
                     let ok = errs.iter().all(|&e| e <= tol);
                     failed |= !ok;
-                    line!(
+                    table!(
                         "  {:<40} {name:<16} {dir:<4} {} {}",
                         label_of(&axes, pose),
                         errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
@@ -284,9 +281,9 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         say!("{}", serde_json::to_string_pretty(&document)?);
     }
     if failed {
-        line!("verification FAILED");
+        table!("verification FAILED");
         return Err(VerificationFailed.into());
     }
-    line!("verification passed");
+    table!("verification passed");
     Ok(())
 }

@@ -119,10 +119,8 @@ pub struct CoupledFeSystem {
     dense_c: Option<Mat<f64>>,
     constraints: Vec<Vec<(usize, f64)>>,
     /// Each damped flexible joint direction: its row g and coefficient c (C gets c g gᵀ).
-    /// Its entries are in `c` too; this is the same damping as a rank-one term each.
+    /// Its row.len()² entries are in `c` too; this is the same damping as a rank-one term each.
     dampers: Vec<(Row, f64)>,
-    /// How many of `c`'s triplets the dampers contributed (pushed after every part's).
-    damper_entries: usize,
     /// Per part: rotation from its body frame to the frame joints are given in.
     rotations: Vec<[[f64; 3]; 3]>,
 }
@@ -219,7 +217,6 @@ impl CoupledFeSystem {
             dense_c: None,
             constraints: Vec::new(),
             dampers: Vec::new(),
-            damper_entries: 0,
         };
         let mut dense_parts = Vec::new();
         for (p, fe) in parts.iter().enumerate() {
@@ -380,7 +377,6 @@ impl CoupledFeSystem {
                         self.k.push((a, b, stiffness * va * vb));
                         if damping != 0.0 {
                             self.c.push((a, b, damping * va * vb));
-                            self.damper_entries += 1;
                         }
                     }
                 }
@@ -490,7 +486,8 @@ impl CoupledFeSystem {
     /// quarter of a complex one's arithmetic and half its memory. A line whose refinement does
     /// not converge on it is solved again with the complex factorization.
     pub fn factors_real(&self) -> bool {
-        self.dense_c.is_none() && self.c.len() == self.damper_entries && self.dampers.len() <= REAL_FACTOR_MAX_DAMPERS
+        let damper_entries: usize = self.dampers.iter().map(|(row, _)| row.len() * row.len()).sum();
+        self.dense_c.is_none() && self.c.len() == damper_entries && self.dampers.len() <= REAL_FACTOR_MAX_DAMPERS
     }
 
     /// Number of DOFs (free DOFs of all parts) and of rigid constraints.
@@ -533,6 +530,7 @@ impl CoupledFeSystem {
                 })?,
             ),
         };
+        let factors_real = self.factors_real();
         // Lines are independent: solved in parallel (each holds its own factorization), written
         // in line order, and the first failing line in order is the error reported.
         let line = |f: usize| -> Result<Mat<c64>> {
@@ -589,7 +587,7 @@ impl CoupledFeSystem {
                     (refined, relative, solver.rank())
                 };
                 let mut on_real = None;
-                if self.factors_real() {
+                if factors_real {
                     let real =
                         SparseColMat::<usize, f64>::new(p.symbolic.clone(), a.val().iter().map(|v| v.re).collect());
                     let lu = Lu::try_new_with_symbolic(sym.clone(), real.as_ref()).map_err(lu_failed)?;
