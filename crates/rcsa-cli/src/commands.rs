@@ -19,9 +19,13 @@ use crate::write::{write_atomic, AtomicFile};
 use crate::{plots, say, BadInput};
 
 /// The machine file's text and its validated model.
+/// Its warnings (valid, but most likely not meant) go to standard error.
 pub(crate) fn load(file: &Path) -> Result<(String, Machine)> {
     let text = std::fs::read_to_string(file).map_err(|e| BadInput(format!("{}: {e}", file.display())))?;
     let m = load_machine(&text, &file.display().to_string())?;
+    for w in m.warnings() {
+        eprintln!("warning: {w}");
+    }
     Ok((text, m))
 }
 
@@ -342,11 +346,23 @@ pub(crate) fn label_of(axes: &[String], pose: &Pose) -> String {
         .join(", ")
 }
 
+/// `--threads` above this many per core is refused: the sweep and the reference are bound by
+/// arithmetic, so threads beyond the cores only add switching and per-thread workspaces.
+pub(crate) const MAX_THREADS_PER_CORE: usize = 8;
+
 /// `--threads N`: the worker pool of the sweep (`run`) or of the reference's lines (`verify`).
 pub(crate) fn start_threads(threads: Option<usize>) -> Result<()> {
     if let Some(n) = threads {
         if n == 0 {
             return Err(BadInput("--threads 0: give at least one thread".into()).into());
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let most = MAX_THREADS_PER_CORE * cores;
+        if n > most {
+            return Err(BadInput(format!(
+                "--threads {n}: at most {most} ({MAX_THREADS_PER_CORE} per core; this machine has {cores}); more threads than that only add switching and memory"
+            ))
+            .into());
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -702,6 +718,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             })).collect::<Vec<_>>(),
         },
         "threads": rayon::current_num_threads(),
+        "instruction_set": rcsa_core::instruction_set().name(),
     });
     write_atomic(
         &out.join("run.json"),

@@ -110,6 +110,10 @@ impl std::error::Error for VerificationFailed {}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = rcsa_core::InstructionSet::requested() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Command::Validate { file } => commands::validate(&file),
         Command::Plan { file, json } => commands::plan(&file, json),

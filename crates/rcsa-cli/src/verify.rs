@@ -62,6 +62,9 @@ fn condition_json(c: Option<StageCondition>) -> Value {
     }
 }
 
+/// The most reference lines `--lines` may ask for.
+const MAX_VERIFY_LINES: usize = 10_000;
+
 /// `rcsa verify`.
 pub fn verify(args: &VerifyArgs) -> Result<()> {
     let (file, tol, lines, json) = (args.file.as_path(), args.tol, args.lines, args.json);
@@ -78,6 +81,12 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     }
     if lines < 3 {
         return Err(BadInput(format!("--lines {lines}: give at least 3 lines")).into());
+    }
+    if lines > MAX_VERIFY_LINES {
+        return Err(BadInput(format!(
+            "--lines {lines}: at most {MAX_VERIFY_LINES} (each line factors the whole coupled mesh once; the check's bands need tens)"
+        ))
+        .into());
     }
     start_threads(args.threads)?;
     let (text, m) = load(file)?;

@@ -562,7 +562,9 @@ fn verify_json_carries_the_tables_figures_and_verdicts() {
             (Some(code), Some(code)),
             "{t}\n{j}"
         );
-        assert!(o.stderr.is_empty(), "{}", text(&o));
+        // Standard error carries the machine's warnings only (its floating feed directions).
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(stderr.lines().all(|l| l.starts_with("warning: ")), "{}", text(&o));
         let v: serde_json::Value = serde_json::from_str(&j).expect("verify --json is one JSON document");
         assert_eq!(v["format"], "rcsa-verify-1");
         assert_eq!(v["passed"], code == 0);

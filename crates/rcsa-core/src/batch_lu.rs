@@ -1940,7 +1940,7 @@ mod tests {
     #[test]
     fn dispatched_and_baseline_code_give_the_same_bits() {
         // `factor` and `solve_in_place` run under `simd::dispatch_fused` (the fused build with
-        // AVX-512 or AVX2 on CPUs that have them); the fused `_inline` bodies called from here
+        // AVX-512 or AVX2 on CPUs that have them); the `_inline` bodies called from here
         // compile for the baseline target (SSE2, `mul_add` as a correctly rounded library call).
         let n = 9;
         let mut seed = 99_u64;
@@ -1950,8 +1950,16 @@ mod tests {
         let (mut cr, mut ci) = (br.clone(), bi.clone());
         let rc = lu.factor();
         lu.solve_in_place(&mut br, &mut bi, 3);
-        let rc_base = baseline.factor_inline::<true>(false);
-        baseline.solve_in_place_inline::<true>(&mut cr, &mut ci, 3);
+        // The build the dispatcher runs: the unfused one at the baseline level (`RCSA_ISA`).
+        let rc_base = if crate::instruction_set() == crate::InstructionSet::Baseline {
+            let rc = baseline.factor_inline::<false>(false);
+            baseline.solve_in_place_inline::<false>(&mut cr, &mut ci, 3);
+            rc
+        } else {
+            let rc = baseline.factor_inline::<true>(false);
+            baseline.solve_in_place_inline::<true>(&mut cr, &mut ci, 3);
+            rc
+        };
         assert_eq!(rc.map(f64::to_bits), rc_base.map(f64::to_bits));
         let same = |x: &[Lanes], y: &[Lanes]| x.iter().zip(y).all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits));
         assert!(same(&br, &cr) && same(&bi, &ci));

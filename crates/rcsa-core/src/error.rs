@@ -14,6 +14,16 @@ pub enum CoreError {
         /// What is missing or wrong, naming the DOF or mode.
         reason: String,
     },
+    /// An environment variable that rcsa reads has a value it does not know.
+    #[error("environment variable {variable}={value:?}: expected {expected}")]
+    InvalidEnvironment {
+        /// The variable's name.
+        variable: &'static str,
+        /// Its value.
+        value: String,
+        /// The values it takes.
+        expected: &'static str,
+    },
     /// A frequency grid was empty, unsorted, negative or not finite.
     #[error("invalid frequency grid: {reason}")]
     InvalidGrid {

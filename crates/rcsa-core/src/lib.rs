@@ -33,5 +33,6 @@ pub use frf::FrfArray;
 pub use grid::FrequencyGrid;
 pub use joint::{Joint, JointDirection};
 pub use modal::ModalModel;
+pub use simd::{instruction_set, InstructionSet};
 pub use synthesis::{ModalFactors, SynthesisWorkspace, CHUNK_LINES};
 pub use vpt::{rigid_transfer, Channel, PointKind, Projection, VirtualPoint};

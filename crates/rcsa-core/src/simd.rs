@@ -4,7 +4,7 @@
 //! The kernels are plain loops over `[f64; LANES]` arrays that LLVM vectorises. Compiled for the
 //! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch_fused`] runs a closure inside
 //! pulp's `#[target_feature]` wrapper (AVX-512 when the CPU has it, else AVX2 and FMA, detected
-//! once and cached by std), so every `#[inline(always)]` function the closure reaches is
+//! once; `RCSA_ISA` can lower the choice, see [`InstructionSet`]), so every `#[inline(always)]` function the closure reaches is
 //! compiled for 8- or 4-wide vectors as well.
 //!
 //! Kernels that multiply and add come in two builds selected by a `FUSED` const parameter
@@ -21,24 +21,123 @@ use faer::traits::pulp;
 /// One value per line of a batch (see [`crate::batch_lu::LANES`]).
 pub(crate) type Lanes = [f64; crate::batch_lu::LANES];
 
-/// Runs `fused(state)` under the widest instruction set when the CPU has fused multiply–add, and
-/// `unfused(state)` on the baseline otherwise. The two closures are the `FUSED = true` and
-/// `FUSED = false` builds of one kernel.
+/// The instruction sets rcsa's lane kernels run with, widest first.
+///
+/// The kernels pick the widest one the CPU has. The environment variable `RCSA_ISA` lowers the
+/// choice (`avx512`, `avx2`, `baseline`, or `native`, the default), read once per process, so
+/// that one machine can run the tests of every level below its own (`.ci/run` does). A level
+/// the CPU lacks falls back to the widest it has: [`instruction_set`] says which runs. Only
+/// rcsa's own kernels follow the variable; faer's matrix kernels detect the CPU themselves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum InstructionSet {
+    /// SSE2 without fused multiply–add (every x86-64 CPU): the unfused build, 2-wide vectors.
+    Baseline,
+    /// AVX2 with FMA (x86-64-v3): the fused build, 16 registers of 256 bits.
+    Avx2Fma,
+    /// AVX-512 (x86-64-v4): the fused build, 32 registers of 512 bits.
+    Avx512,
+}
+
+impl InstructionSet {
+    /// The name `RCSA_ISA` takes for this level.
+    pub fn name(self) -> &'static str {
+        match self {
+            InstructionSet::Baseline => "baseline",
+            InstructionSet::Avx2Fma => "avx2",
+            InstructionSet::Avx512 => "avx512",
+        }
+    }
+
+    /// The widest level this CPU has.
+    pub fn detected() -> InstructionSet {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if pulp::x86::V4::try_new().is_some() {
+                InstructionSet::Avx512
+            } else if pulp::x86::V3::try_new().is_some() {
+                InstructionSet::Avx2Fma
+            } else {
+                InstructionSet::Baseline
+            }
+        }
+        #[cfg(target_arch = "aarch64")]
+        {
+            // NEON with fused multiply–add is part of every aarch64 CPU; 128-bit registers
+            // make it a narrow fused level.
+            InstructionSet::Avx2Fma
+        }
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+        {
+            InstructionSet::Baseline
+        }
+    }
+
+    /// The level `RCSA_ISA` asks for: `None` when unset, empty or `native`, an error naming the
+    /// value when it is none of the names.
+    pub fn requested() -> Result<Option<InstructionSet>, crate::CoreError> {
+        let Some(value) = std::env::var_os("RCSA_ISA") else {
+            return Ok(None);
+        };
+        let text = value.to_string_lossy();
+        match text.trim() {
+            "" | "native" => Ok(None),
+            "avx512" => Ok(Some(InstructionSet::Avx512)),
+            "avx2" => Ok(Some(InstructionSet::Avx2Fma)),
+            "baseline" => Ok(Some(InstructionSet::Baseline)),
+            other => Err(crate::CoreError::InvalidEnvironment {
+                variable: "RCSA_ISA",
+                value: other.to_string(),
+                expected: "native, avx512, avx2 or baseline",
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for InstructionSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The level the lane kernels run with in this process: the CPU's widest, lowered by `RCSA_ISA`
+/// (an unreadable value counts as `native`; callers that read input check
+/// [`InstructionSet::requested`] first and report it). Decided once.
+pub fn instruction_set() -> InstructionSet {
+    static ACTIVE: std::sync::OnceLock<InstructionSet> = std::sync::OnceLock::new();
+    *ACTIVE.get_or_init(|| {
+        let detected = InstructionSet::detected();
+        match InstructionSet::requested() {
+            Ok(Some(asked)) => asked.min(detected),
+            _ => detected,
+        }
+    })
+}
+
+/// Runs `fused(state)` under the widest instruction set [`instruction_set`] allows when it has
+/// fused multiply–add, and `unfused(state)` on the baseline otherwise. The two closures are the
+/// `FUSED = true` and `FUSED = false` builds of one kernel.
 #[inline(always)]
 pub(crate) fn dispatch_fused<S, R>(state: S, fused: impl FnOnce(S) -> R, unfused: impl FnOnce(S) -> R) -> R {
-    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    #[cfg(target_arch = "x86_64")]
     {
-        match pulp::Arch::new() {
-            pulp::Arch::V4(simd) => simd.vectorize(
-                #[inline(always)]
-                move || fused(state),
-            ),
-            pulp::Arch::V3(simd) => simd.vectorize(
-                #[inline(always)]
-                move || fused(state),
-            ),
-            _ => unfused(state),
+        let level = instruction_set();
+        if level == InstructionSet::Avx512 {
+            if let Some(simd) = pulp::x86::V4::try_new() {
+                return simd.vectorize(
+                    #[inline(always)]
+                    move || fused(state),
+                );
+            }
         }
+        if level >= InstructionSet::Avx2Fma {
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                return simd.vectorize(
+                    #[inline(always)]
+                    move || fused(state),
+                );
+            }
+        }
+        unfused(state)
     }
     #[cfg(target_arch = "aarch64")]
     {
@@ -48,7 +147,7 @@ pub(crate) fn dispatch_fused<S, R>(state: S, fused: impl FnOnce(S) -> R, unfused
             move || fused(state),
         )
     }
-    #[cfg(not(any(target_arch = "x86", target_arch = "x86_64", target_arch = "aarch64")))]
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
     {
         let _ = fused;
         unfused(state)
@@ -60,18 +159,10 @@ pub(crate) fn dispatch_fused<S, R>(state: S, fused: impl FnOnce(S) -> R, unfused
 /// registers, so kernels that keep many lane sums in registers take fewer at a time: as many
 /// as AVX-512 holds spill on AVX2, and each spilled sum costs a load and a store per term.
 /// Kernels split their tiles so that every sum sees the same operations in the same order, and
-/// the bits do not change. Detected once, as [`dispatch_fused`] detects it; then one load.
+/// the bits do not change.
 #[inline(always)]
 pub(crate) fn narrow() -> bool {
-    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-    {
-        static NARROW: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-        *NARROW.get_or_init(|| !matches!(pulp::Arch::new(), pulp::Arch::V4(_)))
-    }
-    #[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
-    {
-        true
-    }
+    instruction_set() != InstructionSet::Avx512
 }
 
 /// f applied lane by lane. A plain loop rather than `std::array::from_fn`: inside the large
@@ -136,4 +227,26 @@ pub(crate) fn prefetch_l2<T>(p: *const T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = p;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_active_level_is_the_requested_one_where_the_cpu_has_it() {
+        let detected = InstructionSet::detected();
+        let expected = match InstructionSet::requested().unwrap() {
+            Some(asked) => asked.min(detected),
+            None => detected,
+        };
+        assert_eq!(instruction_set(), expected);
+        assert_eq!(narrow(), expected != InstructionSet::Avx512);
+    }
+
+    #[test]
+    fn the_dispatcher_runs_the_unfused_build_exactly_at_the_baseline() {
+        let fused = dispatch_fused((), |_| true, |_| false);
+        assert_eq!(fused, instruction_set() != InstructionSet::Baseline);
+    }
 }

@@ -27,6 +27,15 @@ use crate::low_rank_damping::{LowRankSolver, ModalDamping, SparseFactor};
 use crate::model::{Damping, FeModel};
 use crate::refinement::refine;
 
+/// A line is taken from the real factorization of K − ω²M only when refinement brings its
+/// residual to this fraction of the load. A residual ρ moves the outputs by about κ·ρ of their
+/// scale (κ, the line's output condition, stayed below 0.2 on lines exactly at the coupled
+/// resonances of `tests/low_rank_damping.rs`); near a resonance of the undamped part the
+/// Woodbury form cancels digits that refinement may not recover (residuals of 1e-9 seen there),
+/// and such a line is solved again with the complex factorization, which holds the damping and
+/// needs no cancellation.
+const REAL_FACTOR_RESIDUAL: f64 = 1e-12;
+
 /// Which modes a part's modal damping acts on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DampedModes {
@@ -592,7 +601,7 @@ impl CoupledFeSystem {
                         SparseColMat::<usize, f64>::new(p.symbolic.clone(), a.val().iter().map(|v| v.re).collect());
                     let lu = Lu::try_new_with_symbolic(sym.clone(), real.as_ref()).map_err(lu_failed)?;
                     let (refined, relative, rank) = solve_with(SparseFactor::Real(&lu), &self.dampers);
-                    if rank == 0 || relative <= 1e-6 {
+                    if rank == 0 || relative <= REAL_FACTOR_RESIDUAL {
                         on_real = Some(refined);
                     }
                 }

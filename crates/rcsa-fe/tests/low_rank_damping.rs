@@ -263,12 +263,17 @@ fn coupled_parts_with_partial_bases_agree_with_the_dense_solve() {
 
 /// On lines exactly at the coupled system's undamped natural frequencies the real K − ω²M is
 /// singular to round-off. A line must still give the dense LU's answer: refined on the real
-/// factorization if it can be, solved again with the complex one (joint dampers inside it) if
-/// not, and reported only if that fails too. The lowest modes ride on the joints, whose
-/// dampers keep the complex operator regular, so those lines always succeed. Measured on the
-/// Zen 5 machine: of the first 40 lines, the real factorization refines 39 to 1.4e-8 of the load
-/// or better; on the 40th (4851 Hz, residual 9.3e-6) the complex one takes over, and without
-/// it that line's answer is off by 1.7e-6. All 40 agree with the dense LU to 1e-9.
+/// factorization if that brings its residual to 1e-12 of the load, solved again with the complex
+/// one (joint dampers inside it) if not, and reported only if that fails too. The lowest modes
+/// ride on the joints, whose dampers keep the complex operator regular, so those lines always
+/// succeed.
+///
+/// The bound: a line kept on the real factor has residual ρ ≤ 1e-12, which moves its outputs by
+/// κ·ρ of their scale, κ the line's output condition (measured: the real path's difference from
+/// the dense answer was 0.04–0.16 times its residual on every line here, with residuals from
+/// 1e-15 to 1e-8 before the 1e-12 acceptance); a line taken by the complex factor agrees with the
+/// dense one to the round-off of two backward-stable solves. So 1e-9 holds with κ up to 1000,
+/// on any instruction set. Measured after the acceptance: at most 9e-14 over the 40 lines.
 #[test]
 fn lines_on_undamped_coupled_resonances_agree_with_the_dense_solve() {
     let (dense, io) = column_and_housing(DampingSolve::Dense);
@@ -311,14 +316,11 @@ fn lines_on_undamped_coupled_resonances_agree_with_the_dense_solve() {
 /// On lines exactly at damped modes' frequencies the undamped sparse part is singular to
 /// round-off and the Woodbury terms cancel almost completely. Each line either still refines to
 /// the dense LU's answer or is reported, naming its frequency, never returned as noise.
-/// Measured on the Zen 3 machine: modes 1, 3 and 6 converge (to 1e-15 of the dense answer);
-/// on mode 12's line the refinement diverges (residual 5e-4 of the load, the scaled solution's
-/// largest entry 8e7 where the other lines' stay below 1e-2) and is reported; without the check
-/// its outputs differ from the dense answer by 1.8e-8. On the Zen 5 machine, with refinement
-/// keeping its best step (`refinement.rs`), modes 1, 3 and 6 agree to 2e-15 and mode 12's line
-/// is reported with the residual of the solution it would have returned, 2.5e-4 of the load.
-/// Which lines diverge depends on rounding, so the test takes either outcome, but never a wrong
-/// value.
+/// Measured: modes 1, 3 and 6 converge (to 2e-15 of the dense answer); on mode 12's line the
+/// refinement diverges (residual 2.5e-4 to 5e-4 of the load, depending on rounding) and is
+/// reported; without the check its outputs differ from the dense answer by 1.8e-8. Which lines
+/// diverge depends on rounding, and so on the instruction set, so the test takes either outcome,
+/// but never a wrong value.
 #[test]
 fn lines_on_resonances_of_the_undamped_part_agree_or_are_reported() {
     let (fe, mesh) = column();

@@ -392,7 +392,7 @@ fn parse_15(lines: &[Line], path: &str) -> Result<Vec<UffNode>> {
 
 fn parse_2411(lines: &[Line], path: &str) -> Result<Vec<UffNode>> {
     let lines: Vec<&Line> = lines.iter().filter(|l| !l.text.trim().is_empty()).collect();
-    lines
+    let nodes = lines
         .chunks(2)
         .map(|pair| {
             let bad = |l: &Line, m: &str| IoError::Invalid {
@@ -407,14 +407,28 @@ fn parse_2411(lines: &[Line], path: &str) -> Result<Vec<UffNode>> {
                 .first()
                 .ok_or_else(|| bad(rec1, "missing node label"))?;
             match reals(rec2, path, "2411")?.as_slice() {
-                [x, y, z, ..] => Ok(UffNode {
-                    label,
-                    xyz: [*x, *y, *z],
-                }),
+                [x, y, z, ..] => Ok((
+                    rec1.number,
+                    UffNode {
+                        label,
+                        xyz: [*x, *y, *z],
+                    },
+                )),
                 _ => Err(bad(rec2, "a coordinate line needs three values")),
             }
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    let mut first: std::collections::HashMap<i64, usize> = std::collections::HashMap::with_capacity(nodes.len());
+    for (line, node) in &nodes {
+        if let Some(earlier) = first.insert(node.label, *line) {
+            return Err(IoError::Invalid {
+                path: path.into(),
+                location: format!("line {line}, dataset 2411"),
+                message: format!("node {} is defined twice (first on line {earlier})", node.label),
+            });
+        }
+    }
+    Ok(nodes.into_iter().map(|(_, n)| n).collect())
 }
 
 /// Reads `count` values per node, node after node: a label line, then as many value lines as
@@ -437,15 +451,36 @@ fn node_values(lines: &[Line], path: &str, dataset: &str, count: usize, complex:
                 message: "missing node label".into(),
             })?;
         i += 1;
-        let mut vals: Vec<f64> = Vec::with_capacity(per.min(64));
+        let mut vals: Vec<f64> = Vec::with_capacity(per.min(128));
         while vals.len() < per {
-            let l = lines.get(i).ok_or_else(|| IoError::Invalid {
+            // A node's values end at the next label line (one bare integer) or the dataset's
+            // end: either while values are missing means this node's record is short.
+            let short = || IoError::Invalid {
                 path: path.into(),
                 location: format!("line {}, dataset {dataset}", label_line.number),
-                message: format!("node {label} has {} of its {per} values", vals.len()),
-            })?;
+                message: format!(
+                    "node {label} has {} of its {per} values ({count} per node{}, as the header says)",
+                    vals.len(),
+                    if complex { ", complex" } else { "" }
+                ),
+            };
+            let l = lines.get(i).ok_or_else(short)?;
+            if is_label_line(l) {
+                return Err(short());
+            }
             vals.extend(reals(l, path, dataset)?);
             i += 1;
+            if vals.len() > per {
+                return Err(IoError::Invalid {
+                    path: path.into(),
+                    location: format!("line {}, dataset {dataset}", l.number),
+                    message: format!(
+                        "node {label} has {} values where the header says {count} per node{}",
+                        vals.len(),
+                        if complex { " (complex: two reals each)" } else { "" }
+                    ),
+                });
+            }
         }
         let values = if complex {
             vals.chunks(2)
@@ -458,6 +493,13 @@ fn node_values(lines: &[Line], path: &str, dataset: &str, count: usize, complex:
         out.push(NodeValues { label, values });
     }
     Ok(out)
+}
+
+/// Whether a line of node data is a node's label line: one bare integer, where value lines
+/// hold reals written with a point or an exponent.
+fn is_label_line(line: &Line) -> bool {
+    let mut tokens = line.text.split_whitespace();
+    matches!((tokens.next(), tokens.next()), (Some(t), None) if t.trim_start_matches(['-', '+']).bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// A header's values-per-node count, 1–64, or an error naming the line.

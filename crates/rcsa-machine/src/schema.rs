@@ -518,7 +518,7 @@ pub struct OutputSpec {
     pub name: String,
     /// Response point.
     pub point: String,
-    /// Response directions (`x`, `y`, `z`, `rx`, `ry`, `rz`).
+    /// Response directions at the named points (`x`, `y`, `z`; named points carry translations only).
     pub directions: Vec<String>,
     /// Excitation point for a cross receptance (the response point if absent: direct).
     #[serde(default)]

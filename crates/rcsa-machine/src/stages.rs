@@ -381,6 +381,19 @@ impl Ctx<'_> {
         Ok((window, fc.apply(wc)))
     }
 
+    /// The nodes of `window` (a track window of contact k) placed by the track frame `frame`
+    /// from their body coordinates, in the window's order.
+    fn window_nodes_in(&self, k: usize, window: &[(u64, [f64; 3])], frame: Frame) -> Vec<(u64, [f64; 3])> {
+        let held: BTreeSet<u64> = window.iter().map(|n| n.0).collect();
+        let ts = self.track_sub[k];
+        self.track_candidates(k)
+            .into_iter()
+            .map(|(id, x)| (if self.nodal_track[k] { track_label(ts, id) } else { id }, x))
+            .filter(|n| held.contains(&n.0))
+            .map(|(label, x)| (label, frame.apply(x)))
+            .collect()
+    }
+
     /// The window point of contact k about `centre`.
     fn window_vp(&self, k: usize, window: &[(u64, [f64; 3])], centre: [f64; 3]) -> Result<VirtualPoint> {
         let c = &self.m.file.contacts[k];
@@ -644,10 +657,46 @@ impl Ctx<'_> {
             return Ok(hit.clone());
         }
         cache.misses.fetch_add(1, Ordering::Relaxed);
-        let (frf, conditions) = self.compute_stage(i, cache)?;
+        let pose = self.canonical_pose(i);
+        let (frf, conditions) = self.at_pose(&pose)?.compute_stage(i, cache)?;
         let result = (Arc::new(frf), conditions);
         *guard = Some(result.clone());
         Ok(result)
+    }
+
+    /// This pose with every axis that stage `i`'s key leaves out at the lower end of its range.
+    /// A cached value computed there has the same bits whichever pose of a sweep, and so
+    /// whichever thread, meets its key first: the axes outside the key move the stage's bodies
+    /// together, which changes no receptance, but the machine-frame coordinates it is computed
+    /// from, and so its round-off.
+    fn canonical_pose(&self, i: usize) -> Pose {
+        let keep = &self.plan.stages[i].depends_on;
+        self.m
+            .file
+            .axes
+            .iter()
+            .map(|a| {
+                let v = match keep.contains(&a.name) {
+                    true => self.pose.get(&a.name).copied().unwrap_or(f64::NAN),
+                    false => a.range().map_or(0.0, |r| r[0]),
+                };
+                (a.name.clone(), v)
+            })
+            .collect()
+    }
+
+    /// The same context at another pose.
+    fn at_pose<'p>(&'p self, pose: &'p Pose) -> Result<Ctx<'p>> {
+        Ok(Ctx {
+            pose,
+            frames: body_frames(self.m, pose, self.file)?,
+            named: self.named.clone(),
+            stage_of: self.stage_of.clone(),
+            nodal_track: self.nodal_track.clone(),
+            carriage_sub: self.carriage_sub.clone(),
+            track_sub: self.track_sub.clone(),
+            ..*self
+        })
     }
 
     fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<(FrfArray, Vec<StageCondition>)> {
@@ -706,17 +755,23 @@ impl Ctx<'_> {
                 continue;
             };
             let windows: Vec<Window> = ks.iter().map(|&k| self.track_window(k)).collect::<Result<_>>()?;
-            let centroids: Vec<[f64; 3]> = windows
-                .iter()
-                .map(|(w, _)| [0, 1, 2].map(|a| w.iter().map(|n| n.1[a]).sum::<f64>() / w.len() as f64))
-                .collect();
+            let centroid =
+                |w: &[(u64, [f64; 3])]| [0, 1, 2].map(|a| w.iter().map(|n| n.1[a]).sum::<f64>() / w.len() as f64);
+            let centroids: Vec<[f64; 3]> = windows.iter().map(|(w, _)| centroid(w)).collect();
             let input = frfs[c].clone();
             let project = || -> Result<FrfArray> {
+                // The window nodes where input stage j's key puts them (its other axes at
+                // their canonical values), so that the projection has the same bits at every
+                // pose that shares the key, whichever of them computes it.
+                let canonical = self.canonical_pose(j);
+                let frames = body_frames(self.m, &canonical, self.file)?;
                 let vps: Vec<VirtualPoint> = ks
                     .iter()
                     .zip(&windows)
-                    .zip(&centroids)
-                    .map(|((&k, (w, _)), &c0)| self.window_vp(k, w, c0))
+                    .map(|(&k, (w, _))| {
+                        let nodes = self.window_nodes_in(k, w, frames[self.track_sub[k]]);
+                        self.window_vp(k, &nodes, centroid(&nodes))
+                    })
                     .collect::<Result<_>>()?;
                 let keep: Vec<Dof> = input
                     .outputs()

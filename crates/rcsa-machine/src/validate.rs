@@ -25,9 +25,17 @@ pub struct Machine {
     pub(crate) root: usize,
     pub(crate) parent: Vec<Option<usize>>,
     pub(crate) axis_of: Vec<Option<usize>>,
+    pub(crate) warnings: Vec<Problem>,
 }
 
 impl Machine {
+    /// What is valid but most likely not meant, each with its location: a substructure that no
+    /// contact holds in some rigid motion (it floats, and the lowest lines' receptance is its
+    /// mass line), a joint stiffness too small to hold anything.
+    pub fn warnings(&self) -> &[Problem] {
+        &self.warnings
+    }
+
     /// The description as parsed.
     pub fn file(&self) -> &MachineFile {
         &self.file
@@ -77,6 +85,7 @@ struct Report<'a> {
     text: &'a str,
     file: &'a str,
     problems: Vec<Problem>,
+    warnings: Vec<Problem>,
 }
 
 /// A YAML path under construction.
@@ -129,13 +138,23 @@ impl Path {
 }
 
 impl Report<'_> {
-    fn add(&mut self, path: &Path, message: impl Into<String>) {
-        self.problems.push(Problem {
+    fn problem(&self, path: &Path, message: impl Into<String>) -> Problem {
+        Problem {
             file: self.file.to_string(),
             path: path.display(),
             line: locate(self.text, &path.steps()),
             message: message.into(),
-        });
+        }
+    }
+
+    fn add(&mut self, path: &Path, message: impl Into<String>) {
+        let p = self.problem(path, message);
+        self.problems.push(p);
+    }
+
+    fn warn(&mut self, path: &Path, message: impl Into<String>) {
+        let p = self.problem(path, message);
+        self.warnings.push(p);
     }
 }
 
@@ -246,6 +265,142 @@ fn check_law(r: &mut Report<'_>, path: &Path, law: &DirectionLaw) {
     }
 }
 
+/// The most frequency lines a run may have: every receptance array of a pose holds all of them
+/// (10⁵ lines of a 6 × 6 matrix are 58 MB a pose and a thread).
+pub const MAX_LINES: usize = 100_000;
+
+/// The highest frequency a run may reach (Hz): far above any machine-tool structure's modes,
+/// and low enough that ω² stays a meaningful number.
+pub const MAX_FREQUENCY_HZ: f64 = 1e6;
+
+/// A joint stiffness below this (N/m, or N·m/rad) holds nothing a machine-tool part weighs: it
+/// is taken as a free direction when the floating check looks for what holds a body.
+pub const MIN_HOLDING_STIFFNESS: f64 = 1.0;
+
+/// Warns about each substructure that the contacts leave free in some rigid motion.
+///
+/// Each joint direction that holds (rigid, or stiffer than [`MIN_HOLDING_STIFFNESS`]) constrains
+/// the relative rigid motion of its two bodies by one row: with q = (u, θ) a body's rigid motion
+/// about the machine origin, nᵀu + (x × n)ᵀθ for a translation along n at the contact point x,
+/// nᵀθ for a rotation; the row acts on q_carriage − q_track, and the base does not move. The
+/// null space of all rows is the assembly's free rigid motion: a body floats in each of its six
+/// motions that some null vector moves. Geometry is taken at every axis value 0, where all
+/// frames are parallel (placements are translations): x is the carriage region's centre.
+fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[Option<usize>]) {
+    let n = f.substructures.len();
+    let index: HashMap<&str, usize> = f
+        .substructures
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.name.as_str(), i))
+        .collect();
+    let offset: HashMap<&str, [f64; 3]> = f
+        .kinematics
+        .iter()
+        .map(|k| (k.substructure.as_str(), k.offset))
+        .collect();
+    let origin = |s: usize| {
+        let mut o = [0.0f64; 3];
+        let mut cur = Some(s);
+        for _ in 0..n {
+            let Some(c) = cur else { break };
+            let d = offset
+                .get(f.substructures[c].name.as_str())
+                .copied()
+                .unwrap_or([0.0; 3]);
+            for a in 0..3 {
+                o[a] += d[a];
+            }
+            cur = parent[c];
+        }
+        o
+    };
+    // Unknowns: six per body but the base, in body order.
+    let column = |s: usize| (s != root).then(|| 6 * (s - usize::from(s > root)));
+    let unknowns = 6 * (n - 1);
+    let mut rows: Vec<(Option<usize>, Option<usize>, [f64; 6])> = Vec::new();
+    let mut size = 1e-3f64;
+    for c in &f.contacts {
+        let (Some(&cb), Some(&tb)) = (
+            index.get(c.carriage.substructure.as_str()),
+            index.get(c.track.substructure.as_str()),
+        ) else {
+            continue;
+        };
+        let region = &c.carriage.region;
+        let o = origin(cb);
+        let x: [f64; 3] = std::array::from_fn(|a| 0.5 * (region.min[a] + region.max[a]) + o[a]);
+        size = x.iter().fold(size, |m, v| m.max(v.abs()));
+        let frame = c
+            .joint
+            .frame
+            .unwrap_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        for (d, law) in c.joint.directions.iter().enumerate().take(6) {
+            let holds = match law {
+                DirectionLaw::Keyword(k) => k == "rigid",
+                DirectionLaw::Flexible { stiffness, .. } => *stiffness >= MIN_HOLDING_STIFFNESS,
+            };
+            if !holds {
+                continue;
+            }
+            let row = if d < 3 {
+                let v = frame[d];
+                let m = [
+                    x[1] * v[2] - x[2] * v[1],
+                    x[2] * v[0] - x[0] * v[2],
+                    x[0] * v[1] - x[1] * v[0],
+                ];
+                [v[0], v[1], v[2], m[0], m[1], m[2]]
+            } else {
+                let v = frame[d - 3];
+                [0.0, 0.0, 0.0, v[0], v[1], v[2]]
+            };
+            rows.push((column(cb), column(tb), row));
+        }
+    }
+    if unknowns == 0 {
+        return;
+    }
+    // Rotations in units of the machine's size (θ·size) so that both halves of a row weigh alike.
+    let a = faer::Mat::<f64>::from_fn(rows.len().max(1), unknowns, |i, j| {
+        let Some(&(cc, tc, row)) = rows.get(i) else { return 0.0 };
+        let entry = |c: Option<usize>| {
+            c.filter(|&c| (c..c + 6).contains(&j))
+                .map_or(0.0, |c| row[j - c] / if j - c >= 3 { size } else { 1.0 })
+        };
+        entry(cc) - entry(tc)
+    });
+    let Ok(svd) = a.svd() else { return };
+    let sv = svd.S().column_vector();
+    let smax = (0..sv.nrows()).map(|i| sv[i]).fold(0.0f64, f64::max);
+    let v = svd.V();
+    let null: Vec<usize> = (0..unknowns)
+        .filter(|&k| k >= sv.nrows() || !(sv[k] > 1e-9 * smax))
+        .collect();
+    if null.is_empty() {
+        return;
+    }
+    const MOTIONS: [&str; 6] = ["ux", "uy", "uz", "rx", "ry", "rz"];
+    for b in 0..n {
+        let Some(c) = column(b) else { continue };
+        let free: Vec<&str> = (0..6)
+            .filter(|&j| null.iter().map(|&k| v[(c + j, k)].powi(2)).sum::<f64>().sqrt() > 1e-6)
+            .map(|j| MOTIONS[j])
+            .collect();
+        if free.is_empty() {
+            continue;
+        }
+        r.warn(
+            &Path::root("substructures").index(b),
+            format!(
+                "substructure `{}` floats in {}: no contact holds these rigid motions (about the machine origin, at axis values 0), so the lowest lines' receptance is a free mass line, not the structure's; make the joint directions that hold it rigid or flexible, or add a contact (a feed drive)",
+                f.substructures[b].name,
+                free.join(", ")
+            ),
+        );
+    }
+}
+
 /// The most DOFs a substructure's built-in FE model may have. Its modal analysis (sparse Lanczos
 /// on a sparse Cholesky factor) takes seconds at 10⁴ DOFs and grows faster than linearly, so a
 /// mesh past this is a typo in its divisions, not a model: rejecting it here keeps a run from
@@ -294,6 +449,7 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         text,
         file: file_name,
         problems: Vec::new(),
+        warnings: Vec::new(),
     };
     let f = &file;
 
@@ -308,6 +464,24 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     };
     if let Err(e) = grid {
         r.add(&fp, e.to_string());
+    }
+    if f.frequency.lines > MAX_LINES {
+        r.add(
+            &fp.key("lines"),
+            format!(
+                "{} lines: at most {MAX_LINES} (every receptance array holds all lines; split the band into runs)",
+                f.frequency.lines
+            ),
+        );
+    }
+    if f.frequency.stop_hz > MAX_FREQUENCY_HZ {
+        r.add(
+            &fp.key("stop_hz"),
+            format!(
+                "{:e} Hz is above {MAX_FREQUENCY_HZ:e} Hz: machine-tool structures have no modes there that modal data could describe",
+                f.frequency.stop_hz
+            ),
+        );
     }
     check_ratio(
         &mut r,
@@ -456,6 +630,14 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
             }
             if m.count == Some(0) {
                 r.add(&p.key("modes").key("count"), "mode count must be at least 1");
+            }
+            if let Some(hz) = m.up_to_hz {
+                if !(hz.is_finite() && hz > 0.0) {
+                    r.add(
+                        &p.key("modes").key("up_to_hz"),
+                        format!("{hz} Hz keeps no mode: give a positive frequency (a substructure without modes would be rigid ground)"),
+                    );
+                }
             }
         }
         if let Some(fe) = &s.fe {
@@ -727,9 +909,35 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                 r.add(&p.key("joint").key("frame"), e.to_string());
             }
         }
-        if let [a, b] = ends[..] {
-            graph.add_edge(nodes[a], nodes[b], i);
+        for (d, law) in c.joint.directions.iter().enumerate() {
+            if let DirectionLaw::Flexible { stiffness, .. } = law {
+                if stiffness.is_finite() && *stiffness > 0.0 && *stiffness < MIN_HOLDING_STIFFNESS {
+                    r.warn(
+                        &p.key("joint").key("directions").index(d),
+                        format!("stiffness {stiffness:e} is below {MIN_HOLDING_STIFFNESS} N/m (N·m/rad): it holds nothing, as `free` would"),
+                    );
+                }
+            }
         }
+        match ends[..] {
+            [a, b] if a == b => r.add(
+                &p.key("track").key("substructure"),
+                format!(
+                    "contact `{}` has `{}` on both sides: a contact joins two substructures (a joint within one body has no effect)",
+                    c.name, c.track.substructure
+                ),
+            ),
+            [a, b] => {
+                graph.add_edge(nodes[a], nodes[b], i);
+            }
+            _ => {}
+        }
+    }
+    if f.contacts.is_empty() {
+        r.add(
+            &cp,
+            "no contacts: rcsa couples substructures through contacts, so a machine needs at least one (two substructures and a joint)",
+        );
     }
 
     // Connectivity: every substructure reaches the root through contacts.
@@ -751,8 +959,18 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         }
     }
 
+    if r.problems.is_empty() {
+        floating_bodies(&mut r, f, root, &parent);
+    }
+
     // Outputs.
     let op = Path::root("outputs");
+    if f.outputs.is_empty() {
+        r.add(
+            &op,
+            "no outputs: give at least one (a named point and its directions) for the run to compute",
+        );
+    }
     index_names(&mut r, &op, "output", f.outputs.iter().map(|o| o.name.as_str()));
     for (i, o) in f.outputs.iter().enumerate() {
         let p = op.index(i);
@@ -770,11 +988,37 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         if o.directions.is_empty() {
             r.add(&p.key("directions"), "an output needs at least one direction");
         }
+        if o.relative_to.as_ref() == Some(&o.point) {
+            r.add(
+                &p.key("relative_to"),
+                format!(
+                    "output `{}` is relative to its own point `{}`: the relative motion is zero",
+                    o.name, o.point
+                ),
+            );
+        }
+        let mut seen_dirs = HashSet::new();
+        for (d, dir) in o.directions.iter().enumerate() {
+            if let Some(parsed) = rcsa_core::Direction::parse(dir) {
+                if parsed.is_rotation() {
+                    r.add(
+                        &p.key("directions").index(d),
+                        format!("`{dir}` is a rotation: named points carry translations only; use x, y or z"),
+                    );
+                }
+                if !seen_dirs.insert(parsed) {
+                    r.add(
+                        &p.key("directions").index(d),
+                        format!("direction `{dir}` is given twice in output `{}`", o.name),
+                    );
+                }
+            }
+        }
         for (d, dir) in o.directions.iter().enumerate() {
             if rcsa_core::Direction::parse(dir).is_none() {
                 r.add(
                     &p.key("directions").index(d),
-                    format!("unknown direction `{dir}`; use x, y, z, rx, ry or rz"),
+                    format!("unknown direction `{dir}`; use x, y or z"),
                 );
             }
         }
@@ -886,5 +1130,6 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         root,
         parent,
         axis_of,
+        warnings: r.warnings,
     })
 }

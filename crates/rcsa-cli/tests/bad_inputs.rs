@@ -1,0 +1,238 @@
+//! Inputs that once panicked, ran away with memory or time, or gave a figure without meaning:
+//! each must now end with a clear error (exit 2) naming the culprit, or run with a warning that
+//! names it. One test per kind of input; every message checked.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rcsa(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rcsa"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn example(name: &str) -> String {
+    root().join("examples/machines").join(name).display().to_string()
+}
+
+fn three_axis() -> String {
+    std::fs::read_to_string(example("three_axis_column.yaml")).unwrap()
+}
+
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("rcsa-bad-{name}-"))
+        .tempdir()
+        .unwrap()
+}
+
+/// Writes `text` as `name` in `dir`, runs `rcsa <command> FILE <extra…>` there and checks the
+/// exit code and that every message appears, and that nothing panicked.
+fn expect(dir: &Path, name: &str, text_of: &str, command: &[&str], code: i32, messages: &[&str]) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, text_of).unwrap();
+    let mut args = vec![command[0], path.to_str().unwrap()];
+    args.extend_from_slice(&command[1..]);
+    let o = rcsa(&args, dir);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(code), "{name}: {args:?}: {t}");
+    for m in messages {
+        assert!(t.contains(m), "{name}: expected `{m}` in: {t}");
+    }
+    assert!(!t.contains("panicked"), "{name}: {t}");
+    t
+}
+
+/// Each row: a replacement in the three-axis example, and what `validate` must say (exit 2).
+#[test]
+fn validate_refuses_what_run_would_fail_on_or_misreport() {
+    let tmp = scratch("validate");
+    let base = three_axis();
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "lines: 1000 }",
+            "lines: 1000000000 }",
+            &["frequency.lines", "1000000000 lines: at most 100000"],
+        ),
+        (
+            "stop_hz: 2000,",
+            "stop_hz: 1e300,",
+            &["frequency.stop_hz", "above 1e6 Hz"],
+        ),
+        (
+            "relative_to: workpiece }",
+            "relative_to: tool }",
+            &["outputs[1].relative_to", "relative to its own point `tool`"],
+        ),
+        (
+            "name: tool_point, point: tool, directions: [x, y, z] }",
+            "name: tool_point, point: tool, directions: [x, x] }",
+            &["outputs[0].directions[1]", "direction `x` is given twice"],
+        ),
+        (
+            "name: tool_point, point: tool, directions: [x, y, z] }",
+            "name: tool_point, point: tool, directions: [x, rx] }",
+            &["outputs[0].directions[1]", "`rx` is a rotation"],
+        ),
+        (
+            "modes: { up_to_hz: 6000, residual: true }\n  - name: column",
+            "modes: { up_to_hz: -1, residual: true }\n  - name: column",
+            &["substructures[0].modes.up_to_hz", "-1 Hz keeps no mode"],
+        ),
+        (
+            "modes: { up_to_hz: 6000, residual: true }\n  - name: column",
+            "modes: { up_to_hz: .nan, residual: true }\n  - name: column",
+            &["substructures[0].modes.up_to_hz", "NaN Hz keeps no mode"],
+        ),
+        (
+            "track: { substructure: saddle, region:",
+            "track: { substructure: table, region:",
+            &["contacts[6].track.substructure", "has `table` on both sides"],
+        ),
+    ];
+    for (i, (from, to, messages)) in cases.iter().enumerate() {
+        assert!(base.contains(from), "case {i}: `{from}` not in the example");
+        expect(
+            tmp.path(),
+            &format!("case_{i}.yaml"),
+            &base.replacen(from, to, 1),
+            &["validate"],
+            2,
+            messages,
+        );
+    }
+    // No outputs, and no contacts (a machine of one substructure).
+    let outputs = base.find("outputs:").unwrap();
+    let positions = base.find("positions:").unwrap();
+    let no_outputs = format!("{}outputs: []\n\n{}", &base[..outputs], &base[positions..]);
+    expect(
+        tmp.path(),
+        "no_outputs.yaml",
+        &no_outputs,
+        &["validate"],
+        2,
+        &["outputs: no outputs"],
+    );
+}
+
+/// A single clamped beam has no contacts: refused with a message, not an index panic.
+#[test]
+fn a_machine_without_contacts_is_refused() {
+    let tmp = scratch("contacts");
+    let beam = r#"
+name: clamped beam
+frequency: { start_hz: 5, stop_hz: 2000, lines: 50 }
+modal_damping: 0.02
+substructures:
+  - name: beam
+    fe:
+      material: steel
+      boxes:
+        - { origin: [0, 0, 0], size: [1.0, 0.05, 0.05], divisions: [20, 1, 1] }
+      fixed:
+        - { min: [0, 0, 0], max: [0, 0.05, 0.05] }
+    modes: { count: 10 }
+axes: []
+kinematics:
+  - { substructure: beam }
+points:
+  - { name: tip, substructure: beam, near: { at: [1.0, 0.05, 0.05], tolerance: 0.001 } }
+contacts: []
+outputs:
+  - { name: tip, point: tip, directions: [y] }
+positions:
+  list: [{}]
+"#;
+    for command in ["validate", "run", "verify"] {
+        expect(
+            tmp.path(),
+            "beam.yaml",
+            beam,
+            &[command],
+            2,
+            &["beam.yaml", "contacts: no contacts"],
+        );
+    }
+}
+
+/// Joints that hold nothing: valid, but warned about, naming the body and its free motions.
+#[test]
+fn floating_bodies_and_joints_that_hold_nothing_are_warned_about() {
+    let tmp = scratch("floating");
+    let base = three_axis();
+    let flexible = "{ stiffness: 187.0e6, damping_ratio: 0.1 }, { stiffness: 187.0e6, damping_ratio: 0.1 }, free";
+    let all_free = base.replace(flexible, "free, free, free");
+    let t = expect(tmp.path(), "free.yaml", &all_free, &["validate"], 0, &["valid"]);
+    assert!(
+        t.contains("warning: ")
+            && t.contains(
+                "substructure `spindle_head` floats in ux, uy, uz, rx, ry, rz: no contact holds these rigid motions"
+            ),
+        "{t}"
+    );
+    let feeble = base.replace(
+        flexible,
+        "{ stiffness: 1e-300, damping_ratio: 0.1 }, { stiffness: 1e-300, damping_ratio: 0.1 }, free",
+    );
+    let t = expect(tmp.path(), "feeble.yaml", &feeble, &["validate"], 0, &["valid"]);
+    assert!(
+        t.contains("contacts[0].joint.directions[0]: stiffness 1e-300 is below 1 N/m")
+            && t.contains("substructure `spindle_head` floats in ux, uy, uz, rx, ry, rz"),
+        "{t}"
+    );
+    // The bundled machine holds the head in all but its feed direction.
+    let o = rcsa(&["validate", &example("three_axis_column.yaml")], &root());
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(t.contains("substructure `spindle_head` floats in uz:"), "{t}");
+}
+
+/// Arguments past what the machine can hold are refused before anything is allocated.
+#[test]
+fn arguments_beyond_the_limits_are_refused() {
+    let ex = example("three_axis_column.yaml");
+    for (args, message) in [
+        (
+            vec!["verify", &ex, "--lines", "100000000"],
+            "--lines 100000000: at most 10000",
+        ),
+        (vec!["run", &ex, "--threads", "100000"], "--threads 100000: at most"),
+        (vec!["verify", &ex, "--threads", "100000"], "--threads 100000: at most"),
+    ] {
+        let o = rcsa(&args, &root());
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(t.contains(message), "{args:?}: expected `{message}` in {t}");
+        assert!(!t.contains("panicked"), "{args:?}: {t}");
+    }
+}
+
+/// An unknown `RCSA_ISA` is bad input, named with the values it takes.
+#[test]
+fn an_unknown_instruction_set_is_refused() {
+    let o = Command::new(env!("CARGO_BIN_EXE_rcsa"))
+        .args(["validate", &example("three_axis_column.yaml")])
+        .env("RCSA_ISA", "avx9000")
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("RCSA_ISA=\"avx9000\": expected native, avx512, avx2 or baseline"),
+        "{t}"
+    );
+}
