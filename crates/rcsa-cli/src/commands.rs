@@ -255,7 +255,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Cutting coefficient K_s (N/m²) for the limiting depth of cut (overrides the file).
-    #[arg(long)]
+    /// Negative numbers are taken as values (and refused as coefficients), not as flags.
+    #[arg(long, allow_negative_numbers = true)]
     pub ks: Option<f64>,
     /// No progress bar and no report table on stdout.
     #[arg(long, conflicts_with = "verbose")]

@@ -28,7 +28,7 @@ pub struct VerifyArgs {
     #[arg(long)]
     pub positions: Option<String>,
     /// Largest accepted truncation error (b), relative to the largest |G| of each band.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub tol: f64,
     /// Frequency lines of the direct reference (one factorisation of the whole coupled mesh each;
     /// log-spaced over the file's band).

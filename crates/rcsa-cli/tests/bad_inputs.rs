@@ -236,3 +236,61 @@ fn an_unknown_instruction_set_is_refused() {
         "{t}"
     );
 }
+
+/// YAML mistakes whose serde_yaml message misled: each now names what is wrong where it is.
+#[test]
+fn yaml_mistakes_are_named_where_they_are() {
+    let tmp = scratch("yaml");
+    let base = three_axis();
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "frequency: { start_hz: 5, stop_hz: 2000, lines: 1000 }",
+            "frequency: { start_hz: 5, stop_hz: 2000, lines: 1000",
+            &[".yaml:7:", "`{` opened on line 7 is not closed on that line"],
+        ),
+        (
+            "      material: cast_iron\n      boxes:\n        - { origin: [-0.6",
+            "\tmaterial: cast_iron\n      boxes:\n        - { origin: [-0.6",
+            &[".yaml:13:1:", "a tab in the indentation: YAML indents with spaces only"],
+        ),
+        (
+            "- { stiffness: 4.0e8, damping_ratio: 0.1 }",
+            "- { stiffnes: 4.0e8, damping_ratio: 0.1 }",
+            &["unknown field `stiffnes`", "did you mean `stiffness`?"],
+        ),
+        (
+            "- { stiffness: 4.0e8, damping_ratio: 0.1 }",
+            "- { stiffness: 4.0e8, damping_ration: 0.1 }",
+            &["unknown field `damping_ration`", "did you mean `damping_ratio`?"],
+        ),
+    ];
+    for (i, (from, to, messages)) in cases.iter().enumerate() {
+        assert!(base.contains(from), "case {i}: `{from}` not in the example");
+        expect(
+            tmp.path(),
+            &format!("yaml_{i}.yaml"),
+            &base.replacen(from, to, 1),
+            &["validate"],
+            2,
+            messages,
+        );
+    }
+}
+
+/// A negative number after an option is its value (refused as a coefficient), not a flag.
+#[test]
+fn negative_values_are_values() {
+    let ex = example("three_axis_column.yaml");
+    for (args, message) in [
+        (
+            vec!["run", &ex, "--ks", "-2e9"],
+            "--ks -2000000000: a cutting coefficient must be positive",
+        ),
+        (vec!["verify", &ex, "--tol", "-1"], "--tol"),
+    ] {
+        let o = rcsa(&args, &root());
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(t.contains(message) && !t.contains("use '--"), "{args:?}: {t}");
+    }
+}

@@ -5,16 +5,81 @@ use crate::error::{MachineError, Result};
 use crate::schema::MachineFile;
 
 /// Parses YAML text into the schema types. `file` names the source in errors.
+///
+/// serde_yaml's message is kept and made plainer where it is known to mislead: a tab in the
+/// indentation is named as such, a flow collection (`{`, `[`) left open on its line is pointed
+/// at (YAML reads on into the next lines and fails there), and an unknown field gets the
+/// nearest expected one as a suggestion.
 pub fn parse_machine(text: &str, file: &str) -> Result<MachineFile> {
     serde_yaml::from_str(text).map_err(|e| {
-        let (line, column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
+        let (mut line, mut column) = e.location().map_or((0, 0), |l| (l.line(), l.column()));
+        let mut message = e.to_string();
+        if let Some(suggestion) = suggest_field(&message) {
+            message = format!("{message}; did you mean `{suggestion}`?");
+        }
+        if let Some((l, c)) = tab_indent(text) {
+            (line, column) = (l, c);
+            message = format!("a tab in the indentation: YAML indents with spaces only (serde_yaml: {message})");
+        } else if let Some((l, open)) = unclosed_flow(text).filter(|&(l, _)| line == 0 || l <= line) {
+            message = format!(
+                "`{open}` opened on line {l} is not closed on that line, so what follows was read as part of it (serde_yaml: {message})"
+            );
+            (line, column) = (l, 0);
+        }
         MachineError::Parse {
             file: file.to_string(),
             line,
             column,
-            message: e.to_string(),
+            message,
         }
     })
+}
+
+/// The first line (1-based) and column whose indentation holds a tab.
+fn tab_indent(text: &str) -> Option<(usize, usize)> {
+    text.lines().enumerate().find_map(|(i, l)| {
+        let indent = &l[..l.len() - l.trim_start().len()];
+        indent.find('\t').map(|c| (i + 1, c + 1))
+    })
+}
+
+/// The first line (1-based) that leaves a `{` or `[` open at its end (outside quotes and
+/// comments), with the bracket. The examples write each flow collection on one line.
+fn unclosed_flow(text: &str) -> Option<(usize, char)> {
+    for (i, l) in text.lines().enumerate() {
+        let mut stack = Vec::new();
+        let mut quote = None;
+        for ch in l.chars() {
+            match (quote, ch) {
+                (Some(q), c) if c == q => quote = None,
+                (Some(_), _) => {}
+                (None, '"' | '\'') => quote = Some(ch),
+                (None, '#') => break,
+                (None, '{' | '[') => stack.push(ch),
+                (None, '}' | ']') => {
+                    stack.pop();
+                }
+                _ => {}
+            }
+        }
+        if let Some(&open) = stack.first() {
+            return Some((i + 1, open));
+        }
+    }
+    None
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (or "expected `a`"), the expected
+/// field nearest to x, if it is a plausible typo (at most two edits, or a prefix).
+fn suggest_field(message: &str) -> Option<String> {
+    let rest = message.split("unknown field `").nth(1)?;
+    let (given, rest) = rest.split_once('`')?;
+    let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    let (best, d) = expected
+        .iter()
+        .map(|&e| (e, crate::validate::distance(given, e)))
+        .min_by_key(|&(_, d)| d)?;
+    (d <= 2 || best.starts_with(given) || given.starts_with(best)).then(|| best.to_string())
 }
 
 /// One step of a YAML path.

@@ -489,7 +489,10 @@ pub struct JointSpec {
 }
 
 /// A joint direction: `free`, `rigid`, or a spring–damper.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+// Read by hand rather than as serde's untagged enum, whose one message for every mistake ("did
+// not match any variant") names neither the field nor the value: a word is the keyword, a
+// mapping the spring–damper with its fields checked by name.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum DirectionLaw {
     /// `free` or `rigid`.
@@ -508,6 +511,46 @@ pub enum DirectionLaw {
         #[serde(default)]
         reference_mass: Option<f64>,
     },
+}
+
+/// The spring–damper's fields, as `DirectionLaw::Flexible` holds them.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlexibleLaw {
+    stiffness: f64,
+    #[serde(default)]
+    damping: Option<f64>,
+    #[serde(default)]
+    damping_ratio: Option<f64>,
+    #[serde(default)]
+    reference_mass: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for DirectionLaw {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Law;
+        impl<'de> serde::de::Visitor<'de> for Law {
+            type Value = DirectionLaw;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "a joint direction: `free`, `rigid` or { stiffness: N/m, damping_ratio: ζ } (or damping: N·s/m)",
+                )
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<DirectionLaw, E> {
+                Ok(DirectionLaw::Keyword(v.to_string()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<DirectionLaw, A::Error> {
+                let law = FlexibleLaw::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(DirectionLaw::Flexible {
+                    stiffness: law.stiffness,
+                    damping: law.damping,
+                    damping_ratio: law.damping_ratio,
+                    reference_mass: law.reference_mass,
+                })
+            }
+        }
+        deserializer.deserialize_any(Law)
+    }
 }
 
 /// A receptance to compute.
