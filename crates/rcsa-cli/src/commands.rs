@@ -404,6 +404,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
     // Before the build, which can take minutes on large meshes.
     not_a_file(&out, "`--out` names the directory the results go to")?;
+    no_directory_in_the_way(&out, &m)?;
     let subs = located(build_all(&m, &f), &text, &f)?;
     located(check_windows(&m, &subs, &f), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
@@ -425,6 +426,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
             channel_index.push((o, d));
         }
     }
+    // From the first temporary file on, a signal stops the sweep instead of the program.
+    let _writing = crate::interrupt::writing();
     let mut csvs: Vec<AtomicFile> = Vec::new();
     for spec in outputs {
         let mut w = AtomicFile::create(&out.join(format!("{}.csv", spec.name)))?;
@@ -533,6 +536,20 @@ pub fn run(args: &RunArgs) -> Result<()> {
         64,
         &options,
         |r| {
+            if crate::interrupt::requested() {
+                write_error = Some(
+                    crate::interrupt::Interrupted {
+                        done: report.poses.len(),
+                        total: list.len(),
+                    }
+                    .into(),
+                );
+                return Err(rcsa_machine::MachineError::Core(
+                    rcsa_core::CoreError::InvalidCoupling {
+                        reason: "stopped by a signal".into(),
+                    },
+                ));
+            }
             let mut write = || -> Result<()> {
                 // The pose's columns, formatted once per pose rather than per line.
                 let pose_cols: String = axes
@@ -625,6 +642,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let stats = located(stats, &text, &f)?;
     let t_swept = t_sweep.elapsed().as_secs_f64();
+    if crate::interrupt::requested() {
+        return Err(crate::interrupt::Interrupted {
+            done: list.len(),
+            total: list.len(),
+        }
+        .into());
+    }
     for w in csvs {
         w.finish()?;
     }
@@ -1013,6 +1037,30 @@ fn rounded_to_12_digits(v: f64) -> f64 {
 }
 
 /// An error saying `why` a directory is wanted when `dir` is an existing file.
+/// Refuses, before the sweep, a run whose result files would land on a directory of the same
+/// name in `out`: the run's fixed files, each output's `.csv` and `.npy`, and any plot name.
+fn no_directory_in_the_way(out: &Path, m: &Machine) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Ok(());
+    };
+    let outputs: Vec<&str> = m.file().outputs.iter().map(|o| o.name.as_str()).collect();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let (stem, ext) = name.rsplit_once('.').unwrap_or((&name, ""));
+        let ours = matches!(name.as_str(), "run.json" | "report.md" | "conditioning.csv")
+            || (matches!(ext, "csv" | "npy") && outputs.contains(&stem))
+            || matches!(ext, "svg" | "png");
+        if ours && entry.path().is_dir() {
+            return Err(BadInput(format!(
+                "{}: a directory of that name is in the way of a result file; move it or choose another `--out`",
+                entry.path().display()
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
 fn not_a_file(dir: &Path, why: &str) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         return Err(BadInput(format!("{}: a file of that name exists; {why}", dir.display())).into());

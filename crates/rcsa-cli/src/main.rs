@@ -6,6 +6,7 @@
 //! (unreadable or invalid files, bad arguments).
 
 mod commands;
+mod interrupt;
 mod plots;
 mod report;
 mod verify;
@@ -110,6 +111,7 @@ impl std::error::Error for VerificationFailed {}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    interrupt::install();
     if let Err(e) = rcsa_core::InstructionSet::requested() {
         eprintln!("error: {e}");
         return ExitCode::from(2);
@@ -129,6 +131,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if e.downcast_ref::<interrupt::Interrupted>().is_some() {
+                eprintln!("{e:#}");
+                return ExitCode::from(interrupt::EXIT_CODE);
+            }
             if e.downcast_ref::<VerificationFailed>().is_none() {
                 eprintln!("error: {e:#}");
             }
