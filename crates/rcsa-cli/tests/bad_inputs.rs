@@ -294,3 +294,39 @@ fn negative_values_are_values() {
         assert!(t.contains(message) && !t.contains("use '--"), "{args:?}: {t}");
     }
 }
+
+/// A window that holds track nodes at both ends and the middle of a rotary stroke but none part
+/// of the way round: `validate` samples the whole stroke, so it is found there, not by `run`.
+#[test]
+fn windows_are_checked_over_the_whole_rotary_stroke() {
+    let tmp = scratch("rotary");
+    let base = std::fs::read_to_string(example("five_axis_trunnion.yaml")).unwrap();
+    let bearing = base.find("  - name: c_bearing").unwrap();
+    let end = base[bearing..].find("\noutputs:").unwrap() + bearing;
+    // One cradle node, (0.1, 0) at C = 0, sits in a thin window off the axis; C = ±90° brings
+    // (0, ∓0.1) there, C = 45° none.
+    let strip = r#"  - name: c_bearing
+    carriage: { substructure: rotary_table, region: { min: [-0.1, -0.1, 0.38], max: [0.1, 0.1, 0.38] } }
+    track: { substructure: cradle, region: { min: [-0.1, -0.1, 0.38], max: [0.1, 0.1, 0.38] } }
+    window: { min: [0.09, -0.01, 0.38], max: [0.11, 0.01, 0.38] }
+    joint: { directions: [{ stiffness: 1.5e9 }, { stiffness: 1.5e9 }, { stiffness: 3.0e9 }] }
+"#;
+    let text = format!("{}{strip}{}", &base[..bearing], &base[end..])
+        .replace("range_deg: [-180, 180]", "range_deg: [-90, 90]");
+    let t = expect(
+        tmp.path(),
+        "strip.yaml",
+        &text,
+        &["validate"],
+        2,
+        &[
+            "window: contact `c_bearing`: the window holds no track node at pose",
+            "c = -45,",
+            "c = 45,",
+        ],
+    );
+    assert!(
+        !t.contains("c = 0,") && !t.contains("c = 90,") && !t.contains("c = -90,"),
+        "{t}"
+    );
+}

@@ -233,81 +233,90 @@ pub fn contact_points(
             ),
         ));
     }
+    (0..m.file.contacts.len())
+        .map(|k| contact_point_pair(m, subs, frames, pose, file, k))
+        .collect()
+}
+
+/// Contact k's two virtual points at a pose, as [`contact_points`] (checked arguments).
+fn contact_point_pair(
+    m: &Machine,
+    subs: &[Substructure],
+    frames: &[Frame],
+    pose: &Pose,
+    file: &str,
+    k: usize,
+) -> Result<ContactPoints> {
     let f: &MachineFile = &m.file;
     let idx = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    f.contacts
+    let c = &f.contacts[k];
+    let path = format!("contacts[{k}]");
+    let (cs, ts) = (idx(&c.carriage.substructure), idx(&c.track.substructure));
+    let kind = if c.dofs == 6 {
+        PointKind::Rigid
+    } else {
+        PointKind::Translational
+    };
+    let patch: Vec<(u64, [f64; 3])> = subs[cs]
+        .solid_nodes
         .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let path = format!("contacts[{k}]");
-            let (cs, ts) = (idx(&c.carriage.substructure), idx(&c.track.substructure));
-            let kind = if c.dofs == 6 {
-                PointKind::Rigid
-            } else {
-                PointKind::Translational
-            };
-            let patch: Vec<(u64, [f64; 3])> = subs[cs]
-                .solid_nodes
-                .iter()
-                .copied()
-                .filter(|n| in_region(&c.carriage.region, n.1))
-                .collect();
-            if patch.is_empty() {
-                return Err(problem(
-                    file,
-                    format!("{path}.carriage.region"),
-                    format!(
-                        "contact `{}`: no node of `{}` lies in the carriage region",
-                        c.name, c.carriage.substructure
-                    ),
-                ));
-            }
-            let centroid = |nodes: &[(u64, [f64; 3])]| {
-                let n = nodes.len() as f64;
-                [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n)
-            };
-            let carriage = VirtualPoint::new(
-                &format!("{} (carriage)", c.name),
-                contact_point_id(k),
-                centroid(&patch),
-                kind,
-                &patch,
-                None,
-            )
-            .map_err(|e| problem(file, format!("{path}.carriage.region"), e.to_string()))?;
-            // Track nodes in the window, tested in the carriage frame.
-            let (fc, ft) = (frames[cs], frames[ts]);
-            let window: Vec<(u64, [f64; 3])> = subs[ts]
-                .solid_nodes
-                .iter()
-                .copied()
-                .filter(|n| in_region(&c.track.region, n.1) && in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
-                .collect();
-            let pose_text = pose_text(pose);
-            if window.is_empty() {
-                return Err(problem(
-                    file,
-                    format!("{path}.window"),
-                    format!(
-                        "contact `{}`: the window holds no track node at pose {pose_text}",
-                        c.name
-                    ),
-                ));
-            }
-            let wc = [0, 1, 2].map(|a| 0.5 * (c.window.min[a] + c.window.max[a]));
-            let centre = ft.inverse_apply(fc.apply(wc));
-            let track = VirtualPoint::new(
-                &format!("{} (track window)", c.name),
-                contact_point_id(k) + 1,
-                centre,
-                kind,
-                &window,
-                None,
-            )
-            .map_err(|e| problem(file, format!("{path}.window"), format!("at pose {pose_text}: {e}")))?;
-            Ok(ContactPoints { carriage, track })
-        })
-        .collect()
+        .copied()
+        .filter(|n| in_region(&c.carriage.region, n.1))
+        .collect();
+    if patch.is_empty() {
+        return Err(problem(
+            file,
+            format!("{path}.carriage.region"),
+            format!(
+                "contact `{}`: no node of `{}` lies in the carriage region (contacts use the nodes of solid elements; beam nodes carry no patch: reach a beam through a link to a solid, or put the region on a solid)",
+                c.name, c.carriage.substructure
+            ),
+        ));
+    }
+    let centroid = |nodes: &[(u64, [f64; 3])]| {
+        let n = nodes.len() as f64;
+        [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n)
+    };
+    let carriage = VirtualPoint::new(
+        &format!("{} (carriage)", c.name),
+        contact_point_id(k),
+        centroid(&patch),
+        kind,
+        &patch,
+        None,
+    )
+    .map_err(|e| problem(file, format!("{path}.carriage.region"), e.to_string()))?;
+    // Track nodes in the window, tested in the carriage frame.
+    let (fc, ft) = (frames[cs], frames[ts]);
+    let window: Vec<(u64, [f64; 3])> = subs[ts]
+        .solid_nodes
+        .iter()
+        .copied()
+        .filter(|n| in_region(&c.track.region, n.1) && in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
+        .collect();
+    let pose_text = pose_text(pose);
+    if window.is_empty() {
+        return Err(problem(
+            file,
+            format!("{path}.window"),
+            format!(
+                "contact `{}`: the window holds no track node at pose {pose_text}",
+                c.name
+            ),
+        ));
+    }
+    let wc = [0, 1, 2].map(|a| 0.5 * (c.window.min[a] + c.window.max[a]));
+    let centre = ft.inverse_apply(fc.apply(wc));
+    let track = VirtualPoint::new(
+        &format!("{} (track window)", c.name),
+        contact_point_id(k) + 1,
+        centre,
+        kind,
+        &window,
+        None,
+    )
+    .map_err(|e| problem(file, format!("{path}.window"), format!("at pose {pose_text}: {e}")))?;
+    Ok(ContactPoints { carriage, track })
 }
 
 /// The core joint of a contact with its axes in the machine frame.
@@ -714,10 +723,14 @@ pub fn pose_at(m: &Machine, t: f64) -> Pose {
         .collect()
 }
 
-/// Checks every contact's window over its axes' ranges: at each combination of the minimum,
-/// middle and maximum of the axes on the kinematic path of the contact's two bodies (others at
-/// their middle), the window must hold track nodes that form a non-degenerate patch. Returns
-/// every problem, naming the contact and the pose.
+/// The most poses [`check_windows`] evaluates for one contact.
+const WINDOW_CHECK_POSES: usize = 2000;
+
+/// Checks every contact's window over its axes' whole ranges: on a grid over the axes on the
+/// kinematic path of the contact's two bodies (linear axes at 9 values, rotary axes every 5°,
+/// ends included; others at their middle), the window must hold track nodes that form a
+/// non-degenerate patch. Returns every problem, naming the contact and the pose.
+
 pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
     crate::build::check_built(m, subs, file)?;
     let f = &m.file;
@@ -741,22 +754,40 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
         axes.extend(path_axes(sub_index(&c.track.substructure)));
         axes.sort_unstable();
         axes.dedup();
-        // 3^n poses over the contact's axes (n is 1–3 in practice).
+        // A grid over the contact's axes (1–3 in practice): linear axes at 9 values, rotary ones
+        // every 5° or finer, both ends included, so that a window that loses its nodes part of
+        // the way round (a box over a bearing ring at 30–45°) or only past the middle is found;
+        // thinned evenly where the grid would pass WINDOW_CHECK_POSES.
+        let ranges: Vec<(usize, [f64; 2], usize)> = axes
+            .iter()
+            .map(|&a| {
+                let ax = &f.axes[a];
+                let r = ax.range().expect("validated");
+                let count = match ax.rotary {
+                    Some(_) => ((r[1] - r[0]).abs() / 5.0).ceil() as usize + 1,
+                    None => 9,
+                };
+                (a, r, count.clamp(1, 145))
+            })
+            .collect();
+        let mut counts: Vec<usize> = ranges.iter().map(|r| r.2).collect();
+        while counts.iter().product::<usize>() > WINDOW_CHECK_POSES {
+            let widest = (0..counts.len()).max_by_key(|&i| counts[i]).unwrap_or(0);
+            counts[widest] = counts[widest].div_ceil(2).max(3);
+            if counts.iter().all(|&c| c <= 3) {
+                break;
+            }
+        }
         let mut poses = vec![mid.clone()];
-        for &a in &axes {
+        for (&(a, r, _), &count) in ranges.iter().zip(&counts) {
             let ax = &f.axes[a];
-            let r = ax
-                .linear
-                .as_ref()
-                .map(|l| l.stroke)
-                .or(ax.rotary.as_ref().map(|ro| ro.range_deg))
-                .expect("validated");
             poses = poses
                 .into_iter()
                 .flat_map(|p| {
-                    [r[0], 0.5 * (r[0] + r[1]), r[1]].into_iter().map(move |v| {
+                    (0..count).map(move |i| {
+                        let t = if count == 1 { 0.5 } else { i as f64 / (count - 1) as f64 };
                         let mut q = p.clone();
-                        q.insert(ax.name.clone(), v);
+                        q.insert(ax.name.clone(), r[0] + t * (r[1] - r[0]));
                         q
                     })
                 })
@@ -766,7 +797,7 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
         let mut failing = Vec::new();
         for pose in &poses {
             let frames = body_frames(m, pose, file)?;
-            if let Err(MachineError::Invalid(ps)) = contact_points(m, subs, &frames, pose, file) {
+            if let Err(MachineError::Invalid(ps)) = contact_point_pair(m, subs, &frames, pose, file, k) {
                 for p in ps.into_iter().filter(|p| p.path.starts_with(&format!("contacts[{k}]"))) {
                     if !failing.contains(&p) {
                         failing.push(p);
