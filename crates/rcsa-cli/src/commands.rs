@@ -29,6 +29,26 @@ pub(crate) fn load(file: &Path) -> Result<(String, Machine)> {
     Ok((text, m))
 }
 
+/// Substructures of more DOFs than this are announced on standard error before their modal
+/// analysis, which takes minutes from about 10⁵ DOFs.
+const ANNOUNCED_DOFS: usize = 20_000;
+
+/// Builds the machine's substructures, saying first on standard error which large meshes the
+/// modal analysis is about to take on.
+pub(crate) fn build_announced(m: &Machine, text: &str, f: &str) -> Result<Vec<rcsa_machine::build::Substructure>> {
+    for s in &m.file().substructures {
+        let Some(fe) = &s.fe else { continue };
+        if let Some(dofs) = rcsa_machine::validate::fe_dof_bound(fe).filter(|&d| d > ANNOUNCED_DOFS) {
+            eprintln!(
+                "building `{}`: modal analysis of about {dofs} DOFs (sparse factor up to {:.1} GB); this can take minutes",
+                s.name,
+                rcsa_machine::validate::fe_factor_bytes_bound(fe).unwrap_or(f64::NAN) / 1e9
+            );
+        }
+    }
+    located(build_all(m, f), text, f)
+}
+
 /// Problems raised after validation (building, planning, sweeping), pointed at their lines of
 /// the machine file's text.
 pub(crate) fn located<T>(r: rcsa_machine::Result<T>, text: &str, f: &str) -> Result<T> {
@@ -158,15 +178,47 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
 }
 
 /// `rcsa validate`.
-pub fn validate(file: &Path) -> Result<()> {
+pub fn validate(file: &Path, skip_build: bool) -> Result<()> {
     let (text, m) = load(file)?;
     let f = name(file);
-    let subs = located(build_all(&m, &f), &text, &f)?;
+    if skip_build {
+        let mf = m.file();
+        say!(
+            "{f}: valid as a file (not built: no modal analysis, window check or dry run). `{}`: {} substructures, {} axes, {} contacts, {} outputs.",
+            mf.name,
+            mf.substructures.len(),
+            mf.axes.len(),
+            mf.contacts.len(),
+            mf.outputs.len()
+        );
+        return Ok(());
+    }
+    let subs = build_announced(&m, &text, &f)?;
     located(check_windows(&m, &subs, &f), &text, &f)?;
     located(rcsa_machine::pose::named_points(&m, &subs, &f), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let base = file.parent().unwrap_or(Path::new("."));
-    let n_poses = located(poses(&m, base, &f), &text, &f)?.len();
+    let list = located(poses(&m, base, &f), &text, &f)?;
+    let n_poses = list.len();
+    // A dry run: the first position coupled as `run` couples it, so that what only the coupling
+    // meets (an FRF file's grid and range, its missing pairs, a singular interface) is found here.
+    let grid = grid_of(&m)?;
+    located(
+        sweep(
+            &m,
+            &subs,
+            &plan,
+            &list[..n_poses.min(1)],
+            &grid,
+            &f,
+            1,
+            &CouplingOptions::default(),
+            |_| Ok(()),
+            &|_, _| {},
+        ),
+        &text,
+        &f,
+    )?;
     let mf = m.file();
     let subs_text = subs
         .iter()
@@ -210,7 +262,7 @@ pub fn validate(file: &Path) -> Result<()> {
         .join(", ");
     let dofs: usize = subs.iter().map(|s| s.full_modal.dofs().len()).sum();
     say!(
-        "{f}: valid. `{}`: {} substructures ({subs_text}; {dofs} DOFs in all), {} axes ({}), {} contacts coupled in {} stages, {} named points, {} outputs, {} positions, {} frequency lines from {} to {} Hz.",
+        "{f}: valid. `{}`: {} substructures ({subs_text}; {dofs} DOFs in all), {} axes ({}), {} contacts coupled in {} stages, {} named points, {} outputs, {} positions (the first coupled as a dry run), {} frequency lines from {} to {} Hz.",
         mf.name,
         subs.len(),
         mf.axes.len(),
@@ -405,7 +457,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     // Before the build, which can take minutes on large meshes.
     not_a_file(&out, "`--out` names the directory the results go to")?;
     no_directory_in_the_way(&out, &m)?;
-    let subs = located(build_all(&m, &f), &text, &f)?;
+    let subs = build_announced(&m, &text, &f)?;
     located(check_windows(&m, &subs, &f), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let grid = grid_of(&m)?;

@@ -31,6 +31,10 @@ enum Command {
     Validate {
         /// Machine description (YAML).
         file: PathBuf,
+        /// Check the file alone: schema, names, ranges and limits, without building the
+        /// substructures (no modal analysis, window check or dry run).
+        #[arg(long)]
+        skip_build: bool,
     },
     /// Print the coupling stages and what each depends on.
     Plan {
@@ -117,7 +121,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let result = match cli.command {
-        Command::Validate { file } => commands::validate(&file),
+        Command::Validate { file, skip_build } => commands::validate(&file, skip_build),
         Command::Plan { file, json } => commands::plan(&file, json),
         Command::Run(args) => commands::run(&args),
         Command::Inspect { file, json } => commands::inspect(&file, json),

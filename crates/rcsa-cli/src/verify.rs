@@ -6,13 +6,13 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use rcsa_core::FrequencyGrid;
-use rcsa_machine::build::{build_all, Substructure};
+use rcsa_machine::build::Substructure;
 use rcsa_machine::pose::{check_windows, pose_at, Pose};
 use rcsa_machine::stages::{couple_stages, StageCache, StageCondition};
 use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
 use serde_json::{json, Map, Value};
 
-use crate::commands::{cli_positions, grid_of, label_of, load, located, name, start_threads};
+use crate::commands::{build_announced, cli_positions, grid_of, label_of, load, located, name, start_threads};
 use crate::{say, BadInput, VerificationFailed};
 
 /// Largest accepted difference of check (a), relative to the largest |G| of each line: the
@@ -98,7 +98,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
             (m, list)
         }
     };
-    let subs: Vec<Substructure> = located(build_all(&m, &f), &text, &f)?;
+    let subs: Vec<Substructure> = build_announced(&m, &text, &f)?;
     located(check_windows(&m, &subs, &f), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let full = grid_of(&m)?;

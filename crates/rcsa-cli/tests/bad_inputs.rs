@@ -330,3 +330,69 @@ fn windows_are_checked_over_the_whole_rotary_stroke() {
         "{t}"
     );
 }
+
+/// Built-in substructures each number their nodes from 1: named points on two of them with the
+/// same node id are two points, also for the direct reference of `verify`.
+#[test]
+fn points_with_the_same_node_id_on_two_substructures_verify() {
+    let tmp = scratch("same-node");
+    let base = three_axis();
+    let extra = "points:\n  - { name: saddle_corner, substructure: saddle, node: 1 }\n  - { name: table_corner, substructure: table, node: 1 }\n";
+    let text = base.replacen("points:\n", extra, 1);
+    let t = expect(
+        tmp.path(),
+        "same_node.yaml",
+        &text,
+        &["verify", "--lines", "3", "--positions", "x=0,y=0,z=0.35"],
+        0,
+        &["(b) FBS vs direct assembly"],
+    );
+    assert!(!t.contains("duplicate DOF"), "{t}");
+}
+
+/// A mesh under the DOF limit whose sparse factor would still not fit is refused before any
+/// allocation, naming the bound, the limit and how to raise it; `--skip-build` checks the file
+/// alone; a large mesh that fits is announced before its modal analysis.
+#[test]
+fn meshes_are_bounded_by_their_factors_memory() {
+    let tmp = scratch("memory");
+    let base = three_axis();
+    let column = "{ origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [4, 2, 12] }";
+    assert!(base.contains(column));
+    // 61 × 41 × 131 nodes: 982 k DOFs (under the 10⁶ limit), 59 GB by the bandwidth bound.
+    let huge = base.replace(
+        column,
+        "{ origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [60, 40, 130] }",
+    );
+    expect(
+        tmp.path(),
+        "huge.yaml",
+        &huge,
+        &["validate"],
+        2,
+        &[
+            "substructures[1].fe: the mesh's sparse factor could take up to 59.0 GB",
+            "over the 16 GB limit",
+            "RCSA_MEMORY_GB",
+        ],
+    );
+    // The file alone: valid, nothing built.
+    let fine = base.replace(
+        column,
+        "{ origin: [-0.2, 0.4, 0.0], size: [0.4, 0.4, 1.2], divisions: [12, 12, 40] }",
+    );
+    expect(
+        tmp.path(),
+        "fine.yaml",
+        &fine,
+        &["validate", "--skip-build"],
+        0,
+        &["valid as a file (not built"],
+    );
+    // 13 × 13 × 41 nodes, 20 787 DOFs: announced, then built and validated.
+    let t = expect(tmp.path(), "fine.yaml", &fine, &["validate"], 0, &["valid."]);
+    assert!(
+        t.contains("building `column`: modal analysis of about 20787 DOFs"),
+        "{t}"
+    );
+}

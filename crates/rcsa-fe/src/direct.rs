@@ -509,6 +509,33 @@ impl CoupledFeSystem {
     /// solved on the rayon pool, as many at once as it has threads, each with its own
     /// factorisation (memory grows with the pool); the result does not depend on the count.
     pub fn frf(&self, grid: &FrequencyGrid, outputs: &[(usize, Dof)], inputs: &[(usize, Dof)]) -> Result<FrfArray> {
+        let olabels = DofSet::new(outputs.iter().map(|o| o.1).collect(), "direct outputs")?;
+        let ilabels = DofSet::new(inputs.iter().map(|o| o.1).collect(), "direct inputs")?;
+        self.frf_labelled(grid, outputs, inputs, olabels, ilabels)
+    }
+
+    /// As [`CoupledFeSystem::frf`], with the result's rows and columns labelled by the caller
+    /// (one label per output and input, in order), so that parts may share node numbers.
+    pub fn frf_labelled(
+        &self,
+        grid: &FrequencyGrid,
+        outputs: &[(usize, Dof)],
+        inputs: &[(usize, Dof)],
+        olabels: DofSet,
+        ilabels: DofSet,
+    ) -> Result<FrfArray> {
+        if olabels.len() != outputs.len() || ilabels.len() != inputs.len() {
+            return Err(FeError::SolveFailed {
+                model: self.name.clone(),
+                reason: format!(
+                    "{} output and {} input labels for {} outputs and {} inputs",
+                    olabels.len(),
+                    ilabels.len(),
+                    outputs.len(),
+                    inputs.len()
+                ),
+            });
+        }
         let locate = |list: &[(usize, Dof)]| -> Result<Vec<Option<usize>>> {
             list.iter()
                 .map(|(p, d)| {
@@ -524,8 +551,6 @@ impl CoupledFeSystem {
                 .collect()
         };
         let (oi, ii) = (locate(outputs)?, locate(inputs)?);
-        let olabels = DofSet::new(outputs.iter().map(|o| o.1).collect(), "direct outputs")?;
-        let ilabels = DofSet::new(inputs.iter().map(|o| o.1).collect(), "direct inputs")?;
         let mut out = FrfArray::zeros(grid.clone(), olabels, ilabels);
         let nt = self.n + self.constraints.len();
         let pattern = self.pattern()?;

@@ -36,6 +36,9 @@ pub enum EigenSolver {
     Sparse,
 }
 
+/// The default [`ModalOptions::rigid_tolerance`]: 64 √ε (√ε = 2⁻²⁶).
+pub const RIGID_TOLERANCE: f64 = 64.0 * 1.490_116_119_384_765_6e-8;
+
 /// Options of [`modal_analysis`].
 #[derive(Debug, Clone)]
 pub struct ModalOptions {
@@ -43,10 +46,13 @@ pub struct ModalOptions {
     pub max_modes: Option<usize>,
     /// Keep only the modes up to this natural frequency (Hz); with `max_modes`, both apply.
     pub up_to_hz: Option<f64>,
-    /// A mode with ω_r < `rigid_tolerance` · ω_max is rigid (ω_r set to exactly 0). Eigenvalue
-    /// noise is ~ε·λ_max, i.e. ω ~ 1e-7 ω_max, while flexible modes of any sensible mesh sit
-    /// well above 1e-5 ω_max. The sparse solver, which never sees ω_max, uses the lower bound
-    /// √(max K_ii/M_ii) instead.
+    /// A mode with ω_r < `rigid_tolerance` · ω_max is rigid (ω_r set to exactly 0). A backward
+    /// stable symmetric eigensolver computes a rigid-body mode's eigenvalue as a few ε·λ_max,
+    /// i.e. ω ~ √ε ω_max (measured: at most 2.8e-8 ω_max on a free hex8 box and a free beam of
+    /// 200 elements); the default, 64 √ε ≈ 9.5e-7, is the λ < 4096 ε λ_max that a computed
+    /// eigenvalue cannot be told from zero below, so every mode the solver resolves is kept as
+    /// flexible (a clamped 1 m bar of 200 beam elements: its first mode at 3.7e-6 ω_max). The
+    /// sparse solver, which never sees ω_max, uses the lower bound √(max K_ii/M_ii) instead.
     pub rigid_tolerance: f64,
     /// Solver choice.
     pub solver: EigenSolver,
@@ -57,7 +63,7 @@ impl Default for ModalOptions {
         Self {
             max_modes: None,
             up_to_hz: None,
-            rigid_tolerance: 1e-5,
+            rigid_tolerance: RIGID_TOLERANCE,
             solver: EigenSolver::Auto,
         }
     }

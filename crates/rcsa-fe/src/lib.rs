@@ -21,7 +21,7 @@ pub mod sparse_eigen;
 pub use direct::{Attachment, CoupledFeSystem, DampedModes, DampingSolve, DirectOptions, DistributedJoint, FeJoint};
 pub use eigen::{
     damping_ratios, modal_analysis, modal_analysis_of_matrices, residual_flexibility, EigenSolver, ModalOptions,
-    DENSE_DOF_LIMIT, SPARSE_FROM,
+    DENSE_DOF_LIMIT, RIGID_TOLERANCE, SPARSE_FROM,
 };
 pub use error::{FeError, Result};
 pub use material::{Material, Section};

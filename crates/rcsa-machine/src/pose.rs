@@ -730,7 +730,6 @@ const WINDOW_CHECK_POSES: usize = 2000;
 /// kinematic path of the contact's two bodies (linear axes at 9 values, rotary axes every 5°,
 /// ends included; others at their middle), the window must hold track nodes that form a
 /// non-degenerate patch. Returns every problem, naming the contact and the pose.
-
 pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
     crate::build::check_built(m, subs, file)?;
     let f = &m.file;

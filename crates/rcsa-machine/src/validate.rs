@@ -428,7 +428,41 @@ fn coordinate_problem(x: [f64; 3]) -> Option<String> {
 
 /// An upper bound on the DOFs of an FE description (nodes shared by touching boxes counted
 /// twice), or `None` when even that count overflows.
-fn fe_dof_bound(fe: &crate::schema::FeSpec) -> Option<usize> {
+/// An upper bound of the bytes the sparse Cholesky factor of a built-in FE model takes: each
+/// box's DOFs times its bandwidth in an ordering along its longest side (three DOFs on each
+/// node of a cross-section of the two shorter sides), 8 bytes an entry. Nested dissection
+/// (faer's ordering) needs less, so the bound refuses no mesh that would fit. `None` on
+/// overflow.
+pub fn fe_factor_bytes_bound(fe: &crate::schema::FeSpec) -> Option<f64> {
+    let mut bytes = 0.0f64;
+    for bx in &fe.boxes {
+        let mut n: Vec<f64> = bx.divisions.iter().map(|&d| d as f64 + 1.0).collect();
+        n.sort_by(f64::total_cmp);
+        let dofs = 3.0 * n.iter().product::<f64>();
+        let bandwidth = 3.0 * n[0] * n.get(1).copied().unwrap_or(1.0);
+        bytes += 8.0 * dofs * bandwidth;
+    }
+    for bm in &fe.beams {
+        bytes += 8.0 * 6.0 * (bm.elements as f64 + 1.0) * 12.0;
+    }
+    bytes.is_finite().then_some(bytes)
+}
+
+/// The memory a substructure's sparse factor may take, in GB: `RCSA_MEMORY_GB`, default
+/// [`DEFAULT_MEMORY_GB`].
+pub fn memory_limit_gb() -> f64 {
+    std::env::var("RCSA_MEMORY_GB")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .unwrap_or(DEFAULT_MEMORY_GB)
+}
+
+/// The default of [`memory_limit_gb`].
+pub const DEFAULT_MEMORY_GB: f64 = 16.0;
+
+/// An upper bound of a built-in FE model's DOFs; `None` on overflow.
+pub fn fe_dof_bound(fe: &crate::schema::FeSpec) -> Option<usize> {
     let mut dofs = 0usize;
     for bx in &fe.boxes {
         let nodes = bx
@@ -679,6 +713,20 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                          substructure's modal data from a file"
                     ),
                 );
+            }
+            if let Some(bytes) = fe_factor_bytes_bound(fe).filter(|_| bound.is_some_and(|d| d <= MAX_FE_DOFS)) {
+                let limit = memory_limit_gb();
+                if bytes > limit * 1e9 {
+                    r.add(
+                        &fp,
+                        format!(
+                            "the mesh's sparse factor could take up to {:.1} GB (an upper bound from its DOFs and bandwidth), \
+                             over the {limit} GB limit: coarsen the divisions, or raise the limit with the \
+                             environment variable RCSA_MEMORY_GB",
+                            bytes / 1e9
+                        ),
+                    );
+                }
             }
             let beams: Vec<&str> = fe.beams.iter().map(|b| b.name.as_str()).collect();
             for (b, bm) in fe.beams.iter().enumerate() {

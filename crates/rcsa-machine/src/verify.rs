@@ -267,10 +267,11 @@ pub fn direct_at_points(
         );
         labels.extend(np.labels);
     }
-    let raw = sys.frf(grid, &io, &io)?;
-    // Machine frame: block (a, b) is R_a G_body R_bᵀ; labels are the points' FBS labels.
-    let rot: Vec<[[f64; 3]; 3]> = named.iter().map(|&p| frames[all[p].substructure].r).collect();
+    // Labelled by the points' FBS labels: substructures may number their nodes alike.
     let set = DofSet::new(labels, "direct reference")?;
+    let raw = sys.frf_labelled(grid, &io, &io, set.clone(), set.clone())?;
+    // Machine frame: block (a, b) is R_a G_body R_bᵀ.
+    let rot: Vec<[[f64; 3]; 3]> = named.iter().map(|&p| frames[all[p].substructure].r).collect();
     let mut out = FrfArray::zeros(grid.clone(), set.clone(), set);
     let np3 = named.len();
     for f in 0..grid.len() {

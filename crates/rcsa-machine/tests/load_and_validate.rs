@@ -339,9 +339,18 @@ fn meshes_past_the_dof_limit_are_rejected_before_meshing() {
     // Divisions whose node count overflows are rejected too, not wrapped.
     let msg = broken("divisions: [6, 7, 2] }", "divisions: [18446744073709551615, 7, 2] }");
     assert!(msg.contains("more than 10¹⁹ DOFs"), "{msg}");
-    // A mesh just under the limit passes this check (it is not built here).
-    let text = example().replacen("divisions: [6, 7, 2] }", "divisions: [100, 100, 30] }", 1);
+    // A mesh just under the limit passes this check (it is not built here): a slender one,
+    // 2 × 83 001 × 2 nodes (996 012 DOFs), whose factor stays small (bandwidth 12).
+    let text = example().replacen("divisions: [6, 7, 2] }", "divisions: [1, 83000, 1] }", 1);
     load_machine(&text, "m.yaml").unwrap();
+    // A compact one of fewer DOFs (101 × 101 × 31 nodes, 948 693) is refused for its factor's
+    // memory: DOFs × bandwidth (3 · 101 · 31) × 8 bytes = 71.3 GB.
+    let msg = broken("divisions: [6, 7, 2] }", "divisions: [100, 100, 30] }");
+    assert!(
+        msg.contains("substructures[0].fe: the mesh's sparse factor could take up to 71.3 GB")
+            && msg.contains("(an upper bound from its DOFs and bandwidth), over the 16 GB limit"),
+        "{msg}"
+    );
 }
 
 #[test]
