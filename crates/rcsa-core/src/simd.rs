@@ -4,8 +4,8 @@
 //! The kernels are plain loops over `[f64; LANES]` arrays that LLVM vectorises. Compiled for the
 //! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch_fused`] runs a closure inside
 //! pulp's `#[target_feature]` wrapper (AVX-512 when the CPU has it, else AVX2 and FMA, detected
-//! once; `RCSA_ISA` can lower the choice, see [`InstructionSet`]), so every `#[inline(always)]` function the closure reaches is
-//! compiled for 8- or 4-wide vectors as well.
+//! once; `RCSA_ISA` can lower the choice, see [`InstructionSet`]), so every `#[inline(always)]`
+//! function the closure reaches is compiled for 8- or 4-wide vectors as well.
 //!
 //! Kernels that multiply and add come in two builds selected by a `FUSED` const parameter
 //! ([`mul_sub`], [`mul_add`]). [`dispatch_fused`] runs the fused build where the CPU has FMA
