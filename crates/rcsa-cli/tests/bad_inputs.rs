@@ -2,42 +2,15 @@
 //! each must now end with a clear error (exit 2) naming the culprit, or run with a warning that
 //! names it. One test per kind of input; every message checked.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn rcsa(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rcsa"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
+use std::path::Path;
+use std::process::Command;
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn example(name: &str) -> String {
-    root().join("examples/machines").join(name).display().to_string()
-}
+use common::{example, rcsa, root, scratch, text};
 
 fn three_axis() -> String {
     std::fs::read_to_string(example("three_axis_column.yaml")).unwrap()
-}
-
-fn scratch(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("rcsa-bad-{name}-"))
-        .tempdir()
-        .unwrap()
 }
 
 /// Writes `text` as `name` in `dir`, runs `rcsa <command> FILE <extra…>` there and checks the

@@ -2,40 +2,12 @@
 //! a set of broken inputs each with the message it must produce, exit codes, and the files a run
 //! writes (CSV, JSON, valid SVG and PNG, the report).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn rcsa(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rcsa"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
+use std::path::Path;
+use std::process::Output;
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn example(name: &str) -> String {
-    root().join("examples/machines").join(name).display().to_string()
-}
-
-/// A scratch directory of one test, removed when the test ends (passed or failed).
-fn scratch(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("rcsa-cli-{name}-"))
-        .tempdir()
-        .unwrap()
-}
+use common::{example, rcsa, root, scratch, text};
 
 #[test]
 fn schema_prints_the_committed_schema() {

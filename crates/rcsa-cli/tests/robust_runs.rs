@@ -2,32 +2,13 @@
 //! count, a clean stop on Ctrl-C or SIGTERM (no temporary file left, exit 130), and a result
 //! name taken by a directory refused before the sweep.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn example(name: &str) -> String {
-    root().join("examples/machines").join(name).display().to_string()
-}
-
-fn scratch(name: &str) -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix(&format!("rcsa-runs-{name}-"))
-        .tempdir()
-        .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::{example, scratch, text};
 
 /// The data files of a run: every CSV (outputs and conditioning), by name.
 fn csv_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
