@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray};
-use rcsa_machine::build::build_all;
 use rcsa_machine::pose::{check_windows, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
 use rcsa_machine::sweep::{poses, sweep};
@@ -33,20 +32,44 @@ pub(crate) fn load(file: &Path) -> Result<(String, Machine)> {
 /// analysis, which takes minutes from about 10⁵ DOFs.
 const ANNOUNCED_DOFS: usize = 20_000;
 
-/// Builds the machine's substructures, saying first on standard error which large meshes the
-/// modal analysis is about to take on.
+/// Builds the machine's substructures, saying on standard error which large mesh the modal
+/// analysis is taking on as it starts it (a line each) and, on a terminal, how long it has run.
 pub(crate) fn build_announced(m: &Machine, text: &str, f: &str) -> Result<Vec<rcsa_machine::build::Substructure>> {
-    for s in &m.file().substructures {
-        let Some(fe) = &s.fe else { continue };
-        if let Some(dofs) = rcsa_machine::validate::fe_dof_bound(fe).filter(|&d| d > ANNOUNCED_DOFS) {
-            eprintln!(
-                "building `{}`: modal analysis of about {dofs} DOFs (sparse factor up to {:.1} GB); this can take minutes",
-                s.name,
-                rcsa_machine::validate::fe_factor_bytes_bound(fe).unwrap_or(f64::NAN) / 1e9
-            );
+    let specs = &m.file().substructures;
+    let large = |i: usize| {
+        let fe = specs[i].fe.as_ref()?;
+        rcsa_machine::validate::fe_dof_bound(fe)
+            .filter(|&d| d > ANNOUNCED_DOFS)
+            .map(|dofs| {
+                (
+                    dofs,
+                    rcsa_machine::validate::fe_factor_bytes_bound(fe).unwrap_or(f64::NAN),
+                )
+            })
+    };
+    let mut spinner: Option<indicatif::ProgressBar> = None;
+    let built = rcsa_machine::build::build_all_telling(m, f, |i| {
+        if let Some(s) = spinner.take() {
+            s.finish_and_clear();
         }
+        let Some((dofs, bytes)) = large(i) else { return };
+        let what = format!(
+            "building `{}`: modal analysis of about {dofs} DOFs (sparse factor up to {:.1} GB); this can take minutes",
+            specs[i].name,
+            bytes / 1e9
+        );
+        eprintln!("{what}");
+        let s = indicatif::ProgressBar::new_spinner().with_message(format!("`{}`: modal analysis", specs[i].name));
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg}, {elapsed}") {
+            s.set_style(style);
+        }
+        s.enable_steady_tick(std::time::Duration::from_millis(200));
+        spinner = Some(s);
+    });
+    if let Some(s) = spinner {
+        s.finish_and_clear();
     }
-    located(build_all(m, f), text, f)
+    located(built, text, f)
 }
 
 /// Problems raised after validation (building, planning, sweeping), pointed at their lines of
@@ -177,11 +200,23 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
     Ok((m, list))
 }
 
+/// Arguments of `rcsa validate`.
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    /// Machine description (YAML).
+    pub file: PathBuf,
+    /// Check the file alone: schema, names, ranges and limits, without building the
+    /// substructures (no modal analysis, window check or dry run).
+    #[arg(long)]
+    pub skip_build: bool,
+}
+
 /// `rcsa validate`.
-pub fn validate(file: &Path, skip_build: bool) -> Result<()> {
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let file = args.file.as_path();
     let (text, m) = load(file)?;
     let f = name(file);
-    if skip_build {
+    if args.skip_build {
         let mf = m.file();
         say!(
             "{f}: valid as a file (not built: no modal analysis, window check or dry run). `{}`: {} substructures, {} axes, {} contacts, {} outputs.",
@@ -279,8 +314,19 @@ pub fn validate(file: &Path, skip_build: bool) -> Result<()> {
     Ok(())
 }
 
+/// Arguments of `rcsa plan`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// Machine description (YAML).
+    pub file: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `rcsa plan`.
-pub fn plan(file: &Path, json: bool) -> Result<()> {
+pub fn plan(args: &PlanArgs) -> Result<()> {
+    let (file, json) = (args.file.as_path(), args.json);
     let (text, m) = load(file)?;
     let p = located(rcsa_machine::plan::plan(&m), &text, &name(file))?;
     if json {
@@ -392,11 +438,17 @@ fn axis_line(axes: &[String], poses: &[Pose], axis: &str) -> Vec<usize> {
 }
 
 pub(crate) fn label_of(axes: &[String], pose: &Pose) -> String {
-    axes.iter()
+    let label = axes
+        .iter()
         .filter_map(|a| pose.get(a).map(|v| format!("{a} = {v:.4}")))
         .map(|s| s.trim_end_matches('0').trim_end_matches('.').to_string())
         .collect::<Vec<_>>()
-        .join(", ")
+        .join(", ");
+    if label.is_empty() {
+        "(no axes)".to_string()
+    } else {
+        label
+    }
 }
 
 /// `--threads` above this many per core is refused: the sweep and the reference are bound by
@@ -861,8 +913,19 @@ fn diagonal(frf: &FrfArray, d: usize) -> Vec<c64> {
 }
 
 /// `rcsa verify`.
+/// Arguments of `rcsa inspect`.
+#[derive(Debug, clap::Args)]
+pub struct InspectArgs {
+    /// A UFF/UNV file, or an `rcsa-modal-1` JSON file.
+    pub file: PathBuf,
+    /// Print JSON (for UFF, one object per dataset, as `../shared/data/uff/expected.json`).
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `rcsa inspect`.
-pub fn inspect(file: &Path, json: bool) -> Result<()> {
+pub fn inspect(args: &InspectArgs) -> Result<()> {
+    let (file, json) = (args.file.as_path(), args.json);
     let f = name(file);
     if file.extension().and_then(|e| e.to_str()) == Some("json") {
         let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("model");

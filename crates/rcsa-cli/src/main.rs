@@ -28,22 +28,9 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Check a machine description and summarise it (exit 2 with every problem if invalid).
-    Validate {
-        /// Machine description (YAML).
-        file: PathBuf,
-        /// Check the file alone: schema, names, ranges and limits, without building the
-        /// substructures (no modal analysis, window check or dry run).
-        #[arg(long)]
-        skip_build: bool,
-    },
+    Validate(commands::ValidateArgs),
     /// Print the coupling stages and what each depends on.
-    Plan {
-        /// Machine description (YAML).
-        file: PathBuf,
-        /// Print JSON instead of text.
-        #[arg(long)]
-        json: bool,
-    },
+    Plan(commands::PlanArgs),
     /// Run the sweep: CSV per output, run.json, plots (SVG and PNG) and report.md.
     Run(commands::RunArgs),
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
@@ -51,13 +38,7 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Print what a data file holds: each UFF dataset with its type and key values, or a
     /// modal-data JSON file's nodes and modes.
-    Inspect {
-        /// A UFF/UNV file, or an `rcsa-modal-1` JSON file.
-        file: PathBuf,
-        /// Print JSON (for UFF, one object per dataset, as `../shared/data/uff/expected.json`).
-        #[arg(long)]
-        json: bool,
-    },
+    Inspect(commands::InspectArgs),
     /// Print the JSON Schema of machine descriptions.
     Schema,
     /// Write a commented starter machine (`machine.yaml`, runs as-is) and its JSON Schema.
@@ -121,10 +102,10 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let result = match cli.command {
-        Command::Validate { file, skip_build } => commands::validate(&file, skip_build),
-        Command::Plan { file, json } => commands::plan(&file, json),
+        Command::Validate(args) => commands::validate(&args),
+        Command::Plan(args) => commands::plan(&args),
         Command::Run(args) => commands::run(&args),
-        Command::Inspect { file, json } => commands::inspect(&file, json),
+        Command::Inspect(args) => commands::inspect(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Schema => {
             emit(&rcsa_machine::json_schema());

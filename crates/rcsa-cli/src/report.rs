@@ -123,6 +123,9 @@ pub struct WorstCondition {
 }
 
 fn pose_text(axes: &[String], pose: &Pose) -> String {
+    if axes.is_empty() {
+        return "(no axes)".to_string();
+    }
     axes.iter()
         .map(|a| pose.get(a).map_or(format!("{a}=–"), |v| format!("{a}={}", trim(*v))))
         .collect::<Vec<_>>()

@@ -94,7 +94,9 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     let (m, list) = match args.positions.as_deref() {
         Some(spec) => cli_positions(m, spec, &f)?,
         None => {
-            let list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
+            let mut list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
+            // A machine without axes has one pose.
+            list.dedup();
             (m, list)
         }
     };

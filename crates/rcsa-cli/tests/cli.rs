@@ -390,14 +390,7 @@ fn run_the_three_axis_example_with_positions_override() {
 /// (`../shared/data/uff/expected.json`), and a file that is not UFF exits 2 naming it.
 #[test]
 fn inspect_matches_the_independent_reader_on_the_samples() {
-    let dir = root().join("../shared/data/uff");
-    if !dir.is_dir() {
-        if std::env::var_os("RCSA_REQUIRE_SHARED").is_some() {
-            panic!("{} is missing and RCSA_REQUIRE_SHARED is set", dir.display());
-        }
-        eprintln!("skipping: {} not found", dir.display());
-        return;
-    }
+    let Some(dir) = common::shared_uff() else { return };
     let expected: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap()).unwrap();
     // Equal as JSON, numbers to the ~6 digits the independent reader printed.

@@ -4,48 +4,19 @@
 //! naming the node and the line of the culprit, never read as something else.
 
 mod common;
+#[path = "common/one_mode.rs"]
+mod one_mode;
 
+use one_mode::node_line;
 use rcsa_io::uff::{parse_uff, DatasetData};
 
-/// The sample's first 2411 and first 2414 datasets (a one-mode file), as lines.
+/// The cut file, or None where the shared samples are absent.
 fn one_mode_file() -> Option<Vec<String>> {
-    let dir = common::shared_uff()?;
-    let text = std::fs::read_to_string(dir.join("2411_and_2414.uff")).unwrap();
-    let lines: Vec<String> = text.lines().map(str::to_string).collect();
-    let delimiters: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].trim() == "-1").collect();
-    // Delimiter pairs: [open, close] of each dataset.
-    let mut keep = Vec::new();
-    let mut seen = (false, false);
-    for pair in delimiters.chunks(2) {
-        let [open, close] = pair else { break };
-        let kind = lines[open + 1].trim();
-        let wanted = match kind {
-            "2411" if !seen.0 => {
-                seen.0 = true;
-                true
-            }
-            "2414" if !seen.1 => {
-                seen.1 = true;
-                true
-            }
-            _ => false,
-        };
-        if wanted {
-            keep.extend_from_slice(&lines[*open..=*close]);
-        }
-    }
-    assert!(seen.0 && seen.1, "the sample has a 2411 and a 2414 dataset");
-    Some(keep)
+    common::shared_uff().map(|dir| one_mode::one_mode_file(&dir))
 }
 
 fn parse(lines: &[String]) -> Result<Vec<rcsa_io::uff::Dataset>, String> {
     parse_uff(format!("{}\n", lines.join("\n")).as_bytes(), "sample.uff").map_err(|e| e.to_string())
-}
-
-/// The 1-based line of the 2414 dataset's label line of node `label`.
-fn node_line(lines: &[String], label: &str) -> usize {
-    let start = lines.iter().position(|l| l.trim() == "2414").unwrap();
-    start + 14 + lines[start + 14..].iter().position(|l| l.trim() == label).unwrap() + 1
 }
 
 #[test]

@@ -787,12 +787,25 @@ pub(crate) fn check_built(m: &crate::validate::Machine, subs: &[Substructure], f
 /// modes (infinite receptance there): validation cannot know that before the modes are solved,
 /// and every sweep would fail on it later.
 pub fn build_all(m: &crate::validate::Machine, file: &str) -> Result<Vec<Substructure>> {
+    build_all_telling(m, file, |_| {})
+}
+
+/// [`build_all`], calling `starting(i)` before substructure `i` is built (a caller shows what a
+/// long modal analysis is working on).
+pub fn build_all_telling(
+    m: &crate::validate::Machine,
+    file: &str,
+    mut starting: impl FnMut(usize),
+) -> Result<Vec<Substructure>> {
     let subs: Vec<Substructure> = m
         .file
         .substructures
         .iter()
         .enumerate()
-        .map(|(i, s)| build_substructure(s, i, m.file.modal_damping, &Interfaces::of(&m.file, &s.name), file))
+        .map(|(i, s)| {
+            starting(i);
+            build_substructure(s, i, m.file.modal_damping, &Interfaces::of(&m.file, &s.name), file)
+        })
         .collect::<Result<_>>()?;
     if m.file.frequency.start_hz == 0.0 {
         if let Some((i, s)) = subs.iter().enumerate().find(|(_, s)| s.modal.rigid_mode_count() > 0) {

@@ -283,9 +283,12 @@ pub const MIN_HOLDING_STIFFNESS: f64 = 1.0;
 /// the relative rigid motion of its two bodies by one row: with q = (u, θ) a body's rigid motion
 /// about the machine origin, nᵀu + (x × n)ᵀθ for a translation along n at the contact point x,
 /// nᵀθ for a rotation; the row acts on q_carriage − q_track, and the base does not move. The
-/// null space of all rows is the assembly's free rigid motion: a body floats in each of its six
-/// motions that some null vector moves. Geometry is taken at every axis value 0, where all
-/// frames are parallel (placements are translations): x is the carriage region's centre.
+/// null space of all rows is the assembly's free rigid motion. A body with `fixed` FE supports is
+/// held in all six. Each body's free motions are named about its own contact centre c (the mean
+/// of its contacts' region centres): u + θ × c and θ, so that a body held at one point floats in
+/// rx, ry, rz about that point, not in translations. Geometry is taken at every axis value 0,
+/// where all frames are parallel (placements are translations): x is the carriage region's
+/// centre.
 fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[Option<usize>]) {
     let n = f.substructures.len();
     let index: HashMap<&str, usize> = f
@@ -320,6 +323,19 @@ fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[O
     let unknowns = 6 * (n - 1);
     let mut rows: Vec<(Option<usize>, Option<usize>, [f64; 6])> = Vec::new();
     let mut size = 1e-3f64;
+    // Each body's contact centre: the sum of its contacts' region centres, and their number.
+    let mut centre = vec![([0.0f64; 3], 0usize); n];
+    for (b, s) in f.substructures.iter().enumerate() {
+        if s.fe.as_ref().is_some_and(|fe| !fe.fixed.is_empty()) {
+            if let Some(c) = column(b) {
+                for k in 0..6 {
+                    let mut row = [0.0; 6];
+                    row[k] = 1.0;
+                    rows.push((Some(c), None, row));
+                }
+            }
+        }
+    }
     for c in &f.contacts {
         let (Some(&cb), Some(&tb)) = (
             index.get(c.carriage.substructure.as_str()),
@@ -331,6 +347,14 @@ fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[O
         let o = origin(cb);
         let x: [f64; 3] = std::array::from_fn(|a| 0.5 * (region.min[a] + region.max[a]) + o[a]);
         size = x.iter().fold(size, |m, v| m.max(v.abs()));
+        let (track, to) = (&c.track.region, origin(tb));
+        let xt: [f64; 3] = std::array::from_fn(|a| 0.5 * (track.min[a] + track.max[a]) + to[a]);
+        for (b, p) in [(cb, x), (tb, xt)] {
+            for a in 0..3 {
+                centre[b].0[a] += p[a];
+            }
+            centre[b].1 += 1;
+        }
         let frame = c
             .joint
             .frame
@@ -383,8 +407,26 @@ fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[O
     const MOTIONS: [&str; 6] = ["ux", "uy", "uz", "rx", "ry", "rz"];
     for b in 0..n {
         let Some(c) = column(b) else { continue };
+        let (sum, count) = centre[b];
+        let p: [f64; 3] = std::array::from_fn(|a| sum[a] / count.max(1) as f64);
+        // Null vector k's motion of body b about p: translations u + θ × p, rotations θ.
+        let about_p = |k: usize| -> [f64; 6] {
+            let (u, t) = (
+                [v[(c, k)], v[(c + 1, k)], v[(c + 2, k)]],
+                [v[(c + 3, k)] / size, v[(c + 4, k)] / size, v[(c + 5, k)] / size],
+            );
+            [
+                u[0] + t[1] * p[2] - t[2] * p[1],
+                u[1] + t[2] * p[0] - t[0] * p[2],
+                u[2] + t[0] * p[1] - t[1] * p[0],
+                v[(c + 3, k)],
+                v[(c + 4, k)],
+                v[(c + 5, k)],
+            ]
+        };
+        let motions: Vec<[f64; 6]> = null.iter().map(|&k| about_p(k)).collect();
         let free: Vec<&str> = (0..6)
-            .filter(|&j| null.iter().map(|&k| v[(c + j, k)].powi(2)).sum::<f64>().sqrt() > 1e-6)
+            .filter(|&j| motions.iter().map(|m| m[j].powi(2)).sum::<f64>().sqrt() > 1e-6)
             .map(|j| MOTIONS[j])
             .collect();
         if free.is_empty() {
@@ -393,9 +435,10 @@ fn floating_bodies(r: &mut Report<'_>, f: &MachineFile, root: usize, parent: &[O
         r.warn(
             &Path::root("substructures").index(b),
             format!(
-                "substructure `{}` floats in {}: no contact holds these rigid motions (about the machine origin, at axis values 0), so the lowest lines' receptance is a free mass line, not the structure's; make the joint directions that hold it rigid or flexible, or add a contact (a feed drive)",
+                "substructure `{}` floats in {}: no contact holds these rigid motions (about its contacts' centre ({}), at axis values 0), so the lowest lines' receptance is a free mass line, not the structure's; make the joint directions that hold it rigid or flexible, or add a contact (a feed drive)",
                 f.substructures[b].name,
-                free.join(", ")
+                free.join(", "),
+                p.iter().map(|x| format!("{:.4}", x).trim_end_matches('0').trim_end_matches('.').to_string()).collect::<Vec<_>>().join(", ")
             ),
         );
     }

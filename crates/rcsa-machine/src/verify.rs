@@ -3,9 +3,19 @@
 //!
 //! Each substructure contributes diag(m_r (ω_r² − ω² + 2i ζ_r ω ω_r)) in its modal coordinates
 //! η_s; each joint direction with gap g = ψ η (ψ = axis · (φ_b − φ_a) at the virtual points)
-//! adds (k + iωc) ψᵀψ, and rigid directions become constraints ψ η = 0. The response at the
-//! outputs is Φ_O (Z)⁻¹ Φ_Oᵀ. This solves one assembled system per line, where FBS couples
-//! receptances, so agreement to round-off shows the coupling exact for any truncation.
+//! carries a force λ = k̃ g (k̃ = k + iωc), and the system is assembled in mixed form
+//!
+//! ```text
+//! [ Z_m   Ψᵀ      ] [η]   [Φ_Oᵀ]
+//! [ Ψ    −K̃⁻¹    ] [λ] = [ 0  ]
+//! ```
+//!
+//! with −1/k̃ on the diagonal of a flexible direction and 0 for a rigid one (the constraint
+//! ψ η = 0). Eliminating λ gives Z_m + Ψᵀ K̃ Ψ, the penalty form; the mixed form is solved
+//! instead because it keeps its digits for stiff joints, where k ψᵀψ would swamp the modal
+//! terms (a 10¹⁴ N/m joint on a 10⁷ N/m mode loses about seven digits in penalty form). The
+//! response at the outputs is Φ_O η. This solves one assembled system per line, where FBS
+//! couples receptances, so agreement to round-off shows the coupling exact for any truncation.
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -79,12 +89,7 @@ pub fn modal_assembly_at_pose(
             rows.push((psi, law));
         }
     }
-    let rigid: Vec<&Vec<f64>> = rows
-        .iter()
-        .filter(|r| r.1 == JointDirection::Rigid)
-        .map(|r| &r.0)
-        .collect();
-    let n = nmodes + rigid.len();
+    let n = nmodes + rows.len();
     // Output shapes Φ_O (outputs × modes).
     let labels: Vec<Dof> = pm.point_dofs.iter().flatten().copied().collect();
     let out_of = |label: &Dof| {
@@ -114,22 +119,14 @@ pub fn modal_assembly_at_pose(
                 z[(offsets[s] + r, offsets[s] + r)] = c64::new(wr * wr - w * w, 2.0 * zr * w * wr) * mr;
             }
         }
-        for (psi, law) in &rows {
-            if let Some(k) = law.stiffness(w) {
-                for a in 0..nmodes {
-                    if psi[a] == 0.0 {
-                        continue;
-                    }
-                    for b in 0..nmodes {
-                        z[(a, b)] += k * (psi[a] * psi[b]);
-                    }
-                }
-            }
-        }
-        for (l, psi) in rigid.iter().enumerate() {
+        for (l, (psi, law)) in rows.iter().enumerate() {
             for a in 0..nmodes {
                 z[(nmodes + l, a)] = c64::new(psi[a], 0.0);
                 z[(a, nmodes + l)] = c64::new(psi[a], 0.0);
+            }
+            // 0 for a rigid direction, 1/k̃ for a flexible one (k > 0: `Joint::new`).
+            if let Some(h) = law.compliance(w) {
+                z[(nmodes + l, nmodes + l)] = -h;
             }
         }
         let rhs = Mat::<c64>::from_fn(n, labels.len(), |a, j| {

@@ -43,3 +43,28 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
         }
     }
 }
+
+/// Stiff joints (issue 32): a clamped bar cut in two and joined by 10⁸ … 10¹⁴ N/m in all six
+/// directions. The assembly is solved in mixed form (joint forces as unknowns, −1/k on their
+/// diagonal), so a stiff joint costs it no digits; FBS's own round-off is about ε / rcond of
+/// its interface, here ε / 8e-6 ≈ 3e-11, so 1e-9 holds with a margin of 30. The penalty form
+/// (k ψᵀψ added to the modal stiffness) lost digits in proportion to k: 9e-8 at 10¹² and 1.5e-5
+/// at 10¹⁴ on these lines.
+#[test]
+fn stiff_joints_cost_the_modal_assembly_no_digits() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/machines/clamped_bar_halves.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let grid = FrequencyGrid::logarithmic(5.0, 5000.0, 12).unwrap();
+    for k in ["1.0e8", "1.0e11", "1.0e12", "1.0e14"] {
+        let name = format!("bar at {k} N/m");
+        let m = load_machine(&text.replace("1.0e14", k), &name).unwrap();
+        let subs = without_residuals(&build_all(&m, &name).unwrap()).expect("the bar asks for residual flexibility");
+        let p = plan(&m).unwrap();
+        let pose = pose_at(&m, 0.0);
+        let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), &name).unwrap();
+        let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, &name).unwrap();
+        let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
+        let d = worst_difference_at(&fbs, &reference, &labels);
+        assert!(d <= 1e-9, "{name}: FBS differs from the modal assembly by {d:e}");
+    }
+}
