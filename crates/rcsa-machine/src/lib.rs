@@ -9,6 +9,7 @@
 
 pub mod build;
 pub mod error;
+pub mod labels;
 pub mod load;
 pub mod plan;
 pub mod pose;

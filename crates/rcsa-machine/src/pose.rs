@@ -11,6 +11,7 @@ use rcsa_core::{
 
 use crate::build::{in_region, Substructure};
 use crate::error::{MachineError, Problem, Result};
+use crate::labels::PointLabels;
 use crate::schema::{DirectionLaw, MachineFile};
 use crate::validate::Machine;
 
@@ -203,16 +204,6 @@ pub struct ContactPoints {
     pub track: VirtualPoint,
 }
 
-/// Id of contact k's carriage point; the track point is this + 1.
-pub(crate) fn contact_point_id(k: usize) -> u64 {
-    1_000_000 + 2 * k as u64
-}
-
-/// Id of named point i.
-fn named_point_id(i: usize) -> u64 {
-    2_000_000 + i as u64
-}
-
 /// The carriage patch and the track window nodes of every contact at a pose.
 pub fn contact_points(
     m: &Machine,
@@ -233,8 +224,9 @@ pub fn contact_points(
             ),
         ));
     }
+    let labels = PointLabels::new(subs, m.file.contacts.len(), m.file.points.len(), file)?;
     (0..m.file.contacts.len())
-        .map(|k| contact_point_pair(m, subs, frames, pose, file, k))
+        .map(|k| contact_point_pair(m, subs, frames, pose, file, &labels, k))
         .collect()
 }
 
@@ -245,6 +237,7 @@ fn contact_point_pair(
     frames: &[Frame],
     pose: &Pose,
     file: &str,
+    labels: &PointLabels,
     k: usize,
 ) -> Result<ContactPoints> {
     let f: &MachineFile = &m.file;
@@ -279,7 +272,7 @@ fn contact_point_pair(
     };
     let carriage = VirtualPoint::new(
         &format!("{} (carriage)", c.name),
-        contact_point_id(k),
+        labels.carriage(k),
         centroid(&patch),
         kind,
         &patch,
@@ -309,7 +302,7 @@ fn contact_point_pair(
     let centre = ft.inverse_apply(fc.apply(wc));
     let track = VirtualPoint::new(
         &format!("{} (track window)", c.name),
-        contact_point_id(k) + 1,
+        labels.track(k),
         centre,
         kind,
         &window,
@@ -446,6 +439,7 @@ pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Ve
     crate::build::check_built(m, subs, file)?;
     let f = &m.file;
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    let labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
     let mut out = Vec::new();
     for (i, p) in f.points.iter().enumerate() {
         let s = sub_index(&p.substructure);
@@ -518,7 +512,7 @@ pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Ve
                 let point = NamedPoint {
                     substructure: s,
                     node: nearest,
-                    labels: Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d)),
+                    labels: Direction::TRANSLATIONS.map(|d| Dof::new(labels.named(i), d)),
                     patch: Some(NamedPatch { nodes, centre, kind }),
                 };
                 // A rank-deficient patch (too few or collinear nodes for its DOFs) is an input error.
@@ -533,7 +527,7 @@ pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Ve
         out.push(NamedPoint {
             substructure: s,
             node,
-            labels: Direction::TRANSLATIONS.map(|d| Dof::new(named_point_id(i), d)),
+            labels: Direction::TRANSLATIONS.map(|d| Dof::new(labels.named(i), d)),
             patch: None,
         });
     }
@@ -590,6 +584,7 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
     }
     let frames = body_frames(m, pose, file)?;
     let points = contact_points(m, subs, &frames, pose, file)?;
+    let point_labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
     // Named points: the node (or nearest node) DOFs, relabelled to the point's unique id.
     let named = named_points(m, subs, file)?;
@@ -650,11 +645,11 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
                 name: c.name.clone(),
                 a: PointRef {
                     component: ts,
-                    point: contact_point_id(k) + 1,
+                    point: point_labels.track(k),
                 },
                 b: PointRef {
                     component: cs,
-                    point: contact_point_id(k),
+                    point: point_labels.carriage(k),
                 },
                 joint: joint_in_machine_frame(c, &frames[cs])?,
             })
@@ -733,6 +728,7 @@ const WINDOW_CHECK_POSES: usize = 2000;
 pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
     crate::build::check_built(m, subs, file)?;
     let f = &m.file;
+    let labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
     let mid = pose_at(m, 0.5);
     let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
     let path_axes = |mut s: usize| {
@@ -796,7 +792,7 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
         let mut failing = Vec::new();
         for pose in &poses {
             let frames = body_frames(m, pose, file)?;
-            if let Err(MachineError::Invalid(ps)) = contact_point_pair(m, subs, &frames, pose, file, k) {
+            if let Err(MachineError::Invalid(ps)) = contact_point_pair(m, subs, &frames, pose, file, &labels, k) {
                 for p in ps.into_iter().filter(|p| p.path.starts_with(&format!("contacts[{k}]"))) {
                     if !failing.contains(&p) {
                         failing.push(p);

@@ -26,10 +26,9 @@ use rcsa_core::{
 
 use crate::build::{in_region, MeasuredFrf, Substructure};
 use crate::error::Result;
+use crate::labels::PointLabels;
 use crate::plan::Plan;
-use crate::pose::{
-    body_frames, contact_point_id, joint_in_machine_frame, named_points, problem, rotate_rows, Frame, NamedPoint, Pose,
-};
+use crate::pose::{body_frames, joint_in_machine_frame, named_points, problem, rotate_rows, Frame, NamedPoint, Pose};
 use crate::validate::Machine;
 
 /// A stage index and the bit patterns of the values of the axes it depends on.
@@ -210,15 +209,6 @@ impl StageCache {
     }
 }
 
-/// First label of kept track nodes; anything below is a point or node of its own.
-const TRACK_LABELS: u64 = 10_000_000;
-
-/// Label of track node `node` of substructure `s`, kept as nodal DOFs between stages (shared
-/// by every contact whose track contains the node).
-fn track_label(s: usize, node: u64) -> u64 {
-    TRACK_LABELS + 1_000_000 * s as u64 + node
-}
-
 /// Which stage couples each contact, its two substructures, and whether its track is carried
 /// as nodal DOFs (coupled after its track was merged).
 struct Layout {
@@ -296,6 +286,8 @@ struct Ctx<'a> {
     carriage_sub: Vec<usize>,
     track_sub: Vec<usize>,
     reachable: Option<&'a [Option<BTreeSet<u64>>]>,
+    /// The coupled points' labels.
+    labels: PointLabels,
 }
 
 impl Ctx<'_> {
@@ -332,7 +324,7 @@ impl Ctx<'_> {
         let centre = [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n);
         VirtualPoint::new(
             &format!("{} (carriage)", c.name),
-            contact_point_id(k),
+            self.labels.carriage(k),
             centre,
             self.kind(k),
             &nodes,
@@ -363,7 +355,14 @@ impl Ctx<'_> {
         let mut window = Vec::new();
         for &(id, x) in &self.track_candidates(k) {
             if in_region(&c.window, fc.inverse_apply(ft.apply(x))) {
-                window.push((if self.nodal_track[k] { track_label(ts, id) } else { id }, ft.apply(x)));
+                window.push((
+                    if self.nodal_track[k] {
+                        self.labels.track_node(ts, id)
+                    } else {
+                        id
+                    },
+                    ft.apply(x),
+                ));
             }
         }
         if window.is_empty() {
@@ -388,7 +387,16 @@ impl Ctx<'_> {
         let ts = self.track_sub[k];
         self.track_candidates(k)
             .into_iter()
-            .map(|(id, x)| (if self.nodal_track[k] { track_label(ts, id) } else { id }, x))
+            .map(|(id, x)| {
+                (
+                    if self.nodal_track[k] {
+                        self.labels.track_node(ts, id)
+                    } else {
+                        id
+                    },
+                    x,
+                )
+            })
             .filter(|n| held.contains(&n.0))
             .map(|(label, x)| (label, frame.apply(x)))
             .collect()
@@ -399,7 +407,7 @@ impl Ctx<'_> {
         let c = &self.m.file.contacts[k];
         VirtualPoint::new(
             &format!("{} (track window)", c.name),
-            contact_point_id(k) + 1,
+            self.labels.track(k),
             centre,
             self.kind(k),
             window,
@@ -442,7 +450,7 @@ impl Ctx<'_> {
                     for &(id, _) in &self.track_candidates(k) {
                         push(id, &mut nodes);
                         for d in Direction::TRANSLATIONS {
-                            let pair = (Dof::new(id, d), Dof::new(track_label(s, id), d));
+                            let pair = (Dof::new(id, d), Dof::new(self.labels.track_node(s, id), d));
                             if !kept.contains(&pair) {
                                 kept.push(pair);
                             }
@@ -695,6 +703,7 @@ impl Ctx<'_> {
             nodal_track: self.nodal_track.clone(),
             carriage_sub: self.carriage_sub.clone(),
             track_sub: self.track_sub.clone(),
+            labels: self.labels.clone(),
             ..*self
         })
     }
@@ -741,7 +750,7 @@ impl Ctx<'_> {
         let later_nodes: BTreeSet<u64> = (0..f.contacts.len())
             .filter(|&k| self.stage_of[k] > i && self.nodal_track[k])
             .flat_map(|k| self.track_candidates(k).into_iter().map(move |(id, _)| (k, id)))
-            .map(|(k, id)| track_label(self.track_sub[k], id))
+            .map(|(k, id)| self.labels.track_node(self.track_sub[k], id))
             .collect();
         let mut maps: Vec<PointMap> = Vec::new();
         for c in 0..frfs.len() {
@@ -777,7 +786,7 @@ impl Ctx<'_> {
                     .outputs()
                     .iter()
                     .copied()
-                    .filter(|d| d.point < TRACK_LABELS || later_nodes.contains(&d.point))
+                    .filter(|d| !self.labels.is_track_node(d.point) || later_nodes.contains(&d.point))
                     .collect();
                 let refs: Vec<&VirtualPoint> = vps.iter().collect();
                 Ok(Projection::new(input.outputs(), &refs, &keep)?.apply_frf(&input)?)
@@ -801,7 +810,7 @@ impl Ctx<'_> {
                     maps.push(PointMap {
                         point: PointRef {
                             component: c,
-                            point: contact_point_id(k) + 1,
+                            point: self.labels.track(k),
                         },
                         map: rigid_transfer(centroids[w], windows[w].1),
                     });
@@ -818,11 +827,11 @@ impl Ctx<'_> {
                     name: c.name.clone(),
                     a: PointRef {
                         component: component_of(self.track_sub[k]),
-                        point: contact_point_id(k) + 1,
+                        point: self.labels.track(k),
                     },
                     b: PointRef {
                         component: component_of(self.carriage_sub[k]),
-                        point: contact_point_id(k),
+                        point: self.labels.carriage(k),
                     },
                     joint: joint_in_machine_frame(
                         c,
@@ -838,7 +847,7 @@ impl Ctx<'_> {
         let consumed: BTreeSet<u64> = stage
             .contacts
             .iter()
-            .flat_map(|&k| [contact_point_id(k), contact_point_id(k) + 1])
+            .flat_map(|&k| [self.labels.carriage(k), self.labels.track(k)])
             .collect();
         let outputs: Vec<OutputRef> = frfs
             .iter()
@@ -959,6 +968,7 @@ pub(crate) fn couple_checked_stages(
         carriage_sub,
         track_sub,
         reachable: cache.reachable.as_deref(),
+        labels: PointLabels::new(subs, m.file.contacts.len(), m.file.points.len(), file)?,
     };
     let last = plan.stages.len() - 1;
     let (all, conditions) = ctx.stage(last, cache)?;

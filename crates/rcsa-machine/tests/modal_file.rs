@@ -504,3 +504,52 @@ fn large_modal_file_keeps_part_of_its_modes_with_a_residual() {
         "{e}"
     );
 }
+
+const BED_FE: &str = "    fe:
+      material: cast_iron
+      boxes:
+        - { origin: [-0.6, -0.6, -0.3], size: [1.2, 1.4, 0.3], divisions: [6, 7, 2] }
+      fixed:
+        - { min: [-0.6, -0.6, -0.3], max: [0.6, 0.8, -0.3] }
+    modes: { up_to_hz: 6000 }";
+
+/// Node ids are the files' own, however large: the bed and the column from modal files
+/// numbered from 1, from 10⁶ and from 5·10⁷ (industrial FE exports number far above 10⁶) give
+/// the same receptances. Both are tracks carried as nodal DOFs between stages (the z blocks and
+/// the y guides couple after their track was merged), where node ids of two bodies meet in one
+/// result.
+#[test]
+fn node_ids_of_any_size_give_the_same_receptances() {
+    let tmp = scratch("large-ids");
+    let dir = tmp.path();
+    let base = example();
+    assert!(base.contains(BED_FE), "the example's bed changed; update this test");
+    let fe = build_at(dir, "fe.yaml", &base);
+    for name in ["bed", "column"] {
+        let s = fe.subs.iter().find(|s| s.name == name).unwrap();
+        rcsa_io::write_modal_json(&dir.join(format!("{name}.json")), &s.full_modal, &s.nodes).unwrap();
+    }
+    let source = |name: &str, offset: u64| {
+        format!("    modal: {{ json: {name}.json }}\n    file_frame: {{ node_offset: {offset} }}\n    modes: {{ up_to_hz: 6000 }}")
+    };
+    for (bed, column) in [
+        (0, 0),
+        (1_000_000, 0),
+        (50_000_000, 0),
+        (0, 50_000_000),
+        (50_000_000, 49_999_000),
+    ] {
+        let text = base
+            .replace(BED_FE, &source("bed", bed))
+            .replace(COLUMN_FE, &source("column", column));
+        let file = build_at(dir, "ids.yaml", &text);
+        assert!(file.subs[0].nodes.iter().all(|n| n.0 > bed) && file.subs[1].nodes.iter().all(|n| n.0 > column));
+        for t in [0.0, 0.5, 1.0] {
+            let worst = worst_difference(&fe, &file, t);
+            assert!(
+                worst <= 1e-11,
+                "bed from {bed}, column from {column}, t = {t}: {worst:e}"
+            );
+        }
+    }
+}
