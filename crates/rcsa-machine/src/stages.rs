@@ -355,14 +355,7 @@ impl Ctx<'_> {
         let mut window = Vec::new();
         for &(id, x) in &self.track_candidates(k) {
             if in_region(&c.window, fc.inverse_apply(ft.apply(x))) {
-                window.push((
-                    if self.nodal_track[k] {
-                        self.labels.track_node(ts, id)
-                    } else {
-                        id
-                    },
-                    ft.apply(x),
-                ));
+                window.push((self.window_label(k, id), ft.apply(x)));
             }
         }
         if window.is_empty() {
@@ -380,23 +373,23 @@ impl Ctx<'_> {
         Ok((window, fc.apply(wc)))
     }
 
+    /// Track node `id` of contact k as its window holds it: under its track-node label when the
+    /// track is carried as nodal DOFs, else under the track's own node id.
+    fn window_label(&self, k: usize, id: u64) -> u64 {
+        if self.nodal_track[k] {
+            self.labels.track_node(self.track_sub[k], id)
+        } else {
+            id
+        }
+    }
+
     /// The nodes of `window` (a track window of contact k) placed by the track frame `frame`
     /// from their body coordinates, in the window's order.
     fn window_nodes_in(&self, k: usize, window: &[(u64, [f64; 3])], frame: Frame) -> Vec<(u64, [f64; 3])> {
         let held: BTreeSet<u64> = window.iter().map(|n| n.0).collect();
-        let ts = self.track_sub[k];
         self.track_candidates(k)
             .into_iter()
-            .map(|(id, x)| {
-                (
-                    if self.nodal_track[k] {
-                        self.labels.track_node(ts, id)
-                    } else {
-                        id
-                    },
-                    x,
-                )
-            })
+            .map(|(id, x)| (self.window_label(k, id), x))
             .filter(|n| held.contains(&n.0))
             .map(|(label, x)| (label, frame.apply(x)))
             .collect()

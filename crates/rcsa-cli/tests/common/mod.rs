@@ -41,19 +41,8 @@ pub fn scratch(name: &str) -> tempfile::TempDir {
         .unwrap()
 }
 
-/// `../shared/data/uff`, or None (with a message) where it is absent. CI sets
-/// `RCSA_REQUIRE_SHARED=1`, and then absence fails the test.
-pub fn shared_uff() -> Option<PathBuf> {
-    let dir = root().join("../shared/data/uff");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("RCSA_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and RCSA_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!(
-        "skipping: {} not found (the shared sample data sits beside the clone)",
-        dir.display()
-    );
-    None
-}
+// `shared_uff`: the same as rcsa-io's tests (the crates sit at the same depth).
+#[path = "../../../rcsa-io/tests/common/mod.rs"]
+mod io_common;
+#[allow(unused_imports)] // Not every test file reads the samples.
+pub use io_common::shared_uff;
