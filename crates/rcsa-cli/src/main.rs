@@ -5,7 +5,9 @@
 //! Exit codes: 0 success, 1 runtime failure (including a failed verification), 2 bad input
 //! (unreadable or invalid files, bad arguments).
 
+mod check;
 mod commands;
+mod inspect;
 mod interrupt;
 mod plots;
 mod report;
@@ -28,9 +30,9 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Check a machine description and summarise it (exit 2 with every problem if invalid).
-    Validate(commands::ValidateArgs),
+    Validate(check::ValidateArgs),
     /// Print the coupling stages and what each depends on.
-    Plan(commands::PlanArgs),
+    Plan(check::PlanArgs),
     /// Run the sweep: CSV per output, run.json, plots (SVG and PNG) and report.md.
     Run(commands::RunArgs),
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
@@ -38,7 +40,7 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Print what a data file holds: each UFF dataset with its type and key values, or a
     /// modal-data JSON file's nodes and modes.
-    Inspect(commands::InspectArgs),
+    Inspect(inspect::InspectArgs),
     /// Print the JSON Schema of machine descriptions.
     Schema,
     /// Write a commented starter machine (`machine.yaml`, runs as-is) and its JSON Schema.
@@ -102,10 +104,10 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let result = match cli.command {
-        Command::Validate(args) => commands::validate(&args),
-        Command::Plan(args) => commands::plan(&args),
+        Command::Validate(args) => check::validate(&args),
+        Command::Plan(args) => check::plan(&args),
         Command::Run(args) => commands::run(&args),
-        Command::Inspect(args) => commands::inspect(&args),
+        Command::Inspect(args) => inspect::inspect(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Schema => {
             emit(&rcsa_machine::json_schema());
