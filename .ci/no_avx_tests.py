@@ -23,6 +23,7 @@ CHOSEN = {
     ("rcsa-core", "rcsa_core"),
     ("rcsa-core", "lane_pipeline"),
     ("rcsa-core", "coupling_cases"),
+    ("rcsa-core", "reference_oracle"),
     ("rcsa", "hand_cases"),
     ("rcsa", "properties"),
     ("rcsa-fe", "fe_reference"),
