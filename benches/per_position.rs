@@ -214,11 +214,7 @@ fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize) {
     for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
         let nl = lanes.min(f0 + len - l0);
         let at = k * n2..(k + 1) * n2;
-        let column = LaneBlock {
-            re: &b.column_re[at.clone()],
-            im: &b.column_im[at],
-            symmetric: true,
-        };
+        let column = LaneBlock::symmetric(&b.column_re[at.clone()], &b.column_im[at]);
         c.plan.solve_batch(
             &b.omegas[l0..l0 + nl],
             &[c.housing.batch(l0 / lanes), column],

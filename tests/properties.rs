@@ -361,7 +361,11 @@ proptest! {
                     .iter()
                     .map(|(full, upper)| {
                         let (re, im, n2) = if packed { upper } else { full };
-                        LaneBlock { re: &re[b * n2..(b + 1) * n2], im: &im[b * n2..(b + 1) * n2], symmetric }
+                        if symmetric {
+                            LaneBlock::symmetric(&re[b * n2..(b + 1) * n2], &im[b * n2..(b + 1) * n2])
+                        } else {
+                            LaneBlock::general(&re[b * n2..(b + 1) * n2], &im[b * n2..(b + 1) * n2])
+                        }
                     })
                     .collect();
                 plan.solve_batch(&omegas[f0..f0 + nl], &blocks, &mut cws, &mut fast.data_mut()[f0 * no * no..(f0 + nl) * no * no], &mut rcond[f0..f0 + nl]);

@@ -1,8 +1,8 @@
 //! Run-time choice of vector instructions for the lane kernels ([`crate::batch_lu`], the
 //! coupling kernel), and a safe prefetch hint for them.
 //!
-//! The kernels are plain loops over `[f64; LANES]` arrays that LLVM vectorises. Compiled for the
-//! baseline x86-64 target they get 2-wide SSE2 vectors. [`dispatch_fused`] runs a closure inside
+//! The kernels are plain loops over `[f64; LANES]` arrays, which the compiler vectorises: 2-wide
+//! SSE2 for the baseline x86-64 target. [`dispatch_fused`] runs a closure inside
 //! pulp's `#[target_feature]` wrapper (AVX-512 when the CPU has it, else AVX2 and FMA, detected
 //! once; `RCSA_ISA` can lower the choice, see [`InstructionSet`]), so every `#[inline(always)]`
 //! function the closure reaches is compiled for 8- or 4-wide vectors as well.
@@ -13,8 +13,8 @@
 //! would be a slow library call. Within one build the results are bit-identical whatever the
 //! vector width (kernels size their register tiles by [`narrow`] without changing any sum's
 //! order): the same IEEE operations run in the same order, `f64::mul_add` rounds once on
-//! every path, and LLVM never contracts a·b + c into an FMA unless fast-math flags allow it,
-//! which Rust does not set. The two builds differ in rounding only.
+//! every path, and Rust never contracts a·b + c into an FMA. The two builds differ in rounding
+//! only.
 
 use faer::traits::pulp;
 
@@ -165,8 +165,8 @@ pub(crate) fn narrow() -> bool {
     instruction_set() != InstructionSet::Avx512
 }
 
-/// f applied lane by lane. A plain loop rather than `std::array::from_fn`: inside the large
-/// dispatched kernels LLVM stopped inlining `from_fn`'s machinery, leaving calls in the loops.
+/// f applied lane by lane, as a plain loop (the kernels' rules: docs/performance.md, "How the
+/// kernels are written").
 #[inline(always)]
 pub(crate) fn lanewise(a: Lanes, f: impl Fn(f64) -> f64) -> Lanes {
     let mut r = a;

@@ -4,9 +4,8 @@
 //!
 //! Splitting the complex modal factors into real and imaginary parts halves the flops of a
 //! complex product (the shapes are real). The kernel sums four pairs at once over the terms,
-//! its results straight in the coupling kernel's layout; a faer GEMM over every line of a
-//! chunk did the same flops but needed a second pass to regroup its output by batch
-//! (the 6-DOF benchmark's synthesis stage, run alternately: 1.4–1.5 ms then, 1.2–1.4 ms now).
+//! its results straight in the coupling kernel's layout, so no second pass regroups them by
+//! batch.
 //!
 //! [`ModalFactors::compressed`] also factors the modal factors into low-rank products
 //! H ≈ W_s G_s, one per segment s of consecutive lines. Modes far from a segment contribute
@@ -150,8 +149,7 @@ impl ModalFactors {
     /// The segment length is the one of the whole grid and 1024, 512, 256 or 128 lines whose
     /// synthesis costs least: per pair of DOFs and position, Σ_s rank_s · (2 · modes + 4 ·
     /// lines_s) flops (the product with W_s, then the sums). Costs about 6 · rank · modes ·
-    /// 2·lines flops per length tried, once per model and grid: 0.22 s for the benchmark's
-    /// 150-mode column on 2000 lines.
+    /// 2·lines flops per length tried, once per model and grid.
     ///
     /// Fails as [`ModalFactors::new`] does, or if `tolerance` is not in (0, 1).
     pub fn compressed(model: &ModalModel, grid: &FrequencyGrid, tolerance: f64) -> Result<Self> {
@@ -334,9 +332,7 @@ impl ModalFactors {
         ws.residual.clear();
         ws.residual
             .extend(ws.pairs.iter().map(|&(i, j)| residual.map_or(0.0, |r| r[(i, j)])));
-        // Column by column over contiguous slices: indexed entry by entry, the products and the
-        // term layout below took 7 % of the 6-DOF benchmark's synthesis stage (half the GEMM's
-        // share), now 2 %.
+        // Column by column over contiguous slices.
         // (`max(1)`: no DOFs, no pairs, no chunks.)
         ws.products.resize(np * m, 0.0);
         for (r, products) in ws.products.chunks_exact_mut(np.max(1)).enumerate() {
@@ -568,8 +564,7 @@ fn batch_major(h: &Mat<f64>) -> Vec<Lanes> {
 }
 
 /// Pairs summed together: 4 pairs' real and imaginary sums are 8 independent chains of fused
-/// multiply–adds, as many as cover their latency at two per cycle. (Two batches at once, 16
-/// chains sharing each broadcast, measured no faster.) With 256-bit vectors
+/// multiply–adds, as many as cover their latency at two per cycle. With 256-bit vectors
 /// ([`crate::simd::narrow`]) those 8 sums fill all 16 registers, so the tile is summed in two
 /// halves of [`NARROW_PAIRS`] pairs, each pair's sum in the same order.
 const PAIR_TILE: usize = 4;
@@ -611,8 +606,8 @@ fn synthesize_batches<const FUSED: bool>(h: &[Lanes], rank: usize, batches: usiz
 }
 
 /// Where [`synthesize_batches`] writes, as [`ModalFactors::synthesize_lanes`] (or, `packed`,
-/// `_packed`) lays lanes out. A struct with a method, not a closure: LLVM compiled a closure
-/// outside the dispatched kernel.
+/// `_packed`) lays lanes out: a struct with a method, not a closure, so that it is compiled
+/// inside the dispatched kernel.
 struct Out<'a> {
     re: &'a mut [Lanes],
     im: &'a mut [Lanes],

@@ -114,11 +114,7 @@ fn fused_lane_path_equals_plain_coupling() {
         factors.synthesize_lanes(&mut sws, f0, len, &mut re, &mut im);
         for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
             let nl = lanes.min(f0 + len - l0);
-            let track_block = LaneBlock {
-                re: &re[k * n2..(k + 1) * n2],
-                im: &im[k * n2..(k + 1) * n2],
-                symmetric: true,
-            };
+            let track_block = LaneBlock::symmetric(&re[k * n2..(k + 1) * n2], &im[k * n2..(k + 1) * n2]);
             plan.solve_batch(
                 &omegas[l0..l0 + nl],
                 &[carriage_lanes.batch(l0 / lanes), track_block],

@@ -281,11 +281,7 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
         for (b, l0) in (0..grid.len()).step_by(LANES).enumerate() {
             let nl = LANES.min(grid.len() - l0);
             let mut blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(b)).collect();
-            blocks[0] = LaneBlock {
-                re: &re[b * block..(b + 1) * block],
-                im: &im[b * block..(b + 1) * block],
-                symmetric: true,
-            };
+            blocks[0] = LaneBlock::symmetric(&re[b * block..(b + 1) * block], &im[b * block..(b + 1) * block]);
             plan.solve_batch(
                 &omegas[l0..l0 + nl],
                 &blocks,

@@ -1,9 +1,8 @@
 //! Modal analysis of an assembled FE model into an [`rcsa_core::ModalModel`], by a dense
 //! generalised symmetric eigensolver: M = LLᵀ (Cholesky), L⁻¹KL⁻ᵀ ψ = λψ, φ = L⁻ᵀψ.
 //!
-//! Dense cost is O(n³): measured 2.6 s for 1 323 free DOFs and 54 s for 3 630 (hex8 boxes, all
-//! modes, one core of the 2-core CI machine); [`DENSE_DOF_LIMIT`] guards against accidental use
-//! on large meshes. With a mode selection, larger models go to the sparse solver
+//! Dense cost is O(n³) (docs/performance.md has the measured times); [`DENSE_DOF_LIMIT`] guards
+//! against accidental use on large meshes. With a mode selection, larger models go to the sparse solver
 //! ([`crate::sparse_eigen`]), which computes only the lowest modes.
 
 use faer::diag::Diag;

@@ -1,7 +1,7 @@
 //! Lowest modes of large sparse models: block Lanczos on the shift-inverted pencil
 //! Op = (K − σM)⁻¹ M with full M-reorthogonalisation, on faer's sparse Cholesky.
 //!
-//! Why this shape: the dense solver is O(n³) (54 s at 3 630 DOFs), while machine substructures
+//! Why this shape: the dense solver is O(n³) in time and O(n²) in memory, while machine substructures
 //! need only their lowest modes. Op is self-adjoint in the M inner product and maps the lowest
 //! eigenvalues λ to its largest ones ν = 1/(λ − σ), which Lanczos finds first. The shift σ is
 //! slightly negative so that K − σM is positive definite even for free-free models, whose six

@@ -24,9 +24,9 @@ fn problem(file: &str, path: &str, message: String) -> MachineError {
     }])
 }
 
-/// The most poses one sweep takes. At the measured sweep rate (8000 poses of the three-axis
-/// example in about 10 s on two cores) 10⁶ poses take about half an hour and write gigabytes of
-/// CSV; a grid past that is a typo in a count, and expanding it would exhaust memory first.
+/// The most poses one sweep takes: 10⁶ poses of a bundled machine take the better part of an
+/// hour and write gigabytes; a grid past that is a typo in a count, and expanding it would
+/// exhaust memory first.
 pub const MAX_POSES: usize = 1_000_000;
 
 /// The poses of a description, in a deterministic order (grid: the last axis name varies

@@ -2,8 +2,7 @@
 
 use super::*;
 
-// Lane-wise kernels take and return arrays by value: LLVM vectorises these reliably, whereas
-// `+=` through two `&mut` lanes of split slices stayed scalar (it cannot prove they do not alias).
+// Lane-wise kernels take and return arrays by value, so that no two `&mut` lanes can alias.
 
 /// a + b per lane.
 #[inline(always)]
@@ -119,7 +118,7 @@ pub(super) fn dot_entries<const T: usize, const FUSED: bool, const CONJ: bool>(
 ) -> ([Lanes; T], [Lanes; T]) {
     let len = b.0.len();
     let (br, bi) = (&b.0[..len], &b.1[..len]);
-    // Plain loops, not `std::array::from_fn`, which LLVM stops inlining in large kernels.
+    // Plain loops, not `std::array::from_fn` (docs/performance.md, "How the kernels are written").
     let (mut ar, mut ai): ([&[Line]; T], [&[Line]; T]) = ([&[]; T], [&[]; T]);
     for t in 0..T {
         (ar[t], ai[t]) = (&a[t].0[..len], &a[t].1[..len]);

@@ -9,9 +9,8 @@ impl BatchLu {
     ///
     /// The norm is the 1-norm of A as a real 2n × 2n operator, ‖A‖ = max_j Σ_i |Re a_ij| +
     /// |Im a_ij|, which is within a factor √2 of the complex 1-norm either way (so the
-    /// condition numbers agree within a factor 2). It needs neither square roots nor divisions:
-    /// with complex moduli these took 30 % of the 6-DOF coupling benchmark's time (AVX-512
-    /// square roots issue once per 24 cycles on the CI machine).
+    /// condition numbers agree within a factor 2). It needs neither square roots nor divisions,
+    /// which complex moduli would.
     pub fn factor(&mut self) -> [f64; LANES] {
         self.factor_dispatched(false)
     }
@@ -46,9 +45,8 @@ impl BatchLu {
         if n == 0 {
             return [1.0; LANES];
         }
-        // ‖A‖ column by column, each sum one chain of additions in row order: LLVM then
-        // vectorises across lanes. Summed row by row into a buffer, the loop was vectorised
-        // across entries instead, with a shuffle per lane.
+        // ‖A‖ column by column, each sum one chain of additions in row order, vectorised across
+        // lanes.
         let (re, im) = (&self.re, &self.im);
         let mut norm_a = ZERO;
         for j in 0..n {

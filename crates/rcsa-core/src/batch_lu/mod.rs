@@ -4,7 +4,7 @@
 //!
 //! Interface systems are tiny (3–6 DOFs per pair, a few pairs) and solved once per frequency
 //! line, thousands of times per position. Solved one at a time they are latency-bound scalar
-//! complex arithmetic (about 2 µs per 8 × 8 line with the condition estimate). Here [`LANES`]
+//! complex arithmetic. Here [`LANES`]
 //! lines of the same size are stored split into real and imaginary parts, lane-minor, so every
 //! step of the elimination, the substitutions and the estimator is a vector operation across
 //! lines. Pivoting stays per lane: the pivot search compares all lanes at once, and rows swap

@@ -120,8 +120,8 @@ pub(super) enum Sweep {
 /// Solves a triangular system in place, [`TILE`] rows at a time. Row i of `rows` (n × n,
 /// row-major, conjugated when `CONJ`) holds the triangle's entries left of the diagonal
 /// ([`Sweep::Forward`]) or right of it. The diagonal is the unit one, or with `pivots` the
-/// reciprocals of its entries (conjugated when `CONJ`). Closures would do as well, but LLVM
-/// compiled some outside the dispatched kernel, without FMA instructions.
+/// reciprocals of its entries (conjugated when `CONJ`). A function rather than closures, so
+/// that it is compiled inside the dispatched kernel.
 #[inline(always)]
 pub(super) fn triangular<const FUSED: bool, const CONJ: bool>(
     xr: &mut [Line],

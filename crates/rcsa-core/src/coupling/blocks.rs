@@ -13,15 +13,57 @@ use super::*;
 #[derive(Debug, Clone, Copy)]
 pub struct LaneBlock<'a> {
     /// Real parts, `n²` entries (n(n + 1)/2 packed).
-    pub re: &'a [[f64; LANES]],
+    pub(super) re: &'a [[f64; LANES]],
     /// Imaginary parts, as many.
-    pub im: &'a [[f64; LANES]],
-    /// Whether entry (i, j) equals entry (j, i) bit for bit, as in the blocks
-    /// [`crate::ModalFactors::synthesize_lanes`] writes. When every block of a batch is, the
-    /// kernel reads only their upper triangles, forms half of Z and mirrors it, and takes
-    /// (Y Bᵀ)_{O,:} as the transpose of (B Y)_{:,O}: half the memory traffic. Claiming it of a
-    /// block that is not symmetric couples the mirror image of its upper triangle.
-    pub symmetric: bool,
+    pub(super) im: &'a [[f64; LANES]],
+    /// See [`LaneBlock::symmetric`].
+    pub(super) symmetric: bool,
+}
+
+impl<'a> LaneBlock<'a> {
+    /// A block of receptances in general (n² entries, row-major).
+    ///
+    /// # Panics
+    /// If `re` and `im` differ in length (a programming error).
+    pub fn general(re: &'a [[f64; LANES]], im: &'a [[f64; LANES]]) -> Self {
+        assert_eq!(re.len(), im.len(), "as many imaginary parts as real ones");
+        Self {
+            re,
+            im,
+            symmetric: false,
+        }
+    }
+
+    /// A block whose entry (i, j) equals entry (j, i) bit for bit, as in the blocks
+    /// [`crate::ModalFactors::synthesize_lanes`] writes: n² entries, or the upper triangle
+    /// packed (n(n + 1)/2). When every block of a batch is symmetric, the kernel reads only
+    /// their upper triangles, forms half of Z and mirrors it, and takes (Y Bᵀ)_{O,:} as the
+    /// transpose of (B Y)_{:,O}: half the memory traffic. Claiming it of a block that is not
+    /// symmetric couples the mirror image of its upper triangle.
+    ///
+    /// # Panics
+    /// If `re` and `im` differ in length (a programming error).
+    pub fn symmetric(re: &'a [[f64; LANES]], im: &'a [[f64; LANES]]) -> Self {
+        Self {
+            symmetric: true,
+            ..Self::general(re, im)
+        }
+    }
+
+    /// Real parts.
+    pub fn re(&self) -> &'a [[f64; LANES]] {
+        self.re
+    }
+
+    /// Imaginary parts.
+    pub fn im(&self) -> &'a [[f64; LANES]] {
+        self.im
+    }
+
+    /// Whether the block was given as [`LaneBlock::symmetric`].
+    pub fn is_symmetric(&self) -> bool {
+        self.symmetric
+    }
 }
 
 /// A component's required receptances on every line, gathered once into [`LaneBlock`]s (for

@@ -458,8 +458,7 @@ impl CouplingPlan {
                     &blk.im[e.local * n..(e.local + 1) * n],
                 );
                 let off = self.offsets[e.component];
-                // Flat loops over lane-minor rows: written per entry, LLVM vectorised across
-                // entries with per-lane shuffles (a third of the kernel's time).
+                // Flat loops over lane-minor rows, vectorised across lanes and entries alike.
                 flat_axpy(&mut by_re[off..off + n], src_re, e.coef);
                 flat_axpy(&mut by_im[off..off + n], src_im, e.coef);
             }

@@ -5,7 +5,7 @@ use super::*;
 
 pub(super) const ZERO: Lanes = [0.0; LANES];
 
-// Lane helpers take and return arrays by value: through `&mut` lanes LLVM kept the loops scalar.
+// Lane helpers take and return arrays by value, so that no two `&mut` lanes can alias.
 #[inline(always)]
 pub(super) fn axpy(acc: Lanes, x: Lanes, a: f64) -> Lanes {
     std::array::from_fn(|l| acc[l] + a * x[l])
@@ -25,16 +25,14 @@ pub(super) fn neg(x: Lanes) -> Lanes {
 }
 
 /// Σ coef · Y over a direct sum's terms, each block read as `layouts` says.
-/// A function, not a closure: LLVM compiled the closure outside the dispatched kernel, with
-/// 2-wide vectors.
+/// A function, not a closure, so that it is compiled inside the dispatched kernel.
 ///
 /// Each term also prefetches its entry one block further on. [`LaneBlocks`] and the lanes
 /// `synthesize_lanes` writes for consecutive batches lie one after another in memory, so that
 /// is the entry the next batch reads. A position-invariant side's blocks for every line do not
-/// fit in L2 (8.8 MB packed for the 6-DOF benchmark), and without the hint these loads stalled
-/// the kernel: 0.3–1.7 ms of 7.7–8.9 ms per position, run alternately. Where the next block is
-/// not there (per-batch gathers) the hint costs two instructions per term and changes no
-/// result.
+/// fit in L2 (8.8 MB packed for the 6-DOF benchmark), and without the hint these loads stall
+/// the kernel. Where the next block is not there (per-batch gathers) the hint costs two
+/// instructions per term and changes no result.
 #[inline(always)]
 pub(super) fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[Term]) -> (Lanes, Lanes) {
     let (mut zr, mut zi) = (ZERO, ZERO);
