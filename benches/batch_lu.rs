@@ -4,7 +4,7 @@
 //! 6-DOF points). The buffers are reused, so the data stay in L1 or L2 and the figures measure
 //! the arithmetic, not memory (loading the entries is timed alone too, to subtract); set
 //! against the operation counts they give the kernel's share of the core's peak rate
-//! (docs/performance.md, "What the 6-DOF target needs").
+//! (docs/performance.md, "Where the 6-DOF time goes").
 //!
 //! Run: `cargo bench --bench batch_lu`.
 

@@ -1,6 +1,6 @@
 //! Modal analysis of hex8 meshes of a few thousand DOFs (issue 3: "seconds, not minutes"): the
 //! sparse block-Lanczos solver for the lowest 150 modes of a free-free box, at three mesh sizes.
-//! The dense QR solver is not timed here (54 s at 3 630 DOFs, see docs/performance.md).
+//! The dense QR solver is not timed here (docs/performance.md compares the two).
 //!
 //! Run: `cargo bench --bench modal_analysis`.
 

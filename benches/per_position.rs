@@ -12,6 +12,10 @@
 //! timed with the default condition estimate (Hager–Higham) and again with
 //! [`ConditionEstimate::FirstProbe`]; the setup prints how the two estimates compare.
 //!
+//! Before criterion's runs, each point kind prints the pipeline's time as a ratio to a floor
+//! measured in the same run ([`floor_ratio`]: faer's GEMM doing the exact synthesis' flops),
+//! the figure docs/performance.md reports, since absolute times differ by CPU.
+//!
 //! Run: `cargo bench --bench per_position`.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented public function.
@@ -259,6 +263,43 @@ fn position(c: &Case, z: f64, b: &mut Buffers) {
     synthesize_and_couple(c, &projected, b);
 }
 
+/// The floor the pipeline is measured against, on the same CPU in the same run: faer's own
+/// matrix product doing the exact synthesis' flop count, Σ over the column's coupled DOF pairs
+/// (i ≤ j), its modes and lines of φ_ir φ_jr · h_r(ω) in real and imaginary parts: a real
+/// (pairs × modes) · (modes × 2 lines) product, 4 · pairs · modes · lines flops, one thread.
+/// Returns the median ratio of pipeline to floor over alternated runs, and both medians in ms.
+fn floor_ratio(c: &Case, b: &mut Buffers) -> (f64, f64, f64) {
+    use faer::linalg::matmul::matmul;
+    let n = c.plan.required_dofs(1).len();
+    let pairs = n * (n + 1) / 2;
+    let products = Mat::from_fn(pairs, MODES, |i, r| ((i * 7 + r * 13) % 17) as f64 * 0.01);
+    let factors = Mat::from_fn(MODES, 2 * LINES, |r, f| ((r * 5 + f * 3) % 19) as f64 * 0.01);
+    let mut y = Mat::<f64>::zeros(pairs, 2 * LINES);
+    let (mut pipeline, mut floor) = (Vec::new(), Vec::new());
+    for k in 0..15 {
+        let t = std::time::Instant::now();
+        position(c, 0.1 + 0.03 * k as f64, b);
+        pipeline.push(t.elapsed().as_secs_f64());
+        let t = std::time::Instant::now();
+        matmul(
+            y.as_mut(),
+            faer::Accum::Replace,
+            products.as_ref(),
+            factors.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        floor.push(t.elapsed().as_secs_f64());
+        std::hint::black_box(&y);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (p, f) = (median(&mut pipeline), median(&mut floor));
+    (p / f, 1e3 * p, 1e3 * f)
+}
+
 fn bench(cr: &mut Criterion) {
     for (label, kind) in [
         ("3-DOF points", PointKind::Translational),
@@ -291,6 +332,16 @@ fn bench(cr: &mut Criterion) {
         eprintln!(
             "{label}: first-probe rcond equal to Hager–Higham's on {equal} of {LINES} lines, \
              at most {above:.2}× it"
+        );
+        let (ratio, pipeline_ms, floor_ms) = floor_ratio(&c, &mut b);
+        eprintln!(
+            "{label}: per-position pipeline / faer GEMM floor = {ratio:.2} (medians of 15 alternated \
+             runs: pipeline {pipeline_ms:.2} ms, floor {floor_ms:.2} ms for the exact synthesis' \
+             {:.2} GFLOP)",
+            4.0 * (c.plan.required_dofs(1).len() * (c.plan.required_dofs(1).len() + 1) / 2) as f64
+                * MODES as f64
+                * LINES as f64
+                / 1e9
         );
         let mut z = 0.1;
         for (variant, buffers) in [

@@ -8,6 +8,12 @@
 //! full-order model with the same idealisation and with distributed springs.
 //!
 //! Run: `cargo run --release --example 01_spindle_on_column` (writes out/01_spindle_on_column.csv).
+//!
+//! Prints last `figure: full basis vs direct 1.5e-10, 6 kHz + residual vs direct 3.6e-4`: the
+//! worst relative difference over the three positions between FBS and direct assembly with the
+//! same idealisation, with the full modal basis (round-off of the two solves: `tests/examples.rs`
+//! requires below 1e-8) and with modes to 6 kHz plus residual flexibility (truncation: between
+//! 1e-5 and 1e-3).
 
 use std::io::Write;
 use std::time::Instant;
@@ -231,6 +237,7 @@ fn rel_error(a: &FrfArray, b: &FrfArray, lines: &[usize]) -> f64 {
 }
 
 fn main() -> Result<()> {
+    // 1. The band, and the reference's lines.
     let grid = FrequencyGrid::linear(20.0, 2000.0, 2000)?;
     // The full-order references factor the whole coupled mesh per line (modal damping adds a
     // dense block per substructure), so they run on every 80th line; FBS runs on all 2000.
@@ -238,6 +245,7 @@ fn main() -> Result<()> {
     let ref_grid = grid.decimate(step);
     let ref_lines: Vec<usize> = (0..grid.len()).step_by(step).collect();
 
+    // 2. Both substructures meshed and analysed once, free of each other.
     let t = Instant::now();
     let (housing_fe, housing_mesh) = housing()?;
     let (column_fe, column_mesh) = column()?;
@@ -258,6 +266,7 @@ fn main() -> Result<()> {
         ("full basis", f64::INFINITY, false),
     ];
     let positions = [("top", 0.7), ("mid", 0.4), ("bottom", 0.1)];
+    let (mut worst_full, mut worst_residual) = (0.0f64, 0.0f64);
 
     std::fs::create_dir_all("out")?;
     let path = std::path::Path::new("out/01_spindle_on_column.csv");
@@ -272,6 +281,8 @@ fn main() -> Result<()> {
         "\n{:<7} {:<22} {:>11} {:>13} {:>11} {:>14} {:>12}",
         "pos", "FBS basis", "FBS s/pos", "vs same-ideal", "direct s", "vs distributed", "first peak"
     );
+    // 3. Per position: the contacts in the windows, the full-order references, and FBS with
+    //    each modal basis.
     for &(name, z) in &positions {
         let c = contacts(&housing_mesh, &column_mesh, z)?;
         let t = Instant::now();
@@ -317,12 +328,18 @@ fn main() -> Result<()> {
             let peak = (0..grid.len())
                 .max_by(|&a, &b| y.get(a, 1, 1).norm().total_cmp(&y.get(b, 1, 1).norm()))
                 .unwrap_or(0);
+            let vs_direct = rel_error(y, &direct, &ref_lines);
+            match (fmax.is_infinite(), residual) {
+                (true, _) => worst_full = worst_full.max(vs_direct),
+                (false, true) => worst_residual = worst_residual.max(vs_direct),
+                (false, false) => {}
+            }
             println!(
                 "{:<7} {:<22} {:>11.4} {:>13.2e} {:>11.2} {:>14.2e} {:>9.0} Hz",
                 name,
                 format!("{label} ({}+{})", h.nmodes(), col.nmodes()),
                 t_fbs,
-                rel_error(y, &direct, &ref_lines),
+                vs_direct,
                 t_direct * grid.len() as f64 / ref_grid.len() as f64,
                 rel_error(y, &springs, &ref_lines),
                 grid.hz()[peak],
@@ -356,5 +373,7 @@ fn main() -> Result<()> {
         ref_grid.len(),
         path.display()
     );
+    // 4. The figure the header states.
+    println!("figure: full basis vs direct {worst_full:.1e}, 6 kHz + residual vs direct {worst_residual:.1e}");
     Ok(())
 }

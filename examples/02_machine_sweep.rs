@@ -5,6 +5,10 @@
 //! the tool-point and tool–workpiece receptances to `out/02_<file stem>.csv`.
 //!
 //! Run: `cargo run --release --example 02_machine_sweep [FILE.yaml]`.
+//!
+//! Prints last, for the bundled file, `figure: tool-point yy peak 224.7 Hz at pose 0, 272.6 Hz at
+//! pose 26`: the head low on the column (z = 0.1) and high (z = 0.6); `tests/examples.rs` checks
+//! both to within 3 Hz (the grid's lines are 2 Hz apart).
 
 use std::io::Write;
 use std::time::Instant;
@@ -17,9 +21,10 @@ use rcsa::machine::schema::Spacing;
 use rcsa::machine::sweep::{poses, sweep};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // 1. Load and validate the description; build and analyse its substructures.
     let path = std::env::args()
         .nth(1)
-        .unwrap_or_else(|| "examples/machines/three_axis_column.yaml".into());
+        .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/examples/machines/three_axis_column.yaml").into());
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
     let m = load_machine(&text, &path)?;
     let t = Instant::now();
@@ -36,6 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("built and analysed in {:.2} s\n", t.elapsed().as_secs_f64());
     // Every contact window must hold track nodes over the whole stroke, not only at the poses.
     rcsa::machine::pose::check_windows(&m, &subs, &path)?;
+    // 2. The coupling plan: stages in order, each with the axes it depends on.
     let p = plan(&m)?;
     print!("{}", p.to_text());
     let fs = &m.file().frequency;
@@ -67,6 +73,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "\n{:>5} {:<28} {:>14} {:>18} {:>22}",
         "pose", "axes", "tool peak (Hz)", "1/max|G_yy| (N/µm)", "worst rcond (stage)"
     );
+    // 3. The sweep: stages cached by the axes they depend on, poses in parallel, results in
+    //    pose order.
+    let mut peaks = Vec::new();
     let t = Instant::now();
     let stats = sweep(
         &m,
@@ -118,6 +127,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .iter()
                 .min_by(|a, b| a.rcond.total_cmp(&b.rcond))
                 .map_or("–".to_string(), |c| format!("{:.1e} ({})", c.rcond, c.stage + 1));
+            peaks.push(grid.hz()[peak]);
             println!(
                 "{:>5} {:<28} {:>14.1} {:>18.2} {:>22}",
                 r.index,
@@ -143,5 +153,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         stats.cache_hits,
         out.display()
     );
+    // 4. The figure the header states.
+    if let (Some(first), Some(last)) = (peaks.first(), peaks.last()) {
+        println!(
+            "figure: tool-point yy peak {first:.1} Hz at pose 0, {last:.1} Hz at pose {}",
+            peaks.len() - 1
+        );
+    }
     Ok(())
 }

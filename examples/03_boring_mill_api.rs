@@ -8,6 +8,10 @@
 //! the axis that changes the tool-point dynamics most on such machines.
 //!
 //! Run: `cargo run --release --example 03_boring_mill_api`.
+//!
+//! Prints last `figure: tool x peak 215.0 Hz at w = 0.00 m, 145.0 Hz at w = 0.30 m`: extending
+//! the quill lowers the tool point's dominant x mode; `tests/examples.rs` checks both to within
+//! one line of the 5 Hz grid.
 
 use std::collections::BTreeMap;
 
@@ -116,6 +120,7 @@ fn place(sub: &str, parent: Option<&str>, axis: Option<&str>) -> PlacementSpec {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // 1. The description as plain values: bodies, axes, contacts, outputs.
     let file = MachineFile {
         name: "horizontal boring mill".into(),
         frequency: FrequencySpec {
@@ -208,9 +213,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|i| BTreeMap::from([("x".into(), 0.0), ("y".into(), 0.4), ("w".into(), 0.1 * i as f64)]))
             .collect(),
     );
+    // 2. Validated like a file, its substructures built, its windows checked over the strokes.
     let m = validate(file, "", "boring mill (API)")?;
     let subs = build_all(&m, "boring mill (API)")?;
     rcsa::machine::pose::check_windows(&m, &subs, "boring mill (API)")?;
+    // 3. The plan, and the sweep over W.
     let p = plan(&m)?;
     print!("{}", p.to_text());
     let grid = FrequencyGrid::linear(
@@ -220,6 +227,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let poses = m.file().positions.list.clone().unwrap_or_default();
     println!("\n{:>6} {:>16} {:>20}", "w (m)", "tool peak (Hz)", "1/max|G_xx| (N/µm)");
+    let mut peaks: Vec<(f64, f64)> = Vec::new();
     sweep(
         &m,
         &subs,
@@ -234,6 +242,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let peak = (0..grid.len())
                 .max_by(|&a, &b| g.get(a, 0, 0).norm().total_cmp(&g.get(b, 0, 0).norm()))
                 .unwrap_or(0);
+            peaks.push((r.pose["w"], grid.hz()[peak]));
             println!(
                 "{:>6.2} {:>16.1} {:>20.3}",
                 r.pose["w"],
@@ -244,5 +253,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &|_, _| {},
     )?;
+    // 4. The figure the header states.
+    if let (Some((w0, f0)), Some((w1, f1))) = (peaks.first(), peaks.last()) {
+        println!("figure: tool x peak {f0:.1} Hz at w = {w0:.2} m, {f1:.1} Hz at w = {w1:.2} m");
+    }
     Ok(())
 }

@@ -9,6 +9,10 @@
 //! back by `file_frame: { rotation }`; it agrees as closely.
 //!
 //! Run: `cargo run --release --example 04_frf_substructure` (writes into `out/04_frf_head/`).
+//!
+//! Prints last `figure: worst difference to the FE head 5.9e-12 (FRF head), 5.9e-12 (lab axes)`
+//! over the three positions. UFF carries 13 significant digits (5e-14) and the interface's
+//! reciprocal condition is about 1e-4 at worst, so `tests/examples.rs` requires below 1e-9.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -22,7 +26,8 @@ use rcsa::machine::pose::Pose;
 use rcsa::machine::stages::{couple_staged, StageCache};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let source = "examples/machines/three_axis_column.yaml";
+    // 1. The FE machine, and its head's receptances written as a lab's modal test.
+    let source = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/machines/three_axis_column.yaml");
     let dir = Path::new("out/04_frf_head");
     std::fs::create_dir_all(dir)?;
     let text = std::fs::read_to_string(source).map_err(|e| format!("{source}: {e}"))?;
@@ -106,6 +111,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "\n{:>6} {:>18} {:>18} {:>14} {:>14}",
         "z (m)", "FRF head", "lab axes", "FE head (ms)", "FRF head (ms)"
     );
+    // 2. The three machines coupled at three positions, and compared.
+    let (mut worst_frf, mut worst_lab) = (0.0f64, 0.0f64);
     for z in [0.1, 0.35, 0.6] {
         let pose = Pose::from([("x".into(), 0.0), ("y".into(), 0.0), ("z".into(), z)]);
         let run = |m, subs: &[_], name: &str| -> Result<_, Box<dyn std::error::Error>> {
@@ -130,9 +137,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Ok(worst)
         };
         let (wb, wc) = (worst(&b)?, worst(&c)?);
+        (worst_frf, worst_lab) = (worst_frf.max(wb), worst_lab.max(wc));
         println!("{z:>6.2} {wb:>18.2e} {wc:>18.2e} {ta:>14.1} {tb:>14.1}");
     }
     println!("\n(worst difference to the FE head, relative to each line's largest tool/workpiece receptance)");
+    // 3. The figure the header states.
+    println!("figure: worst difference to the FE head {worst_frf:.1e} (FRF head), {worst_lab:.1e} (lab axes)");
     Ok(())
 }
 

@@ -1,6 +1,5 @@
 //! How this core's arithmetic rate, and the interface kernel's elimination loop, scale with the
-//! instruction set. This is the evidence behind docs/performance.md, "What the 6-DOF target
-//! needs".
+//! instruction set: the rates behind docs/performance.md, "Where the 6-DOF time goes".
 //!
 //! Part 1 measures the core's peak rates with fixed `asm!` loops:
 //! - the clock, from a chain of dependent `imul`s (3 cycles each);

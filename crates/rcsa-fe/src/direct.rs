@@ -811,7 +811,7 @@ impl Dd {
 
 /// The rounding error a·b − p of p = fl(a·b), by Dekker's splitting: plain multiplies and adds,
 /// which stay inline and fast where `f64::mul_add` is a library call (this crate is compiled for
-/// baseline x86-64, where it can be many times slower: measurements in docs/performance.md). Exact unless the product nears underflow (below about 1e-290, where
+/// baseline x86-64, where it is many times slower). Exact unless the product nears underflow (below about 1e-290, where
 /// the error no longer matters) or a factor nears overflow, where `mul_add` takes over.
 fn product_error(a: f64, b: f64, p: f64) -> f64 {
     Halves::of(a).product_error(Halves::of(b), p)

@@ -531,8 +531,8 @@ impl CouplingWorkspace {
 
     /// This workspace with the interface's condition estimated as `estimate` says
     /// ([`ConditionEstimate::HagerHigham`] unless set). [`ConditionEstimate::FirstProbe`]
-    /// takes one solve per batch instead of 2.8 on the 6-DOF benchmark, whose pipeline it
-    /// made 7–25 % faster (docs/performance.md).
+    /// takes one solve per batch instead of about three (docs/performance.md has the
+    /// benchmark's figures with either estimate).
     pub fn with_condition_estimate(mut self, estimate: ConditionEstimate) -> Self {
         self.lu.set_condition_estimate(estimate);
         self
