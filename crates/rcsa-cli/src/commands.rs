@@ -228,16 +228,56 @@ pub struct RunArgs {
     /// Also write each output as UFF dataset 58 (`uff/<output>_poseNNNNN.uff`).
     #[arg(long)]
     pub uff: bool,
-    /// Also write each output as a NumPy array `<output>.npy`, complex128 of shape
-    /// (poses, frequency lines, outputs, inputs).
-    #[arg(long)]
-    pub npy: bool,
+    /// Where the full receptances go: `auto` (a NumPy array `<output>.npy` per output,
+    /// complex128 of shape (poses, lines, outputs, inputs), and `<output>.csv` too while it
+    /// would stay below `--csv-limit`), `npy`, `csv`, `both` or `none`. `summary.csv` (one row
+    /// per pose and output direction) is written in every case.
+    #[arg(long, value_enum, default_value_t = Receptances::Auto)]
+    pub receptances: Receptances,
+    /// The largest receptance CSV `--receptances auto` writes, in MB (estimated before the
+    /// sweep from poses × lines × direction pairs).
+    #[arg(long, default_value_t = 256.0, allow_negative_numbers = true)]
+    pub csv_limit: f64,
     /// How each interface's reciprocal condition number is estimated (`conditioning.csv`):
     /// `hager-higham` (LAPACK's iteration, two to ten solves per batch of lines) or
     /// `first-probe` (its first solve only: faster, never below hager-higham's figure).
     /// The receptances are the same either way.
     #[arg(long, value_enum, default_value_t = Estimate::HagerHigham)]
     pub condition_estimate: Estimate,
+}
+
+/// `--receptances`: which files hold the full receptances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Receptances {
+    /// `.npy` always, CSV below `--csv-limit`.
+    Auto,
+    /// `.npy` only.
+    Npy,
+    /// CSV only.
+    Csv,
+    /// Both.
+    Both,
+    /// Neither (the summary, conditioning, plots and report only).
+    None,
+}
+
+/// Bytes of one receptance CSV row besides the pose's columns: frequency, the two directions,
+/// re, im, magnitude and phase as `{:e}` and `{:.4}` print them.
+const CSV_ROW_BYTES: f64 = 90.0;
+/// Bytes of one pose column in a receptance CSV row (`-0.2,`, `0.35,`).
+const CSV_AXIS_BYTES: f64 = 6.0;
+
+impl Receptances {
+    /// Whether the run writes `.npy` and CSV receptances, given the CSV's estimated size.
+    fn files(self, csv_mb: f64, limit_mb: f64) -> (bool, bool) {
+        match self {
+            Receptances::Auto => (true, csv_mb <= limit_mb),
+            Receptances::Npy => (true, false),
+            Receptances::Csv => (false, true),
+            Receptances::Both => (true, true),
+            Receptances::None => (false, false),
+        }
+    }
 }
 
 /// `--condition-estimate`: [`ConditionEstimate`] for the command line.
@@ -351,6 +391,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
             return Err(BadInput(format!("--ks {k}: a cutting coefficient must be positive (N/m²)")).into());
         }
     }
+    if !(args.csv_limit >= 0.0 && args.csv_limit.is_finite()) {
+        return Err(BadInput(format!("--csv-limit {}: give a size in MB, 0 or more", args.csv_limit)).into());
+    }
     start_threads(args.threads)?;
     let (m, list) = match &args.positions {
         Some(spec) => cli_positions(m, spec, &f)?,
@@ -393,10 +436,22 @@ pub fn run(args: &RunArgs) -> Result<()> {
             channel_index.push((o, d));
         }
     }
+    // The receptance CSV's size, estimated before anything is written.
+    let pairs: usize = outputs.iter().map(|o| o.directions.len().pow(2)).sum();
+    let row_bytes = CSV_ROW_BYTES + CSV_AXIS_BYTES * axes.len() as f64;
+    let csv_mb = list.len() as f64 * grid.len() as f64 * pairs as f64 * row_bytes / 1e6;
+    let (write_npy_files, write_csv_files) = args.receptances.files(csv_mb, args.csv_limit);
+    if args.receptances == Receptances::Auto && !write_csv_files && !args.quiet {
+        eprintln!(
+            "note: the receptance CSVs would take about {csv_mb:.0} MB (over --csv-limit {} MB): \
+             writing the .npy arrays only (--receptances both writes the CSVs too)",
+            args.csv_limit
+        );
+    }
     // From the first temporary file on, a signal stops the sweep instead of the program.
     let _writing = crate::interrupt::writing();
     let mut csvs: Vec<AtomicFile> = Vec::new();
-    for spec in outputs {
+    for spec in outputs.iter().filter(|_| write_csv_files) {
         let mut w = AtomicFile::create(&out.join(format!("{}.csv", spec.name)))?;
         let mut header: Vec<String> = axes.clone();
         header.extend(
@@ -464,7 +519,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut write_error: Option<anyhow::Error> = None;
     // NumPy arrays, streamed in pose order: the shape is known before the sweep.
     let mut npy_files: Vec<AtomicFile> = Vec::new();
-    if args.npy {
+    if write_npy_files {
         for spec in outputs {
             npy_files.push(AtomicFile::create(&out.join(format!("{}.npy", spec.name)))?);
         }
@@ -534,9 +589,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
                         c.hz
                     )?;
                 }
-                for (o, (_, frf)) in r.outputs.iter().enumerate() {
+                for ((o, (_, frf)), csv) in r.outputs.iter().enumerate().zip(csvs.iter_mut()) {
                     let spec = &outputs[o];
-                    let w = csvs[o].writer();
+                    let w = csv.writer();
                     for (fi, fhz) in hz.iter().enumerate() {
                         let g = frf.at(fi);
                         for (i, di) in spec.directions.iter().enumerate() {
@@ -683,6 +738,17 @@ pub fn run(args: &RunArgs) -> Result<()> {
 
     let md = report.markdown(&m.file().name);
     write_atomic(&out.join("report.md"), md.as_bytes())?;
+    write_atomic(&out.join("summary.csv"), report.summary_csv().as_bytes())?;
+    let receptance_files = |o: &str| {
+        let mut files = Vec::new();
+        if write_npy_files {
+            files.push(format!("{o}.npy"));
+        }
+        if write_csv_files {
+            files.push(format!("{o}.csv"));
+        }
+        files
+    };
     let summary = serde_json::json!({
         "rcsa_version": env!("CARGO_PKG_VERSION"),
         "machine": m.file().name,
@@ -695,7 +761,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         "plan": serde_json::from_str::<serde_json::Value>(&plan.to_json()).context("plan JSON")?,
         "timings_s": { "build": t_built, "sweep": t_swept, "plots": t_plotted, "total": t_start.elapsed().as_secs_f64() },
         "cache": { "stage_evaluations": stats.stage_evaluations, "cache_hits": stats.cache_hits, "projection_hits": stats.projection_hits },
-        "outputs": outputs.iter().map(|o| serde_json::json!({ "name": o.name, "csv": format!("{}.csv", o.name) })).collect::<Vec<_>>(),
+        "outputs": outputs.iter().map(|o| serde_json::json!({ "name": o.name, "receptances": receptance_files(&o.name) })).collect::<Vec<_>>(),
+        "summary": "summary.csv",
         "plots": plot_files.iter().filter_map(|p| p.file_name().and_then(|n| n.to_str())).collect::<Vec<_>>(),
         "report": "report.md",
         "interface_conditioning": {
@@ -785,8 +852,10 @@ fn no_directory_in_the_way(out: &Path, m: &Machine) -> Result<()> {
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().to_string();
         let (stem, ext) = name.rsplit_once('.').unwrap_or((&name, ""));
-        let ours = matches!(name.as_str(), "run.json" | "report.md" | "conditioning.csv")
-            || (matches!(ext, "csv" | "npy") && outputs.contains(&stem))
+        let ours = matches!(
+            name.as_str(),
+            "run.json" | "report.md" | "conditioning.csv" | "summary.csv"
+        ) || (matches!(ext, "csv" | "npy") && outputs.contains(&stem))
             || matches!(ext, "svg" | "png");
         if ours && entry.path().is_dir() {
             return Err(BadInput(format!(

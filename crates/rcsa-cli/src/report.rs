@@ -247,6 +247,66 @@ impl Report {
         out
     }
 
+    /// `summary.csv`: one row per pose and channel with the report's figures (SI units but
+    /// for the dynamic stiffness in N/µm and b_lim in mm, as the report prints them) and the
+    /// pose's least well conditioned interface over all stages.
+    pub fn summary_csv(&self) -> String {
+        let mut header: Vec<String> = self.axes.clone();
+        header.extend(
+            [
+                "output",
+                "direction",
+                "peak_hz",
+                "peak_m_per_n",
+                "max_abs_m_per_n",
+                "dynamic_stiffness_n_per_um",
+                "min_re_m_per_n",
+                "min_re_hz",
+            ]
+            .map(String::from),
+        );
+        if self.ks.is_some() {
+            header.push("b_lim_mm".into());
+        }
+        header.push("min_rcond".into());
+        let mut s = header.join(",") + "\n";
+        for ((pose, metrics), conditions) in self.poses.iter().zip(&self.conditions) {
+            let pose_cols: Vec<String> = self
+                .axes
+                .iter()
+                .map(|a| pose.get(a).map_or(String::new(), |v| format!("{v}")))
+                .collect();
+            let rcond = conditions.iter().map(|c| c.rcond).fold(f64::INFINITY, f64::min);
+            for (ch, m) in self.channels.iter().zip(metrics) {
+                let mut row = pose_cols.clone();
+                let (peak_hz, peak) = m.peaks.first().map_or((String::new(), String::new()), |p| {
+                    (format!("{}", p.0), format!("{:e}", p.1))
+                });
+                row.extend([
+                    ch.output.clone(),
+                    format!("{}{}", ch.direction, ch.direction),
+                    peak_hz,
+                    peak,
+                    format!("{:e}", m.max_abs),
+                    format!("{}", m.dynamic_stiffness() * 1e-6),
+                    format!("{:e}", m.min_re.0),
+                    format!("{}", m.min_re.1),
+                ]);
+                if let Some(ks) = self.ks {
+                    row.push(m.b_lim(ks).map_or(String::new(), |b| format!("{}", b * 1e3)));
+                }
+                row.push(if rcond.is_finite() {
+                    format!("{rcond:e}")
+                } else {
+                    String::new()
+                });
+                s.push_str(&row.join(","));
+                s.push('\n');
+            }
+        }
+        s
+    }
+
     /// Per stage, in stage order: the pose and line of its smallest reciprocal condition
     /// estimate over the sweep (the first of equals).
     pub fn worst_conditions(&self) -> Vec<WorstCondition> {

@@ -705,8 +705,8 @@ fn run_writes_uff58_that_reads_back() {
     assert!(dir.join("r/uff/tool_point_pose00001.uff").is_file());
 }
 
-/// `rcsa run --npy`: a NumPy file per output, complex128 `(poses, lines, n, n)` in C order,
-/// whose values equal the CSV's.
+/// `rcsa run` (small sweep, `--receptances auto`): a NumPy file per output, complex128
+/// `(poses, lines, n, n)` in C order, whose values equal the CSV's.
 #[test]
 fn run_writes_npy_matching_the_csv() {
     let tmp = scratch("npy");
@@ -720,7 +720,6 @@ fn run_writes_npy_matching_the_csv() {
             "r",
             "--positions",
             "z=0.1:0.7:3",
-            "--npy",
             "--quiet",
         ],
         dir,
@@ -749,6 +748,74 @@ fn run_writes_npy_matching_the_csv() {
         let (a, bb) = value(k);
         assert!(a == re && bb == im, "row {k}: npy ({a}, {bb}) vs csv ({re}, {im})");
     }
+}
+
+/// A sweep whose receptance CSV would pass `--csv-limit` writes the `.npy` arrays only (and
+/// says so), and `summary.csv` always: one row per pose and output direction whose dynamic
+/// stiffness is 1/max|G| of that pose's diagonal in the `.npy`. `--receptances none` writes
+/// neither array; a negative limit is bad input.
+#[test]
+fn big_sweeps_write_arrays_and_a_summary_not_csv() {
+    let tmp = scratch("compact");
+    let dir = tmp.path();
+    assert_eq!(rcsa(&["init", "."], dir).status.code(), Some(0));
+    let run = |out: &str, extra: &[&str]| {
+        let mut a = vec!["run", "machine.yaml", "--out", out, "--positions", "z=0.1:0.7:4"];
+        a.extend(extra);
+        rcsa(&a, dir)
+    };
+    // 4 poses × 300 lines × 4 pairs × about 100 bytes: about 0.5 MB of CSV.
+    let o = run("r", &["--csv-limit", "0.1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        text(&o).contains("(over --csv-limit 0.1 MB): writing the .npy arrays only"),
+        "{}",
+        text(&o)
+    );
+    assert!(!dir.join("r/tool_point.csv").exists(), "CSV written over the limit");
+    let b = std::fs::read(dir.join("r/tool_point.npy")).unwrap();
+    let header_len = u16::from_le_bytes([b[8], b[9]]) as usize;
+    assert!(String::from_utf8_lossy(&b[10..10 + header_len]).contains("(4, 300, 2, 2"));
+    let data = &b[10 + header_len..];
+    let at = |k: usize| {
+        let f = |o: usize| f64::from_le_bytes(data[16 * k + o..16 * k + o + 8].try_into().unwrap());
+        f(0).hypot(f(8))
+    };
+    let summary = std::fs::read_to_string(dir.join("r/summary.csv")).unwrap();
+    let mut rows = summary.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{name} in {header:?}"))
+    };
+    let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
+    let tool: Vec<&Vec<&str>> = rows.iter().filter(|r| r[col("output")] == "tool_point").collect();
+    assert_eq!(tool.len(), 4 * 2, "one row per pose and direction");
+    for (k, r) in tool.iter().enumerate() {
+        let (pose, d) = (k / 2, k % 2);
+        // The pose's diagonal entry (d, d) on every line: entries pose·300·4 + line·4 + 3d.
+        let max = (0..300).map(|f| at(pose * 1200 + f * 4 + 3 * d)).fold(0.0f64, f64::max);
+        let stiffness: f64 = r[col("dynamic_stiffness_n_per_um")].parse().unwrap();
+        assert!(
+            (stiffness - 1e-6 / max).abs() <= 1e-12 * stiffness,
+            "row {k}: {stiffness} N/µm vs 1/max|G| = {}",
+            1e-6 / max
+        );
+    }
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("r/run.json")).unwrap()).unwrap();
+    assert_eq!(json["outputs"][0]["receptances"], serde_json::json!(["tool_point.npy"]));
+    let o = run("n", &["--receptances", "none", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        dir.join("n/summary.csv").is_file()
+            && !dir.join("n/tool_point.npy").exists()
+            && !dir.join("n/tool_point.csv").exists()
+    );
+    let o = run("bad", &["--csv-limit", "-1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--csv-limit -1"), "{}", text(&o));
 }
 
 /// `inspect` on a CSV of FRFs: DOFs, grid and how many entries were measured; a bad CSV is
