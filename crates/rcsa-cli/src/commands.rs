@@ -566,11 +566,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
                     }
                     .into(),
                 );
-                return Err(rcsa_machine::MachineError::Core(
-                    rcsa_core::CoreError::InvalidCoupling {
-                        reason: "stopped by a signal".into(),
-                    },
-                ));
+                return Err(rcsa_machine::MachineError::Stopped {
+                    done: report.poses.len(),
+                });
             }
             let mut write = || -> Result<()> {
                 // The pose's columns, formatted once per pose rather than per line.
@@ -632,11 +630,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
             };
             if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
                 write_error = Some(e);
-                return Err(rcsa_machine::MachineError::Core(
-                    rcsa_core::CoreError::InvalidCoupling {
-                        reason: "stopped: an output file could not be written".into(),
-                    },
-                ));
+                return Err(rcsa_machine::MachineError::Stopped {
+                    done: report.poses.len(),
+                });
             }
             let series: Vec<Vec<c64>> = channel_index
                 .iter()

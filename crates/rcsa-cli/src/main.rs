@@ -140,7 +140,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
         if let Some(m) = cause.downcast_ref::<MachineError>() {
             return match m {
                 MachineError::Parse { .. } | MachineError::Invalid(_) => 2,
-                MachineError::Core(_) | MachineError::Fe(_) => 1,
+                MachineError::Core(_) | MachineError::Fe(_) | MachineError::Stopped { .. } => 1,
             };
         }
     }

@@ -52,6 +52,13 @@ pub enum MachineError {
     /// An error of the FE code.
     #[error(transparent)]
     Fe(#[from] FeError),
+    /// A sweep's result callback asked it to stop (its own error, such as a file that could
+    /// not be written or a signal, is the caller's to report).
+    #[error("the sweep was stopped by its result callback after {done} pose(s)")]
+    Stopped {
+        /// Poses delivered before the stop.
+        done: usize,
+    },
 }
 
 impl MachineError {

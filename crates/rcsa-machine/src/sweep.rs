@@ -267,7 +267,9 @@ pub struct SweepStats {
 
 /// Evaluates every pose, coupling every stage under `options`. Results reach `on_result` in
 /// pose order; `on_progress(done, total)` is called as poses finish (from worker threads). At
-/// most `chunk` poses are held at once.
+/// most `chunk` poses are held at once. An error from `on_result` stops the sweep and is
+/// returned as it is: a consumer that stops for its own reason (a file it cannot write, a
+/// signal) returns [`MachineError::Stopped`] and keeps its reason.
 pub fn sweep(
     m: &Machine,
     subs: &[Substructure],

@@ -10,10 +10,10 @@
 //! and (Y Bᵀ)_O costs O(rows · point size · block size) instead of dense products. Pairs with
 //! both ends on one component need no special case: the cross terms come from the same block.
 //!
-//! [`reference`] states the formula as plain dense code (the tests' oracle); [`CouplingPlan`]
-//! ([`plan`]) precomputes a problem's sparse structure once; the batch kernel (`kernel`)
-//! evaluates it on [`LANES`] lines at a time; [`CouplingPlan::couple`] (`couple`) drives it over
-//! whole FRF arrays.
+//! [`reference`](mod@reference) states the formula as plain dense code (the tests' oracle);
+//! [`CouplingPlan`] (`plan.rs`) precomputes a problem's sparse structure once; the batch kernel
+//! (`kernel.rs`) evaluates it on [`LANES`] lines at a time; [`CouplingPlan::couple`]
+//! (`couple.rs`) drives it over whole FRF arrays.
 
 mod blocks;
 mod couple;
