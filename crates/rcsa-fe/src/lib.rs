@@ -7,6 +7,7 @@
 //! or with distributed springs ([`direct`]).
 
 pub mod direct;
+mod double_double;
 pub mod eigen;
 pub mod element;
 pub mod error;
