@@ -205,6 +205,30 @@ const C: f64 = 50.0;
 /// The compression tolerance of paths 3 and 4, relative to each entry's modal sum.
 const COMPRESSION: f64 = 1e-13;
 
+/// `solve_batch` over every batch of lines, with `blocks(b)` the components' blocks of batch b:
+/// the coupled outputs (row-major per line) and each line's rcond.
+fn solve_batches<'a>(
+    plan: &CouplingPlan,
+    omegas: &[f64],
+    mut ws: rcsa_core::coupling::CouplingWorkspace,
+    blocks: impl Fn(usize) -> Vec<LaneBlock<'a>>,
+) -> (Vec<c64>, Vec<f64>) {
+    let (nl, no) = (omegas.len(), plan.output_labels().len());
+    let mut out = vec![c64::new(0.0, 0.0); nl * no * no];
+    let mut rcond = vec![0.0; nl];
+    for (b, l0) in (0..nl).step_by(LANES).enumerate() {
+        let l1 = (l0 + LANES).min(nl);
+        plan.solve_batch(
+            &omegas[l0..l1],
+            &blocks(b),
+            &mut ws,
+            &mut out[l0 * no * no..l1 * no * no],
+            &mut rcond[l0..l1],
+        );
+    }
+    (out, rcond)
+}
+
 /// The kernel paths of one plan, each checked against the reference.
 /// Returns the plan and whether component 0's factors were compressed below their mode count.
 fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (CouplingPlan, bool) {
@@ -239,22 +263,8 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
     let lanes: Vec<LaneBlocks> = (0..ys.len()).map(|c| plan.gather_lanes(c, &ys[c]).unwrap()).collect();
     assert!(lanes.iter().all(LaneBlocks::is_symmetric));
     let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
-    let no = case.outputs.len();
     for (k, ws) in [(1, plan.workspace()), (2, plan.workspace().outputs_only())] {
-        let mut ws = ws;
-        let mut out = vec![c64::new(0.0, 0.0); grid.len() * no * no];
-        let mut rcond = vec![0.0; grid.len()];
-        for (b, l0) in (0..grid.len()).step_by(LANES).enumerate() {
-            let nl = LANES.min(grid.len() - l0);
-            let blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(b)).collect();
-            plan.solve_batch(
-                &omegas[l0..l0 + nl],
-                &blocks,
-                &mut ws,
-                &mut out[l0 * no * no..(l0 + nl) * no * no],
-                &mut rcond[l0..l0 + nl],
-            );
-        }
+        let (out, rcond) = solve_batches(&plan, &omegas, ws, |b| lanes.iter().map(|l| l.batch(b)).collect());
         record(k, &out, &rcond);
     }
 
@@ -275,21 +285,11 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
         } else {
             factors.synthesize_lanes(&mut sws, 0, grid.len(), &mut re, &mut im);
         }
-        let mut ws = plan.workspace();
-        let mut out = vec![c64::new(0.0, 0.0); grid.len() * no * no];
-        let mut rcond = vec![0.0; grid.len()];
-        for (b, l0) in (0..grid.len()).step_by(LANES).enumerate() {
-            let nl = LANES.min(grid.len() - l0);
+        let (out, rcond) = solve_batches(&plan, &omegas, plan.workspace(), |b| {
             let mut blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(b)).collect();
             blocks[0] = LaneBlock::symmetric(&re[b * block..(b + 1) * block], &im[b * block..(b + 1) * block]);
-            plan.solve_batch(
-                &omegas[l0..l0 + nl],
-                &blocks,
-                &mut ws,
-                &mut out[l0 * no * no..(l0 + nl) * no * no],
-                &mut rcond[l0..l0 + nl],
-            );
-        }
+            blocks
+        });
         record(k, &out, &rcond);
     }
 
