@@ -1,15 +1,15 @@
 //! Per-position FBS pipeline at the paper's scale (issue 2 §6): 4 contact pairs, 1 tool-point
 //! output (x, y, z), 2000 frequency lines, 150 modes per substructure, 3-DOF and 6-DOF points.
 //!
-//! One iteration is everything that changes with position: select the track nodes in each
-//! window, build the 4 track virtual points, re-project the column's mode shapes, synthesise the
-//! column receptances at the coupled DOFs on all lines, and couple every line. The carriage side
-//! (spindle housing) is position-invariant: synthesised and gathered into lane-minor batches
-//! once, as a sweep would. Both sides' blocks are symmetric, stored as packed upper triangles.
-//! Synthesis and coupling are fused per chunk of [`CHUNK`] lines, so the
-//! column's receptances go from the GEMM to the coupling kernel through cache, and the column's
-//! modal factors are compressed to 1e-12 ([`ModalFactors::compressed`]). The pipeline is
-//! timed with the default condition estimate (Hager–Higham) and again with
+//! One iteration is everything that changes with position, through the entry point
+//! rcsa-machine's stages call ([`CouplingPlan::couple_components`]): select the track nodes in
+//! each window, build the 4 track virtual points, re-project the column's mode shapes, then
+//! synthesise the column's receptances at the coupled DOFs chunk by chunk of lines and couple
+//! each chunk while it is in cache. The carriage side (spindle housing) is position-invariant:
+//! synthesised once and passed as tabulated symmetric receptances, as a sweep's cached stage
+//! results are. The column's modal factors are compressed to 1e-12
+//! ([`ModalFactors::compressed`]), as the stages compress theirs. The pipeline is timed with
+//! the default condition estimate (Hager–Higham) and again with
 //! [`ConditionEstimate::FirstProbe`]; the setup prints how the two estimates compare.
 //!
 //! Before criterion's runs, each point kind prints the pipeline's time as a ratio to a floor
@@ -27,8 +27,6 @@ use rcsa::core::*;
 const MODES: usize = 150;
 const LINES: usize = 2000;
 const RAIL_NODES: usize = 60;
-/// Lines synthesised and coupled per fused chunk (a multiple of `batch_lu::LANES`).
-const CHUNK: usize = 64;
 /// Per-factor tolerance of the column's compressed modal factors.
 const COMPRESSION: f64 = 1e-12;
 
@@ -87,7 +85,7 @@ struct Case {
     column_factors: ModalFactors,
     rail: Vec<(u64, [f64; 3])>,
     plan: CouplingPlan,
-    housing: LaneBlocks,
+    housing: FrfArray,
 }
 
 fn joint(kind: PointKind) -> Joint {
@@ -141,8 +139,7 @@ fn case(kind: PointKind) -> Case {
         .map(|dof| OutputRef { component: 0, dof })
         .collect();
     let plan = CouplingPlan::new(&[housing.dofs(), &column_dofs], &pairs, &outputs).unwrap();
-    let housing_y = housing.receptance(&grid, plan.required_dofs(0)).unwrap();
-    let housing = plan.gather_lanes(0, &housing_y).unwrap();
+    let housing = housing.receptance(&grid, plan.required_dofs(0)).unwrap();
     Case {
         grid,
         kind,
@@ -152,40 +149,6 @@ fn case(kind: PointKind) -> Case {
         plan,
         housing,
     }
-}
-
-/// Buffers allocated once per sweep.
-struct Buffers {
-    synth: SynthesisWorkspace,
-    coupling: coupling::CouplingWorkspace,
-    /// Column receptances of one chunk (or of every line, for the coupling-only stage),
-    /// lane-minor.
-    column_re: Vec<[f64; batch_lu::LANES]>,
-    column_im: Vec<[f64; batch_lu::LANES]>,
-    omegas: Vec<f64>,
-    out: Vec<c64>,
-    rcond: Vec<f64>,
-}
-
-/// The sweep's buffers, with `coupling` as the coupling workspace.
-fn buffers(c: &Case, coupling: coupling::CouplingWorkspace) -> Buffers {
-    let all_lines = LINES.div_ceil(batch_lu::LANES) * packed_block(c);
-    Buffers {
-        synth: SynthesisWorkspace::default(),
-        coupling,
-        column_re: vec![[0.0; batch_lu::LANES]; all_lines],
-        column_im: vec![[0.0; batch_lu::LANES]; all_lines],
-        omegas: (0..LINES).map(|f| c.grid.omega(f)).collect(),
-        out: vec![c64::new(0.0, 0.0); LINES * 9],
-        rcond: vec![0.0; LINES],
-    }
-}
-
-/// Entries of one batch's column block: the upper triangle of the required DOFs, packed
-/// (`synthesize_lanes_packed`), as the housing's gathered blocks are.
-fn packed_block(c: &Case) -> usize {
-    let n = c.plan.required_dofs(1).len();
-    n * (n + 1) / 2
 }
 
 /// Stage 1: track nodes in each window, track virtual points, re-projected column shapes.
@@ -203,64 +166,22 @@ fn project(c: &Case, z: f64) -> ModalModel {
         })
         .collect();
     let refs: Vec<&VirtualPoint> = windows.iter().collect();
-    c.column
-        .project(&refs, &[])
-        .unwrap()
-        .restricted(c.plan.required_dofs(1))
-        .unwrap()
+    c.column.project(&refs, &[]).unwrap()
 }
 
-/// Couples the batches of lines `f0 .. f0 + len`, whose column blocks start at the lane
-/// buffers' beginning.
-fn couple_lines(c: &Case, b: &mut Buffers, f0: usize, len: usize) {
-    let lanes = batch_lu::LANES;
-    let n2 = packed_block(c);
-    for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
-        let nl = lanes.min(f0 + len - l0);
-        let at = k * n2..(k + 1) * n2;
-        let column = LaneBlock::symmetric(&b.column_re[at.clone()], &b.column_im[at]);
-        c.plan.solve_batch(
-            &b.omegas[l0..l0 + nl],
-            &[c.housing.batch(l0 / lanes), column],
-            &mut b.coupling,
-            &mut b.out[l0 * 9..(l0 + nl) * 9],
-            &mut b.rcond[l0..l0 + nl],
-        );
-    }
-}
-
-/// Stages 2 and 3 fused: per chunk of lines, synthesise the column receptances lane-minor,
-/// then couple the chunk's batches while they are in cache.
-fn synthesize_and_couple(c: &Case, projected: &ModalModel, b: &mut Buffers) {
-    c.column_factors.load_shapes(projected.shapes(), None, &mut b.synth);
-    for f0 in (0..LINES).step_by(CHUNK) {
-        let len = CHUNK.min(LINES - f0);
-        c.column_factors
-            .synthesize_lanes_packed(&mut b.synth, f0, len, &mut b.column_re, &mut b.column_im);
-        couple_lines(c, b, f0, len);
-    }
-}
-
-/// Stage 2 alone: the column receptances of every line, lane-minor, kept for stage 3 alone.
-fn synthesize(c: &Case, projected: &ModalModel, b: &mut Buffers) {
-    c.column_factors.load_shapes(projected.shapes(), None, &mut b.synth);
-    let n2 = packed_block(c);
-    for f0 in (0..LINES).step_by(CHUNK) {
-        let len = CHUNK.min(LINES - f0);
-        let at = f0 / batch_lu::LANES * n2;
-        c.column_factors
-            .synthesize_lanes_packed(&mut b.synth, f0, len, &mut b.column_re[at..], &mut b.column_im[at..]);
-    }
-}
-
-/// Stage 3 alone, on the receptances [`synthesize`] left in the buffers.
-fn couple(c: &Case, b: &mut Buffers) {
-    couple_lines(c, b, 0, LINES);
-}
-
-fn position(c: &Case, z: f64, b: &mut Buffers) {
+/// One position as rcsa-machine's stages couple it: the column's shapes projected onto the
+/// track windows, then [`CouplingPlan::couple_components`] with the housing tabulated
+/// (symmetric) and the column modal.
+fn position(c: &Case, z: f64, options: &CouplingOptions) -> CoupledFrf {
     let projected = project(c, z);
-    synthesize_and_couple(c, &projected, b);
+    let components = [
+        Component::Symmetric(&c.housing),
+        Component::Modal {
+            model: &projected,
+            factors: &c.column_factors,
+        },
+    ];
+    c.plan.couple_components(&c.grid, &components, options).unwrap()
 }
 
 /// The floor the pipeline is measured against, on the same CPU in the same run: faer's own
@@ -268,7 +189,7 @@ fn position(c: &Case, z: f64, b: &mut Buffers) {
 /// (i ≤ j), its modes and lines of φ_ir φ_jr · h_r(ω) in real and imaginary parts: a real
 /// (pairs × modes) · (modes × 2 lines) product, 4 · pairs · modes · lines flops, one thread.
 /// Returns the median ratio of pipeline to floor over alternated runs, and both medians in ms.
-fn floor_ratio(c: &Case, b: &mut Buffers) -> (f64, f64, f64) {
+fn floor_ratio(c: &Case, options: &CouplingOptions) -> (f64, f64, f64) {
     use faer::linalg::matmul::matmul;
     let n = c.plan.required_dofs(1).len();
     let pairs = n * (n + 1) / 2;
@@ -278,7 +199,7 @@ fn floor_ratio(c: &Case, b: &mut Buffers) -> (f64, f64, f64) {
     let (mut pipeline, mut floor) = (Vec::new(), Vec::new());
     for k in 0..15 {
         let t = std::time::Instant::now();
-        position(c, 0.1 + 0.03 * k as f64, b);
+        std::hint::black_box(position(c, 0.1 + 0.03 * k as f64, options));
         pipeline.push(t.elapsed().as_secs_f64());
         let t = std::time::Instant::now();
         matmul(
@@ -306,34 +227,58 @@ fn bench(cr: &mut Criterion) {
         ("6-DOF points", PointKind::Rigid),
     ] {
         let c = case(kind);
-        let mut b = buffers(&c, c.plan.workspace().outputs_only());
-        // A benchmark of wrong work measures nothing: the result must be finite and every
-        // line's interface regular (the lane path's accuracy is tested in
-        // rcsa-core/tests/lane_pipeline.rs and property 8).
-        position(&c, 0.3, &mut b);
+        let options = CouplingOptions::default();
+        // A benchmark of wrong work measures nothing: the result must be finite (the entry
+        // point has refused singular lines) and equal the general path on synthesised arrays
+        // (tests/reference_oracle.rs bounds it against the dense reference).
+        let fast = position(&c, 0.3, &options);
         assert!(
-            b.out.iter().all(|v| v.re.is_finite() && v.im.is_finite()),
+            fast.receptance
+                .data()
+                .iter()
+                .all(|v| v.re.is_finite() && v.im.is_finite()),
             "{label}: non-finite result"
         );
-        assert!(b.rcond.iter().all(|&r| r > 1e-13), "{label}: singular interface line");
-        // The first-probe estimate on the same lines, against Hager–Higham's.
-        let hager = b.rcond.clone();
-        let mut first = buffers(
-            &c,
-            c.plan
-                .workspace()
-                .outputs_only()
-                .with_condition_estimate(ConditionEstimate::FirstProbe),
+        let projected = project(&c, 0.3);
+        let column = projected.receptance(&c.grid, c.plan.required_dofs(1)).unwrap();
+        let general = c.plan.couple(&[&c.housing, &column], &options).unwrap();
+        let scale = general.receptance.data().iter().fold(0.0f64, |m, v| m.max(v.norm()));
+        let diff = fast
+            .receptance
+            .data()
+            .iter()
+            .zip(general.receptance.data())
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).norm()));
+        let rcond = general.rcond.iter().copied().fold(1.0, f64::min);
+        eprintln!(
+            "{label}: entry point vs general path {:.1e} of max |G| (worst rcond {rcond:.1e})",
+            diff / scale
         );
-        position(&c, 0.3, &mut first);
-        assert!(first.out == b.out, "{label}: the estimate changed the outputs");
-        let equal = first.rcond.iter().zip(&hager).filter(|(f, h)| f == h).count();
-        let above = first.rcond.iter().zip(&hager).map(|(f, h)| f / h).fold(1.0, f64::max);
+        // Measured about 1e-13; allowed: the compression's 1e-12 of each term, with three
+        // digits for the interface solve to amplify it.
+        assert!(diff <= 1e-9 * scale, "{label}: {diff:.2e} of {scale:.2e}");
+        // The first-probe estimate on the same lines, against Hager–Higham's.
+        let first_probe = CouplingOptions {
+            condition_estimate: ConditionEstimate::FirstProbe,
+            ..CouplingOptions::default()
+        };
+        let first = position(&c, 0.3, &first_probe);
+        assert!(
+            first.receptance == fast.receptance,
+            "{label}: the estimate changed the outputs"
+        );
+        let equal = first.rcond.iter().zip(&fast.rcond).filter(|(f, h)| f == h).count();
+        let above = first
+            .rcond
+            .iter()
+            .zip(&fast.rcond)
+            .map(|(f, h)| f / h)
+            .fold(1.0, f64::max);
         eprintln!(
             "{label}: first-probe rcond equal to Hager–Higham's on {equal} of {LINES} lines, \
              at most {above:.2}× it"
         );
-        let (ratio, pipeline_ms, floor_ms) = floor_ratio(&c, &mut b);
+        let (ratio, pipeline_ms, floor_ms) = floor_ratio(&c, &options);
         eprintln!(
             "{label}: per-position pipeline / faer GEMM floor = {ratio:.2} (medians of 15 alternated \
              runs: pipeline {pipeline_ms:.2} ms, floor {floor_ms:.2} ms for the exact synthesis' \
@@ -344,27 +289,19 @@ fn bench(cr: &mut Criterion) {
                 / 1e9
         );
         let mut z = 0.1;
-        for (variant, buffers) in [
-            ("4 pairs, 150+150 modes, 2000 lines", &mut b),
-            ("first-probe condition estimate", &mut first),
+        for (variant, options) in [
+            ("4 pairs, 150+150 modes, 2000 lines", &options),
+            ("first-probe condition estimate", &first_probe),
         ] {
             cr.bench_function(&format!("per-position pipeline, {label}, {variant}"), |bch| {
                 bch.iter(|| {
                     z = if z > 0.6 { 0.1 } else { z + 0.02 };
-                    position(&c, z, buffers);
+                    position(&c, z, options)
                 })
             });
         }
         cr.bench_function(&format!("stage 1 re-project track, {label}"), |bch| {
             bch.iter(|| project(&c, 0.3))
-        });
-        let projected = project(&c, 0.3);
-        cr.bench_function(&format!("stage 2 synthesis, {label}"), |bch| {
-            bch.iter(|| synthesize(&c, &projected, &mut b))
-        });
-        synthesize(&c, &projected, &mut b);
-        cr.bench_function(&format!("stage 3 coupling, {label}"), |bch| {
-            bch.iter(|| couple(&c, &mut b))
         });
     }
 }

@@ -24,7 +24,8 @@ pub type c64 = num_complex::Complex<f64>;
 
 pub use batch_lu::ConditionEstimate;
 pub use coupling::{
-    ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, LaneBlock, LaneBlocks, OutputRef, PointMap, PointRef,
+    Component, ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, LaneBlock, LaneBlocks, OutputRef, PointMap,
+    PointRef,
 };
 pub use cross_estimate::{estimate_cross_receptances, CrossEstimate};
 pub use dof::{Direction, Dof, DofSet};

@@ -15,8 +15,7 @@
 //! shrink by that ratio, for one small product Σ_r φ_ir φ_jr W_s per segment and position,
 //! while the W_s and G_s are computed once per sweep.
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatMut, MatRef, Par};
+use faer::{Mat, MatRef};
 
 use crate::batch_lu::LANES;
 use crate::c64;
@@ -44,6 +43,9 @@ pub struct ModalFactors {
     segments: Vec<Segment>,
     nmodes: usize,
     nlines: usize,
+    /// What the factors were computed from: per mode (ω_r, ζ_r, m_r), and the grid.
+    spectrum: Vec<[f64; 3]>,
+    grid: FrequencyGrid,
 }
 
 /// Consecutive batches of [`ModalFactors`] that share their terms.
@@ -93,15 +95,62 @@ pub struct SynthesisWorkspace {
     pairs: Vec<(usize, usize)>,
 }
 
+/// `reduced` = `products` · `w` (column-major, `np × m` times `m × rank`), each entry summed
+/// over the modes in order: its bits depend on its own pair's products alone, not on which
+/// other pairs are synthesised with it (a blocked matrix product would round an entry
+/// differently depending on where its row falls in the blocking), so a receptance does not
+/// change with the set of DOFs requested beside it.
+fn reduce(products: &[f64], w: MatRef<'_, f64>, np: usize, reduced: &mut Vec<f64>) {
+    reduced.clear();
+    reduced.resize(np * w.ncols(), 0.0);
+    for (k, column) in reduced.chunks_exact_mut(np.max(1)).enumerate() {
+        for (r, mode) in products.chunks_exact(np.max(1)).enumerate() {
+            let weight = w[(r, k)];
+            for (v, &p) in column.iter_mut().zip(mode) {
+                *v += p * weight;
+            }
+        }
+    }
+}
+
+/// Per mode of `model`, (ω_r, ζ_r, m_r).
+fn spectrum(model: &ModalModel) -> Vec<[f64; 3]> {
+    (0..model.nmodes())
+        .map(|r| [model.omega()[r], model.zeta()[r], model.modal_mass()[r]])
+        .collect()
+}
+
+impl SynthesisWorkspace {
+    /// Number of DOFs of the shapes last loaded ([`ModalFactors::load_shapes`]).
+    pub fn loaded_dofs(&self) -> usize {
+        self.n
+    }
+}
+
 impl ModalFactors {
     /// Computes the factors; fails if the grid holds 0 Hz and the model has rigid-body modes.
     pub fn new(model: &ModalModel, grid: &FrequencyGrid) -> Result<Self> {
-        Ok(Self::exact(&Self::factor_matrix(model, grid)?, grid.len()))
+        Ok(Self::exact(&Self::factor_matrix(model, grid)?, model, grid))
     }
 
-    /// The exact factors `h` (a [`ModalFactors::factor_matrix`] of `nlines` lines), one segment.
-    fn exact(h: &Mat<f64>, nlines: usize) -> Self {
+    /// Whether these factors are those of `model`'s modes (natural frequencies, damping and
+    /// modal masses, bit for bit) on `grid`: then they synthesise its receptances at any mode
+    /// shapes, e.g. its shapes projected onto virtual points.
+    pub fn fits(&self, model: &ModalModel, grid: &FrequencyGrid) -> bool {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        &self.grid == grid
+            && self.spectrum.len() == model.nmodes()
+            && self.spectrum.iter().enumerate().all(|(r, s)| {
+                same(s[0], model.omega()[r]) && same(s[1], model.zeta()[r]) && same(s[2], model.modal_mass()[r])
+            })
+    }
+
+    /// The exact factors `h` (the [`ModalFactors::factor_matrix`] of `model` on `grid`), one
+    /// segment.
+    fn exact(h: &Mat<f64>, model: &ModalModel, grid: &FrequencyGrid) -> Self {
         Self {
+            spectrum: spectrum(model),
+            grid: grid.clone(),
             lanes: batch_major(h),
             segments: vec![Segment {
                 first: 0,
@@ -111,7 +160,7 @@ impl ModalFactors {
                 weights: None,
             }],
             nmodes: h.nrows(),
-            nlines,
+            nlines: grid.len(),
         }
     }
 
@@ -161,7 +210,7 @@ impl ModalFactors {
             });
         }
         let h = Self::factor_matrix(model, grid)?;
-        let exact = Self::exact(&h, grid.len());
+        let exact = Self::exact(&h, model, grid);
         let (m, cols) = (h.nrows(), h.ncols());
         if m < 2 {
             return Ok(exact);
@@ -225,6 +274,8 @@ impl ModalFactors {
             segments,
             nmodes: m,
             nlines: grid.len(),
+            spectrum: exact.spectrum,
+            grid: exact.grid,
         })
     }
 
@@ -353,15 +404,7 @@ impl ModalFactors {
             ws.term_offsets.push(ws.terms.len());
             let terms: &[f64] = match &s.weights {
                 Some(w) => {
-                    ws.reduced.resize(np * w.ncols(), 0.0);
-                    matmul(
-                        MatMut::from_column_major_slice_mut(&mut ws.reduced, np, w.ncols()),
-                        Accum::Replace,
-                        MatRef::from_column_major_slice(&ws.products, np, m),
-                        w.as_ref(),
-                        1.0,
-                        Par::Seq,
-                    );
+                    reduce(&ws.products, w.as_ref(), np, &mut ws.reduced);
                     &ws.reduced
                 }
                 None => &ws.products,

@@ -2,7 +2,8 @@
 //! random plans: the general LU path (`couple`, also on non-symmetric receptances), symmetric
 //! blocks gathered once and packed (`gather_lanes` + `solve_batch`), the L D Lᵀ outputs
 //! (`outputs_only`), compressed modal factors synthesised lane-minor, full and packed, and
-//! mapped points (`with_point_maps`), with direct sums and through B Y. And the synthesis
+//! mapped points (`with_point_maps`), with direct sums and through B Y; the whole-grid entry
+//! point `couple_components` from modal and symmetric tabulated components. And the synthesis
 //! kernels against the reference's mode-by-mode sum.
 //!
 //! Tolerance. Each path and the reference solve the same interface system Z = B Y Bᵀ + Γ by a
@@ -231,7 +232,7 @@ fn solve_batches<'a>(
 
 /// The kernel paths of one plan, each checked against the reference.
 /// Returns the plan and whether component 0's factors were compressed below their mode count.
-fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (CouplingPlan, bool) {
+fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 8]) -> (CouplingPlan, bool) {
     let dofs: Vec<&DofSet> = case.models.iter().map(|m| m.dofs()).collect();
     let plan = CouplingPlan::with_point_maps(&dofs, &case.pairs, &case.outputs, &case.maps).unwrap();
     let ys: Vec<FrfArray> = case
@@ -244,7 +245,11 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
     let scale = uncoupled_scale(case, &ys);
     let mut record = |k: usize, path: &[c64], rcond: &[f64]| {
         // Compression errors pass through the interface solve like the inputs' rounding.
-        let extra = if k >= 3 { 10.0 * COMPRESSION } else { 0.0 };
+        let extra = if matches!(k, 3 | 4 | 6) {
+            10.0 * COMPRESSION
+        } else {
+            0.0
+        };
         let (e, of_bound) = error_in_eps_over_rcond(path, rcond, &expected, &scale, extra);
         assert!(
             of_bound < 1.0,
@@ -293,6 +298,46 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
         record(k, &out, &rcond);
     }
 
+    // 6. The whole-grid entry point: component 0 modal with compressed factors, the others
+    // tabulated and declared symmetric, outputs only. 7: every component modal, exact factors,
+    // keeping A.
+    let full_factors = ModalFactors::compressed(&case.models[0], grid, COMPRESSION).unwrap();
+    let mut mixed: Vec<Component<'_>> = ys.iter().map(Component::Symmetric).collect();
+    mixed[0] = Component::Modal {
+        model: &case.models[0],
+        factors: &full_factors,
+    };
+    let got = plan
+        .couple_components(grid, &mixed, &CouplingOptions::default())
+        .unwrap();
+    record(6, got.receptance.data(), &got.rcond);
+    let exact: Vec<ModalFactors> = case
+        .models
+        .iter()
+        .map(|m| ModalFactors::new(m, grid).unwrap())
+        .collect();
+    let modal: Vec<Component<'_>> = case
+        .models
+        .iter()
+        .zip(&exact)
+        .map(|(model, factors)| Component::Modal { model, factors })
+        .collect();
+    let keep_a = CouplingOptions {
+        keep_a: true,
+        ..CouplingOptions::default()
+    };
+    let got = plan.couple_components(grid, &modal, &keep_a).unwrap();
+    record(7, got.receptance.data(), &got.rcond);
+    let a = got.a.expect("A kept");
+    let with_a = plan.couple(&refs, &keep_a).unwrap().a.expect("A kept");
+    let scale_a = with_a.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+    let rcond_min = got.rcond.iter().copied().fold(1.0, f64::min);
+    let diff_a = a.iter().zip(&with_a).fold(0.0f64, |m, (x, y)| m.max((x - y).norm()));
+    assert!(
+        diff_a <= C * f64::EPSILON / rcond_min * scale_a,
+        "A from modal components differs from A of tabulated ones by {diff_a:.2e} of {scale_a:.2e}"
+    );
+
     // 5. Measured-like receptances: not symmetric, through the general path only.
     let mut seed = 99;
     let skewed: Vec<FrfArray> = ys
@@ -320,6 +365,15 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 6]) -> (Coup
     );
     assert!(of_bound < 1.0, "non-symmetric receptances: error {e:.1} ε/rcond");
     worst[5] = worst[5].max(e);
+    // Factors of other modes, or of another grid, are refused.
+    let mut wrong = modal.clone();
+    wrong[0] = Component::Modal {
+        model: &case.models[0],
+        factors: &exact[1],
+    };
+    assert!(plan.couple_components(grid, &wrong, &keep_a).is_err());
+    let other = FrequencyGrid::linear(10.0, 3000.0, grid.len()).unwrap();
+    assert!(plan.couple_components(&other, &modal, &keep_a).is_err());
     let compressed = factors.rank() < factors.nmodes();
     (plan, compressed)
 }
@@ -329,7 +383,7 @@ fn every_kernel_path_equals_the_dense_reference() {
     let mut seed = 2026;
     // 45 lines: five full batches and a partial one.
     let grid = FrequencyGrid::linear(10.0, 3500.0, 45).unwrap();
-    let mut worst = [0.0f64; 6];
+    let mut worst = [0.0f64; 8];
     let (mut direct, mut through_by, mut mapped, mut compressed) = (0, 0, 0, 0);
     for k in 0..60 {
         let c = case(&mut seed, k % 3 == 2);
@@ -344,8 +398,9 @@ fn every_kernel_path_equals_the_dense_reference() {
     }
     eprintln!(
         "worst error in ε/rcond: general {:.1}, gathered {:.1}, L D Lᵀ {:.1}, compressed {:.1}, packed {:.1}, \
-         non-symmetric {:.1}; plans summing directly {direct}, through B Y {through_by}, with maps {mapped}, compressed {compressed}",
-        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]
+         non-symmetric {:.1}, modal and symmetric components {:.1}, modal keeping A {:.1}; plans summing directly \
+         {direct}, through B Y {through_by}, with maps {mapped}, compressed {compressed}",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7]
     );
     // Both ways of forming Z, mapped points and low-rank factors are exercised.
     assert!(

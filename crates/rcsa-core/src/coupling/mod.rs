@@ -12,10 +12,12 @@
 //!
 //! [`reference`](mod@reference) states the formula as plain dense code (the tests' oracle);
 //! [`CouplingPlan`] (`plan.rs`) precomputes a problem's sparse structure once; the batch kernel
-//! (`kernel.rs`) evaluates it on [`LANES`] lines at a time; [`CouplingPlan::couple`]
-//! (`couple.rs`) drives it over whole FRF arrays.
+//! (`kernel.rs`) evaluates it on [`LANES`] lines at a time;
+//! [`CouplingPlan::couple_components`] (`components.rs`) drives it over a whole grid from
+//! tabulated or modal components, and [`CouplingPlan::couple`] (`couple.rs`) over FRF arrays.
 
 mod blocks;
+mod components;
 mod couple;
 mod kernel;
 mod lanes;
@@ -25,6 +27,7 @@ pub mod reference;
 mod tests;
 
 pub use blocks::{LaneBlock, LaneBlocks};
+pub use components::Component;
 pub use couple::{CoupledFrf, CouplingOptions};
 pub use kernel::CouplingWorkspace;
 pub use plan::{CouplingPlan, PointMap};

@@ -7,8 +7,13 @@ use super::*;
 pub(super) type StageKey = (usize, Vec<u64>);
 /// A cached projection, filled once.
 pub(super) type Slot = Arc<Mutex<Option<Arc<FrfArray>>>>;
-/// A stage's result and the conditioning of the stages that made it.
-pub(super) type StageResult = (Arc<FrfArray>, Vec<StageCondition>);
+/// A stage's result, whether it is symmetric, and the conditioning of the stages that made it.
+#[derive(Debug, Clone)]
+pub(super) struct StageResult {
+    pub(super) frf: Arc<FrfArray>,
+    pub(super) symmetry: Symmetry,
+    pub(super) conditions: Vec<StageCondition>,
+}
 /// A cached stage result, filled once.
 pub(super) type StageSlot = Arc<Mutex<Option<StageResult>>>;
 
@@ -18,6 +23,12 @@ pub(super) type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>)
 
 /// The track nodes a window holds (label, machine-frame coordinates) and the window centre.
 pub(super) type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
+
+/// Tolerance of the modal substructures' compressed modal factors
+/// ([`ModalFactors::compressed`]): each factor h_r(ω) is reproduced to 1e-12 of its own
+/// largest value on the grid, far below any modal data's accuracy, and the per-pose synthesis
+/// costs the factors' rank (tens of terms per segment of lines) instead of every mode.
+pub(super) const FACTOR_COMPRESSION: f64 = 1e-12;
 
 /// Bytes of projected track windows the cache keeps; beyond it projections are computed and not
 /// stored, so a sweep whose windows keep meeting new node sets cannot grow memory without bound.
@@ -72,6 +83,9 @@ pub struct StageCache {
     /// How every stage is coupled. Part of the cache, so that its results all come from one
     /// setting.
     pub(super) options: CouplingOptions,
+    /// Per modal substructure, its modal factors on the grid last used (they depend on its
+    /// modes alone, not on the points its shapes are projected to).
+    pub(super) factors: Mutex<HashMap<usize, Arc<ModalFactors>>>,
 }
 
 impl StageCache {
@@ -153,6 +167,23 @@ impl StageCache {
     /// Window projections answered from the cache.
     pub fn projection_hits(&self) -> usize {
         self.projection_hits.load(Ordering::Relaxed)
+    }
+
+    /// Substructure s's modal factors on `grid`, for `model` (its modes at any points):
+    /// computed on first use, compressed to [`FACTOR_COMPRESSION`], and kept.
+    pub(super) fn modal_factors(
+        &self,
+        s: usize,
+        model: &ModalModel,
+        grid: &FrequencyGrid,
+    ) -> Result<Arc<ModalFactors>> {
+        let mut map = self.factors.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(hit) = map.get(&s).filter(|f| f.fits(model, grid)) {
+            return Ok(hit.clone());
+        }
+        let factors = Arc::new(ModalFactors::compressed(model, grid, FACTOR_COMPRESSION)?);
+        map.insert(s, factors.clone());
+        Ok(factors)
     }
 
     /// The projection under `key`, computed by `compute` on a miss and stored while the byte

@@ -20,8 +20,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
-    rigid_transfer, Channel, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid,
-    FrfArray, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
+    rigid_transfer, Channel, Component, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet,
+    FrequencyGrid, FrfArray, ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
 };
 
 use crate::build::{in_region, MeasuredFrf, Substructure};
@@ -30,11 +30,44 @@ use crate::labels::PointLabels;
 use crate::plan::Plan;
 use crate::pose::{body_frames, joint_in_machine_frame, named_points, problem, rotate_rows, Frame, NamedPoint, Pose};
 use crate::validate::Machine;
+use rcsa_core::ModalFactors;
 
 mod cache;
 
 use cache::*;
 pub use cache::{StageCache, StageCondition};
+
+/// Whether a receptance is symmetric (Y = Yᵀ): a modal substructure's, and any coupling or
+/// projection of symmetric ones, are; measured ones are not assumed to be. The coupling reads
+/// only the upper triangle of a symmetric one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Symmetry {
+    Symmetric,
+    General,
+}
+
+/// One input of a stage: receptances (an earlier stage's, or a measured substructure's), or a
+/// modal substructure's model at the stage's points, synthesised by the coupling itself.
+enum Input {
+    Receptance(Arc<FrfArray>, Symmetry),
+    Modal(usize, Box<ModalModel>),
+}
+
+impl Input {
+    fn dofs(&self) -> &DofSet {
+        match self {
+            Input::Receptance(frf, _) => frf.outputs(),
+            Input::Modal(_, model) => model.dofs(),
+        }
+    }
+
+    fn symmetry(&self) -> Symmetry {
+        match self {
+            Input::Receptance(_, symmetry) => *symmetry,
+            Input::Modal(..) => Symmetry::Symmetric,
+        }
+    }
+}
 
 /// Which stage couples each contact, its two substructures, and whether its track is carried
 /// as nodal DOFs (coupled after its track was merged).
@@ -248,8 +281,10 @@ impl Ctx<'_> {
         self.window_vp(k, &window, centre)
     }
 
-    /// Substructure s's receptance at everything later stages and outputs need, machine frame.
-    fn raw(&self, s: usize) -> Result<FrfArray> {
+    /// Substructure s at everything later stages and outputs need, machine frame: its modal
+    /// model projected onto the points (the paper's eqs. 3–6 at this pose), or its measured
+    /// receptances projected.
+    fn raw(&self, s: usize) -> Result<Input> {
         let f = &self.m.file;
         let mut nodes: Vec<u64> = Vec::new();
         let push = |id: u64, nodes: &mut Vec<u64>| {
@@ -300,7 +335,8 @@ impl Ctx<'_> {
             }
         }
         if let Some(measured) = &self.subs[s].frf {
-            return self.raw_from_frf(s, measured, &vps, &kept);
+            let frf = self.raw_from_frf(s, measured, &vps, &kept)?;
+            return Ok(Input::Receptance(Arc::new(frf), Symmetry::General));
         }
         let dofs: Vec<Dof> = nodes
             .iter()
@@ -310,8 +346,10 @@ impl Ctx<'_> {
         let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
         let p = model.project(&refs, &keep_nodes)?;
-        let relabelled = p.relabelled(kept_labels(p.dofs(), &kept, &self.subs[s].name)?)?;
-        Ok(relabelled.receptance(self.grid, relabelled.dofs().as_slice())?)
+        Ok(Input::Modal(
+            s,
+            Box::new(p.relabelled(kept_labels(p.dofs(), &kept, &self.subs[s].name)?)?),
+        ))
     }
 
     /// [`Ctx::raw`] for a substructure known by FRFs: the needed nodal block of its matrix on
@@ -472,8 +510,7 @@ impl Ctx<'_> {
     fn stage(&self, i: usize, cache: &StageCache) -> Result<StageResult> {
         if i + 1 == self.plan.stages.len() {
             cache.misses.fetch_add(1, Ordering::Relaxed);
-            let (frf, conditions) = self.compute_stage(i, cache)?;
-            return Ok((Arc::new(frf), conditions));
+            return self.compute_stage(i, cache);
         }
         let slot = {
             let mut map = cache.map.lock().unwrap_or_else(|e| e.into_inner());
@@ -486,8 +523,7 @@ impl Ctx<'_> {
         }
         cache.misses.fetch_add(1, Ordering::Relaxed);
         let pose = self.canonical_pose(i);
-        let (frf, conditions) = self.at_pose(&pose)?.compute_stage(i, cache)?;
-        let result = (Arc::new(frf), conditions);
+        let result = self.at_pose(&pose)?.compute_stage(i, cache)?;
         *guard = Some(result.clone());
         Ok(result)
     }
@@ -528,7 +564,7 @@ impl Ctx<'_> {
         })
     }
 
-    fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<(FrfArray, Vec<StageCondition>)> {
+    fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<StageResult> {
         let f = &self.m.file;
         let stage = &self.plan.stages[i];
         let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
@@ -546,18 +582,18 @@ impl Ctx<'_> {
                 inputs.push((prev, BTreeSet::from([s])));
             }
         }
-        let mut frfs: Vec<Arc<FrfArray>> = Vec::new();
+        let mut frfs: Vec<Input> = Vec::new();
         let mut conditions: Vec<StageCondition> = Vec::new();
         for (prev, members) in &inputs {
-            let frf = match prev {
+            let input = match prev {
                 Some(j) => {
-                    let (frf, upstream) = self.stage(*j, cache)?;
-                    merge_conditions(&mut conditions, &upstream);
-                    frf
+                    let upstream = self.stage(*j, cache)?;
+                    merge_conditions(&mut conditions, &upstream.conditions);
+                    Input::Receptance(upstream.frf, upstream.symmetry)
                 }
-                None => Arc::new(self.raw(*members.iter().next().expect("one member"))?),
+                None => self.raw(*members.iter().next().expect("one member"))?,
             };
-            frfs.push(frf);
+            frfs.push(input);
         }
         let component_of = |s: usize| {
             inputs
@@ -583,11 +619,14 @@ impl Ctx<'_> {
             let Some(j) = inputs[c].0.filter(|_| !ks.is_empty()) else {
                 continue;
             };
+            let Input::Receptance(input, symmetry) = &frfs[c] else {
+                unreachable!("an earlier stage's input is receptances")
+            };
+            let (input, symmetry) = (input.clone(), *symmetry);
             let windows: Vec<Window> = ks.iter().map(|&k| self.track_window(k)).collect::<Result<_>>()?;
             let centroid =
                 |w: &[(u64, [f64; 3])]| [0, 1, 2].map(|a| w.iter().map(|n| n.1[a]).sum::<f64>() / w.len() as f64);
             let centroids: Vec<[f64; 3]> = windows.iter().map(|(w, _)| centroid(w)).collect();
-            let input = frfs[c].clone();
             let project = || -> Result<FrfArray> {
                 // The window nodes where input stage j's key puts them (its other axes at
                 // their canonical values), so that the projection has the same bits at every
@@ -636,7 +675,7 @@ impl Ctx<'_> {
                     });
                 }
             }
-            frfs[c] = projected;
+            frfs[c] = Input::Receptance(projected, symmetry);
         }
         let pairs: Vec<ContactPair> = stage
             .contacts
@@ -672,18 +711,40 @@ impl Ctx<'_> {
         let outputs: Vec<OutputRef> = frfs
             .iter()
             .enumerate()
-            .flat_map(|(c, frf)| {
-                frf.outputs()
+            .flat_map(|(c, input)| {
+                input
+                    .dofs()
                     .iter()
                     .filter(|d| !consumed.contains(&d.point))
                     .map(move |&dof| OutputRef { component: c, dof })
                     .collect::<Vec<_>>()
             })
             .collect();
-        let sets: Vec<&DofSet> = frfs.iter().map(|x| x.outputs()).collect();
+        let sets: Vec<&DofSet> = frfs.iter().map(Input::dofs).collect();
         let plan = CouplingPlan::with_point_maps(&sets, &pairs, &outputs, &maps)?;
-        let refs: Vec<&FrfArray> = frfs.iter().map(|a| a.as_ref()).collect();
-        let coupled = plan.couple(&refs, &cache.options)?;
+        let factors: Vec<Option<Arc<ModalFactors>>> = frfs
+            .iter()
+            .map(|input| match input {
+                Input::Modal(s, model) => cache.modal_factors(*s, model, self.grid).map(Some),
+                Input::Receptance(..) => Ok(None),
+            })
+            .collect::<Result<_>>()?;
+        let components: Vec<Component<'_>> = frfs
+            .iter()
+            .zip(&factors)
+            .map(|(input, factors)| match (input, factors) {
+                (Input::Modal(_, model), Some(factors)) => Component::Modal { model, factors },
+                (Input::Receptance(frf, Symmetry::Symmetric), _) => Component::Symmetric(frf),
+                (Input::Receptance(frf, _), _) => Component::Tabulated(frf),
+                (Input::Modal(..), None) => unreachable!("factors of every modal input"),
+            })
+            .collect();
+        let coupled = plan.couple_components(self.grid, &components, &cache.options)?;
+        // Symmetric inputs through (complex-symmetric) joints give a symmetric result.
+        let symmetry = match frfs.iter().all(|input| input.symmetry() == Symmetry::Symmetric) {
+            true => Symmetry::Symmetric,
+            false => Symmetry::General,
+        };
         // The first line of the smallest estimate; `couple` has refused NaN and singular lines.
         let (worst, rcond) =
             coupled.rcond.iter().enumerate().fold(
@@ -698,7 +759,11 @@ impl Ctx<'_> {
                 hz: self.grid.hz()[worst],
             }],
         );
-        Ok((coupled.receptance, conditions))
+        Ok(StageResult {
+            frf: Arc::new(coupled.receptance),
+            symmetry,
+            conditions,
+        })
     }
 }
 
@@ -791,7 +856,9 @@ pub(crate) fn couple_checked_stages(
         labels: PointLabels::new(subs, m.file.contacts.len(), m.file.points.len(), file)?,
     };
     let last = plan.stages.len() - 1;
-    let (all, conditions) = ctx.stage(last, cache)?;
+    let StageResult {
+        frf: all, conditions, ..
+    } = ctx.stage(last, cache)?;
     let labels: Vec<Dof> = ctx.named.iter().flat_map(|np| np.labels).collect();
     // The last stage is never cached, so its result is usually ours alone and, when it holds
     // exactly the named DOFs in order, needs no copy.
