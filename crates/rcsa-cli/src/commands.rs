@@ -524,19 +524,21 @@ pub fn run(args: &RunArgs) -> Result<()> {
             npy_files.push(AtomicFile::create(&out.join(format!("{}.npy", spec.name)))?);
         }
     }
-    let mut npy_writers = Vec::new();
+    // npyz writes the header; each pose's values then go out as one little-endian block
+    // (pushing them one by one through npyz cost more than the sweep's coupling, measured).
+    let complex128: npyz::TypeStr = "<c16".parse().context("the .npy dtype")?;
     for (o, f) in npy_files.iter_mut().enumerate() {
         use npyz::WriterBuilder;
         let n = outputs[o].directions.len() as u64;
-        npy_writers.push(
-            npyz::WriteOptions::<c64>::new()
-                .default_dtype()
-                .shape(&[list.len() as u64, grid.len() as u64, n, n])
-                .writer(f.writer())
-                .begin_nd()
-                .with_context(|| format!("starting {}.npy", outputs[o].name))?,
-        );
+        npyz::WriteOptions::new_header_only()
+            .dtype(npyz::DType::new_scalar(complex128.clone()))
+            .shape(&[list.len() as u64, grid.len() as u64, n, n])
+            .writer(f.writer())
+            .write_header_only()
+            .with_context(|| format!("starting {}.npy", outputs[o].name))?;
     }
+    let mut npy_poses = 0;
+    let mut npy_block: Vec<u8> = Vec::new();
     // UFF 58: one file per output and pose (a dataset per direction pair), in `uff/`.
     let uff_dir = out.join("uff");
     if args.uff {
@@ -621,11 +623,18 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 Ok(())
             };
             let mut write_npy = || -> Result<()> {
-                for (w, (_, frf)) in npy_writers.iter_mut().zip(&r.outputs) {
-                    for z in frf.data() {
-                        w.push(z)?;
-                    }
+                if npy_files.is_empty() {
+                    return Ok(());
                 }
+                for (f, (_, frf)) in npy_files.iter_mut().zip(&r.outputs) {
+                    npy_block.clear();
+                    for z in frf.data() {
+                        npy_block.extend_from_slice(&z.re.to_le_bytes());
+                        npy_block.extend_from_slice(&z.im.to_le_bytes());
+                    }
+                    f.writer().write_all(&npy_block)?;
+                }
+                npy_poses += 1;
                 Ok(())
             };
             if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
@@ -671,8 +680,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
         w.finish()?;
     }
     conditioning.finish()?;
-    for w in npy_writers {
-        w.finish().context("finishing a .npy file")?;
+    if !npy_files.is_empty() && npy_poses != list.len() {
+        anyhow::bail!("the .npy files hold {npy_poses} of {} poses", list.len());
     }
     for f in npy_files {
         f.finish()?;

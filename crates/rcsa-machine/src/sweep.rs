@@ -266,10 +266,12 @@ pub struct SweepStats {
 }
 
 /// Evaluates every pose, coupling every stage under `options`. Results reach `on_result` in
-/// pose order; `on_progress(done, total)` is called as poses finish (from worker threads). At
-/// most `chunk` poses are held at once. An error from `on_result` stops the sweep and is
-/// returned as it is: a consumer that stops for its own reason (a file it cannot write, a
-/// signal) returns [`MachineError::Stopped`] and keeps its reason.
+/// pose order, on the calling thread, while the next chunk of `chunk` poses is computed on the
+/// thread pool, so a consumer that writes files does not leave the workers idle;
+/// `on_progress(done, total)` is called as poses finish (from worker threads). At most
+/// 2 · `chunk` poses are held at once. An error from `on_result` stops the sweep (after the chunk
+/// being computed) and is returned as it is: a consumer that stops for its own reason (a file
+/// it cannot write, a signal) returns [`MachineError::Stopped`] and keeps its reason.
 pub fn sweep(
     m: &Machine,
     subs: &[Substructure],
@@ -285,8 +287,10 @@ pub fn sweep(
     let cache = StageCache::for_poses(m, plan, subs, poses, file)?.with_options(options.clone());
     let done = AtomicUsize::new(0);
     let total = poses.len();
-    for (c, block) in poses.chunks(chunk.max(1)).enumerate() {
-        let results: Vec<Result<PoseOutputs>> = block
+    let chunk = chunk.max(1);
+    let compute = |c: usize| -> Vec<Result<PoseOutputs>> {
+        let start = c * chunk;
+        poses[start..(start + chunk).min(total)]
             .par_iter()
             .enumerate()
             .map(|(i, pose)| {
@@ -295,16 +299,29 @@ pub fn sweep(
                 let outs = outputs(m, &staged.receptance, &staged.named, file)?;
                 on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 Ok(PoseOutputs {
-                    index: c * chunk.max(1) + i,
+                    index: start + i,
                     pose: pose.clone(),
                     outputs: outs,
                     conditions: staged.conditions,
                 })
             })
-            .collect();
-        for r in results {
-            on_result(r?)?;
-        }
+            .collect()
+    };
+    let chunks = total.div_ceil(chunk);
+    let mut current = if chunks > 0 { compute(0) } else { Vec::new() };
+    for c in 0..chunks {
+        let mut next = Vec::new();
+        let results = std::mem::take(&mut current);
+        rayon::in_place_scope(|scope| -> Result<()> {
+            if c + 1 < chunks {
+                scope.spawn(|_| next = compute(c + 1));
+            }
+            for r in results {
+                on_result(r?)?;
+            }
+            Ok(())
+        })?;
+        current = next;
     }
     Ok(SweepStats {
         poses: total,
