@@ -7,8 +7,8 @@
 //! synthesise the column's receptances at the coupled DOFs chunk by chunk of lines and couple
 //! each chunk while it is in cache. The carriage side (spindle housing) is position-invariant:
 //! synthesised once and passed as tabulated symmetric receptances, as a sweep's cached stage
-//! results are. The column's modal factors are compressed to 1e-12
-//! ([`ModalFactors::compressed`]), as the stages compress theirs. The pipeline is timed with
+//! results are. The column's modal factors are compressed as the stages compress theirs
+//! ([`ModalFactors::compressed`] to [`FACTOR_COMPRESSION`]). The pipeline is timed with
 //! the default condition estimate (Hager–Higham) and again with
 //! [`ConditionEstimate::FirstProbe`]; the setup prints how the two estimates compare.
 //!
@@ -23,12 +23,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use faer::Mat;
 use rcsa::core::*;
+use rcsa::machine::stages::FACTOR_COMPRESSION;
 
 const MODES: usize = 150;
 const LINES: usize = 2000;
 const RAIL_NODES: usize = 60;
-/// Per-factor tolerance of the column's compressed modal factors.
-const COMPRESSION: f64 = 1e-12;
 
 /// Deterministic pseudo-random numbers (no extra dependency needed for synthetic data).
 fn lcg(seed: &mut u64) -> f64 {
@@ -104,7 +103,7 @@ fn case(kind: PointKind) -> Case {
     let (column, rail) = column(&mut seed);
     let housing = housing(&mut seed, kind);
     let started = std::time::Instant::now();
-    let column_factors = ModalFactors::compressed(&column, &grid, COMPRESSION).unwrap();
+    let column_factors = ModalFactors::compressed(&column, &grid, FACTOR_COMPRESSION).unwrap();
     let ranks: Vec<String> = column_factors
         .ranks()
         .map(|(lines, rank)| format!("{}..{}: {rank}", lines.start, lines.end))
@@ -254,7 +253,7 @@ fn bench(cr: &mut Criterion) {
             "{label}: entry point vs general path {:.1e} of max |G| (worst rcond {rcond:.1e})",
             diff / scale
         );
-        // Measured about 1e-13; allowed: the compression's 1e-12 of each term, with three
+        // Measured about 1e-13; allowed: the compression's 1e-14 of each term, with five
         // digits for the interface solve to amplify it.
         assert!(diff <= 1e-9 * scale, "{label}: {diff:.2e} of {scale:.2e}");
         // The first-probe estimate on the same lines, against Hager–Higham's.

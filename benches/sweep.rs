@@ -9,12 +9,13 @@
 
 use std::time::Instant;
 
-use rcsa::core::{CouplingOptions, FrequencyGrid};
+use rcsa::core::FrequencyGrid;
 use rcsa::machine::build::build_all;
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
 use rcsa::machine::pose::Pose;
-use rcsa::machine::sweep::sweep;
+use rcsa::machine::sweep::{sweep, PoseOutputs, SweepOptions};
+use rcsa::machine::Model;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/machines/three_axis_column.yaml");
@@ -31,6 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = plan(&m)?;
     let fs = &m.file().frequency;
     let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
+    let model = Model::new(m.clone(), subs, p, grid.clone(), path)?;
     println!(
         "{} lines, {} cores\n{:>4} {:>7} {:>10} {:>12} {:>12} {:>11} {:>11}",
         grid.len(),
@@ -68,22 +70,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let t = Instant::now();
         let mut checksum = 0.0;
-        let stats = sweep(
-            &m,
-            &subs,
-            &p,
-            &poses,
-            &grid,
-            path,
-            64,
-            &CouplingOptions::default(),
-            |r| {
-                // Touch the results so nothing is optimised away, as a writer would.
-                checksum += r.outputs.iter().map(|(_, y)| y.data()[0].norm()).sum::<f64>();
-                Ok(())
-            },
-            &|_, _| {},
-        )?;
+        let stats = sweep(&model, &poses, &SweepOptions::default(), |r: PoseOutputs| {
+            // Touch the results so nothing is optimised away, as a writer would.
+            checksum += r.outputs.iter().map(|(_, y)| y.data()[0].norm()).sum::<f64>();
+            Ok(())
+        })?;
         let secs = t.elapsed().as_secs_f64();
         println!(
             "{n:>4} {:>7} {secs:>10.2} {:>12.1} {:>12} {:>11} {:>11}",

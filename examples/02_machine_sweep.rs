@@ -13,12 +13,13 @@
 use std::io::Write;
 use std::time::Instant;
 
-use rcsa::core::{CouplingOptions, FrequencyGrid};
+use rcsa::core::FrequencyGrid;
 use rcsa::machine::build::build_all;
 use rcsa::machine::load_machine;
 use rcsa::machine::plan::plan;
 use rcsa::machine::schema::Spacing;
-use rcsa::machine::sweep::{poses, sweep};
+use rcsa::machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
+use rcsa::machine::Model;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. Load and validate the description; build and analyse its substructures.
@@ -77,69 +78,63 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     //    pose order.
     let mut peaks = Vec::new();
     let t = Instant::now();
-    let stats = sweep(
-        &m,
-        &subs,
-        &p,
-        &list,
-        &grid,
-        &path,
-        8,
-        &CouplingOptions::default(),
-        |r| {
-            let values: Vec<String> = axes
-                .iter()
-                .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
-                .collect();
-            for (name, frf) in &r.outputs {
-                for f in 0..grid.len() {
-                    let d = |i: usize| frf.get(f, i, i);
-                    writeln!(
-                        csv,
-                        "{name},{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
-                        values.join(","),
-                        grid.hz()[f],
-                        d(0).re,
-                        d(0).im,
-                        d(1).re,
-                        d(1).im,
-                        d(2).re,
-                        d(2).im
-                    )
-                    .map_err(|e| {
-                        rcsa::machine::MachineError::Invalid(vec![rcsa::machine::Problem {
-                            file: out.display().to_string(),
-                            path: String::new(),
-                            line: None,
-                            message: e.to_string(),
-                        }])
-                    })?;
-                }
+    let model = Model::new(m, subs, p, grid.clone(), &path)?;
+    let options = SweepOptions {
+        chunk: 8,
+        ..SweepOptions::default()
+    };
+    let stats = sweep(&model, &list, &options, |r: PoseOutputs| {
+        let values: Vec<String> = axes
+            .iter()
+            .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
+            .collect();
+        for (name, frf) in &r.outputs {
+            for f in 0..grid.len() {
+                let d = |i: usize| frf.get(f, i, i);
+                writeln!(
+                    csv,
+                    "{name},{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+                    values.join(","),
+                    grid.hz()[f],
+                    d(0).re,
+                    d(0).im,
+                    d(1).re,
+                    d(1).im,
+                    d(2).re,
+                    d(2).im
+                )
+                .map_err(|e| {
+                    rcsa::machine::MachineError::Invalid(vec![rcsa::machine::Problem {
+                        file: out.display().to_string(),
+                        path: String::new(),
+                        line: None,
+                        message: e.to_string(),
+                    }])
+                })?;
             }
-            let tool = &r.outputs[0].1;
-            let peak = (0..grid.len())
-                .max_by(|&a, &b| tool.get(a, 1, 1).norm().total_cmp(&tool.get(b, 1, 1).norm()))
-                .unwrap_or(0);
-            // The least well conditioned interface of the pose: how many digits the coupling
-            // may have cost (about k for 10⁻ᵏ).
-            let worst = r
-                .conditions
-                .iter()
-                .min_by(|a, b| a.rcond.total_cmp(&b.rcond))
-                .map_or("–".to_string(), |c| format!("{:.1e} ({})", c.rcond, c.stage + 1));
-            peaks.push(grid.hz()[peak]);
-            println!(
-                "{:>5} {:<28} {:>14.1} {:>18.2} {:>22}",
-                r.index,
-                values.join(", "),
-                grid.hz()[peak],
-                1e-6 / tool.get(peak, 1, 1).norm(),
-                worst
-            );
-            Ok(())
-        },
-        &|_, _| {},
-    )?;
+        }
+        let tool = &r.outputs[0].1;
+        let peak = (0..grid.len())
+            .max_by(|&a, &b| tool.get(a, 1, 1).norm().total_cmp(&tool.get(b, 1, 1).norm()))
+            .unwrap_or(0);
+        // The least well conditioned interface of the pose: how many digits the coupling
+        // may have cost (about k for 10⁻ᵏ).
+        let worst = r
+            .conditions
+            .iter()
+            .min_by(|a, b| a.rcond.total_cmp(&b.rcond))
+            .map_or("–".to_string(), |c| format!("{:.1e} ({})", c.rcond, c.stage + 1));
+        peaks.push(grid.hz()[peak]);
+        println!(
+            "{:>5} {:<28} {:>14.1} {:>18.2} {:>22}",
+            r.index,
+            values.join(", "),
+            grid.hz()[peak],
+            1e-6 / tool.get(peak, 1, 1).norm(),
+            worst
+        );
+        Ok(())
+    })?;
     csv.into_inner().map_err(|e| e.into_error())?.sync_all()?;
     std::fs::rename(&tmp, out)?;
     let secs = t.elapsed().as_secs_f64();

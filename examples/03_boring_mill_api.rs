@@ -15,12 +15,13 @@
 
 use std::collections::BTreeMap;
 
-use rcsa::core::{CouplingOptions, FrequencyGrid};
+use rcsa::core::FrequencyGrid;
 use rcsa::machine::build::build_all;
 use rcsa::machine::plan::plan;
 use rcsa::machine::schema::*;
-use rcsa::machine::sweep::sweep;
+use rcsa::machine::sweep::{sweep, PoseOutputs, SweepOptions};
 use rcsa::machine::validate;
+use rcsa::machine::Model;
 
 fn solid(
     name: &str,
@@ -228,31 +229,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let poses = m.file().positions.list.clone().unwrap_or_default();
     println!("\n{:>6} {:>16} {:>20}", "w (m)", "tool peak (Hz)", "1/max|G_xx| (N/µm)");
     let mut peaks: Vec<(f64, f64)> = Vec::new();
-    sweep(
-        &m,
-        &subs,
-        &p,
-        &poses,
-        &grid,
-        "boring mill (API)",
-        4,
-        &CouplingOptions::default(),
-        |r| {
-            let g = &r.outputs[0].1;
-            let peak = (0..grid.len())
-                .max_by(|&a, &b| g.get(a, 0, 0).norm().total_cmp(&g.get(b, 0, 0).norm()))
-                .unwrap_or(0);
-            peaks.push((r.pose["w"], grid.hz()[peak]));
-            println!(
-                "{:>6.2} {:>16.1} {:>20.3}",
-                r.pose["w"],
-                grid.hz()[peak],
-                1e-6 / g.get(peak, 0, 0).norm()
-            );
-            Ok(())
-        },
-        &|_, _| {},
-    )?;
+    let model = Model::new(m, subs, p, grid.clone(), "boring mill (API)")?;
+    let options = SweepOptions {
+        chunk: 4,
+        ..SweepOptions::default()
+    };
+    sweep(&model, &poses, &options, |r: PoseOutputs| {
+        let g = &r.outputs[0].1;
+        let peak = (0..grid.len())
+            .max_by(|&a, &b| g.get(a, 0, 0).norm().total_cmp(&g.get(b, 0, 0).norm()))
+            .unwrap_or(0);
+        peaks.push((r.pose["w"], grid.hz()[peak]));
+        println!(
+            "{:>6.2} {:>16.1} {:>20.3}",
+            r.pose["w"],
+            grid.hz()[peak],
+            1e-6 / g.get(peak, 0, 0).norm()
+        );
+        Ok(())
+    })?;
     // 4. The figure the header states.
     if let (Some((w0, f0)), Some((w1, f1))) = (peaks.first(), peaks.last()) {
         println!("figure: tool x peak {f0:.1} Hz at w = {w0:.2} m, {f1:.1} Hz at w = {w1:.2} m");

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use rcsa_core::CouplingOptions;
 use rcsa_machine::pose::check_windows;
-use rcsa_machine::sweep::{poses, sweep};
+use rcsa_machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
+use rcsa_machine::Model;
 
 use crate::commands::{axis_range, axis_unit, build_announced, grid_of, load, located, name};
 use crate::say;
@@ -49,22 +49,17 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     // A dry run: the first position coupled as `run` couples it, so that what only the coupling
     // meets (an FRF file's grid and range, its missing pairs, a singular interface) is found here.
     let grid = grid_of(&m)?;
+    let model = located(Model::new(m, subs, plan, grid, &f), &text, &f)?;
+    let dry_run = SweepOptions {
+        chunk: 1,
+        ..SweepOptions::default()
+    };
     located(
-        sweep(
-            &m,
-            &subs,
-            &plan,
-            &list[..n_poses.min(1)],
-            &grid,
-            &f,
-            1,
-            &CouplingOptions::default(),
-            |_| Ok(()),
-            &|_, _| {},
-        ),
+        sweep(&model, &list[..n_poses.min(1)], &dry_run, |_: PoseOutputs| Ok(())),
         &text,
         &f,
     )?;
+    let (m, subs, plan) = (model.machine(), model.substructures(), model.plan());
     let mf = m.file();
     let subs_text = subs
         .iter()

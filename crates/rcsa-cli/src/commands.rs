@@ -10,8 +10,8 @@ use anyhow::{Context, Result};
 use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray};
 use rcsa_machine::pose::{check_windows, Pose};
 use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
-use rcsa_machine::sweep::{poses, sweep};
-use rcsa_machine::{load_machine, Machine};
+use rcsa_machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
+use rcsa_machine::{load_machine, Machine, Model};
 
 use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
 use crate::write::{write_atomic, AtomicFile};
@@ -419,6 +419,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
     located(check_windows(&m, &subs, &f), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let grid = grid_of(&m)?;
+    let model = located(Model::new(m, subs, plan, grid, &f), &text, &f)?;
+    let (m, plan, grid) = (model.machine(), model.plan(), model.grid());
     let t_built = t_start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
 
@@ -550,117 +552,112 @@ pub fn run(args: &RunArgs) -> Result<()> {
         ..CouplingOptions::default()
     };
     let t_sweep = Instant::now();
-    let stats = sweep(
-        &m,
-        &subs,
-        &plan,
-        &list,
-        &grid,
-        &f,
-        64,
-        &options,
-        |r| {
-            if crate::interrupt::requested() {
-                write_error = Some(
-                    crate::interrupt::Interrupted {
-                        done: report.poses.len(),
-                        total: list.len(),
-                    }
-                    .into(),
-                );
-                return Err(rcsa_machine::MachineError::Stopped {
+    let show_progress = |done: usize, _: usize| {
+        if let Some(pb) = &progress {
+            pb.set_position(done as u64);
+        }
+    };
+    let sweep_options = SweepOptions {
+        chunk: 64,
+        coupling: options,
+        progress: Some(&show_progress),
+    };
+    let stats = sweep(&model, &list, &sweep_options, |r: PoseOutputs| {
+        if crate::interrupt::requested() {
+            write_error = Some(
+                crate::interrupt::Interrupted {
                     done: report.poses.len(),
-                });
-            }
-            let mut write = || -> Result<()> {
-                // The pose's columns, formatted once per pose rather than per line.
-                let pose_cols: String = axes
-                    .iter()
-                    .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
-                    .collect::<Vec<_>>()
-                    .join(",");
-                for c in &r.conditions {
-                    writeln!(
-                        conditioning.writer(),
-                        "{pose_cols},{},{},{:e},{}",
-                        c.stage + 1,
-                        csv_field(&stage_contacts[c.stage]),
-                        c.rcond,
-                        c.hz
-                    )?;
+                    total: list.len(),
                 }
-                for ((o, (_, frf)), csv) in r.outputs.iter().enumerate().zip(csvs.iter_mut()) {
-                    let spec = &outputs[o];
-                    let w = csv.writer();
-                    for (fi, fhz) in hz.iter().enumerate() {
-                        let g = frf.at(fi);
-                        for (i, di) in spec.directions.iter().enumerate() {
-                            for (j, dj) in spec.directions.iter().enumerate() {
-                                let z = g[(i, j)];
-                                writeln!(
-                                    w,
-                                    "{},{fhz},{di},{dj},{:e},{:e},{:e},{:.4}",
-                                    pose_cols,
-                                    z.re,
-                                    z.im,
-                                    z.norm(),
-                                    z.arg().to_degrees()
-                                )?;
-                            }
+                .into(),
+            );
+            return Err(rcsa_machine::MachineError::Stopped {
+                done: report.poses.len(),
+            });
+        }
+        let mut write = || -> Result<()> {
+            // The pose's columns, formatted once per pose rather than per line.
+            let pose_cols: String = axes
+                .iter()
+                .map(|a| r.pose.get(a).map_or(String::new(), |v| format!("{v}")))
+                .collect::<Vec<_>>()
+                .join(",");
+            for c in &r.conditions {
+                writeln!(
+                    conditioning.writer(),
+                    "{pose_cols},{},{},{:e},{}",
+                    c.stage + 1,
+                    csv_field(&stage_contacts[c.stage]),
+                    c.rcond,
+                    c.hz
+                )?;
+            }
+            for ((o, (_, frf)), csv) in r.outputs.iter().enumerate().zip(csvs.iter_mut()) {
+                let spec = &outputs[o];
+                let w = csv.writer();
+                for (fi, fhz) in hz.iter().enumerate() {
+                    let g = frf.at(fi);
+                    for (i, di) in spec.directions.iter().enumerate() {
+                        for (j, dj) in spec.directions.iter().enumerate() {
+                            let z = g[(i, j)];
+                            writeln!(
+                                w,
+                                "{},{fhz},{di},{dj},{:e},{:e},{:e},{:.4}",
+                                pose_cols,
+                                z.re,
+                                z.im,
+                                z.norm(),
+                                z.arg().to_degrees()
+                            )?;
                         }
                     }
                 }
-                Ok(())
-            };
-            let write_uff = || -> Result<()> {
-                if !args.uff {
-                    return Ok(());
-                }
-                for (name, frf) in &r.outputs {
-                    let path = uff_dir.join(format!("{name}_pose{:05}.uff", r.index));
-                    rcsa_io::write_uff58(&path, frf, ("Receptance", "m/N"))?;
-                }
-                Ok(())
-            };
-            let mut write_npy = || -> Result<()> {
-                if npy_files.is_empty() {
-                    return Ok(());
-                }
-                for (f, (_, frf)) in npy_files.iter_mut().zip(&r.outputs) {
-                    npy_block.clear();
-                    for z in frf.data() {
-                        npy_block.extend_from_slice(&z.re.to_le_bytes());
-                        npy_block.extend_from_slice(&z.im.to_le_bytes());
-                    }
-                    f.writer().write_all(&npy_block)?;
-                }
-                npy_poses += 1;
-                Ok(())
-            };
-            if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
-                write_error = Some(e);
-                return Err(rcsa_machine::MachineError::Stopped {
-                    done: report.poses.len(),
-                });
             }
-            let series: Vec<Vec<c64>> = channel_index
-                .iter()
-                .map(|&(o, d)| diagonal(&r.outputs[o].1, d))
-                .collect();
-            let metrics: Vec<Metrics> = series.iter().map(|g| Metrics::of(&hz, g)).collect();
-            if keep_curve(r.index) {
-                curves.insert(r.index, series);
-            }
-            report.poses.push((r.pose.clone(), metrics));
-            report.conditions.push(r.conditions);
             Ok(())
-        },
-        &|done, _| {
-            if let Some(pb) = &progress {
-                pb.set_position(done as u64);
+        };
+        let write_uff = || -> Result<()> {
+            if !args.uff {
+                return Ok(());
             }
-        },
-    );
+            for (name, frf) in &r.outputs {
+                let path = uff_dir.join(format!("{name}_pose{:05}.uff", r.index));
+                rcsa_io::write_uff58(&path, frf, ("Receptance", "m/N"))?;
+            }
+            Ok(())
+        };
+        let mut write_npy = || -> Result<()> {
+            if npy_files.is_empty() {
+                return Ok(());
+            }
+            for (f, (_, frf)) in npy_files.iter_mut().zip(&r.outputs) {
+                npy_block.clear();
+                for z in frf.data() {
+                    npy_block.extend_from_slice(&z.re.to_le_bytes());
+                    npy_block.extend_from_slice(&z.im.to_le_bytes());
+                }
+                f.writer().write_all(&npy_block)?;
+            }
+            npy_poses += 1;
+            Ok(())
+        };
+        if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
+            write_error = Some(e);
+            return Err(rcsa_machine::MachineError::Stopped {
+                done: report.poses.len(),
+            });
+        }
+        let series: Vec<Vec<c64>> = channel_index
+            .iter()
+            .map(|&(o, d)| diagonal(&r.outputs[o].1, d))
+            .collect();
+        let metrics: Vec<Metrics> = series.iter().map(|g| Metrics::of(&hz, g)).collect();
+        if keep_curve(r.index) {
+            curves.insert(r.index, series);
+        }
+        report.poses.push((r.pose.clone(), metrics));
+        report.conditions.push(r.conditions);
+        Ok(())
+    });
     if let Some(pb) = &progress {
         pb.finish_and_clear();
     }

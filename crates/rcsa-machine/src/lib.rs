@@ -3,14 +3,16 @@
 //!
 //! [`load::parse_machine`] is the one place YAML is parsed ([`schema`] types, unknown fields
 //! rejected); [`validate::validate`] checks the semantics and reports every problem with its YAML
-//! path and line. [`build`] makes the substructures, [`plan`] the coupling stages, [`stages`]
-//! couples them at a pose with a cache, [`sweep`] runs many poses and [`verify`] holds the
+//! path and line. [`build`] makes the substructures, [`plan`] the coupling stages, [`Model`]
+//! holds a machine with both, [`stages`] couples them at a pose with a cache, [`sweep`] runs
+//! many poses and [`verify`] holds the
 //! independent references.
 
 pub mod build;
 pub mod error;
 pub mod labels;
 pub mod load;
+pub mod model;
 pub mod plan;
 pub mod pose;
 pub mod schema;
@@ -21,6 +23,7 @@ pub mod verify;
 
 pub use error::{MachineError, Problem, Result};
 pub use load::parse_machine;
+pub use model::Model;
 /// Meshes with this many free DOFs or more, given a mode selection, are solved for the selected
 /// lowest modes only (the sparse eigensolver).
 pub use rcsa_fe::SPARSE_FROM;

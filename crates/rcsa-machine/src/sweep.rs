@@ -6,11 +6,10 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use rcsa_core::{CouplingOptions, Direction, Dof, DofSet, FrequencyGrid, FrfArray};
+use rcsa_core::{CouplingOptions, Direction, Dof, DofSet, FrfArray};
 
-use crate::build::Substructure;
 use crate::error::{MachineError, Problem, Result};
-use crate::plan::Plan;
+use crate::model::Model;
 use crate::pose::{NamedPoint, Pose};
 use crate::stages::{couple_checked_stages, StageCache, StageCondition};
 use crate::validate::Machine;
@@ -265,39 +264,74 @@ pub struct SweepStats {
     pub projection_hits: usize,
 }
 
-/// Evaluates every pose, coupling every stage under `options`. Results reach `on_result` in
-/// pose order, on the calling thread, while the next chunk of `chunk` poses is computed on the
-/// thread pool, so a consumer that writes files does not leave the workers idle;
-/// `on_progress(done, total)` is called as poses finish (from worker threads). At most
-/// 2 · `chunk` poses are held at once. An error from `on_result` stops the sweep (after the chunk
-/// being computed) and is returned as it is: a consumer that stops for its own reason (a file
-/// it cannot write, a signal) returns [`MachineError::Stopped`] and keeps its reason.
-pub fn sweep(
-    m: &Machine,
-    subs: &[Substructure],
-    plan: &Plan,
-    poses: &[Pose],
-    grid: &FrequencyGrid,
-    file: &str,
-    chunk: usize,
-    options: &CouplingOptions,
-    mut on_result: impl FnMut(PoseOutputs) -> Result<()>,
-    on_progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<SweepStats> {
-    let cache = StageCache::for_poses(m, plan, subs, poses, file)?.with_options(options.clone());
+/// How [`sweep`] runs.
+#[derive(Clone)]
+pub struct SweepOptions<'a> {
+    /// Poses computed together on the thread pool: results reach the sink a chunk at a time,
+    /// and at most two chunks are held at once. 0 counts as 1.
+    pub chunk: usize,
+    /// How every stage is coupled.
+    pub coupling: CouplingOptions,
+    /// Called as poses finish, `(done, total)`, from worker threads.
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+}
+
+impl Default for SweepOptions<'_> {
+    /// Chunks of 64 poses, [`CouplingOptions::default`], no progress reports.
+    fn default() -> Self {
+        Self {
+            chunk: 64,
+            coupling: CouplingOptions::default(),
+            progress: None,
+        }
+    }
+}
+
+/// Where a sweep's results go: one call per pose, in pose order, on the thread that called
+/// [`sweep`]. An error stops the sweep (after the chunk being computed) and is returned as it
+/// is: a sink that stops for its own reason (a file it cannot write, a signal) returns
+/// [`MachineError::Stopped`] and keeps its reason. Closures `FnMut(PoseOutputs) -> Result<()>`
+/// are sinks.
+pub trait PoseSink {
+    /// Takes one pose's results.
+    fn take(&mut self, result: PoseOutputs) -> Result<()>;
+}
+
+impl<F: FnMut(PoseOutputs) -> Result<()>> PoseSink for F {
+    fn take(&mut self, result: PoseOutputs) -> Result<()> {
+        self(result)
+    }
+}
+
+/// Evaluates every pose of `model` and hands the results to `sink` in pose order, while the
+/// next chunk of poses is computed on the thread pool, so a sink that writes files does not
+/// leave the workers idle. Stage results are cached over the sweep
+/// ([`StageCache::for_model`]).
+pub fn sweep(model: &Model, poses: &[Pose], options: &SweepOptions<'_>, mut sink: impl PoseSink) -> Result<SweepStats> {
+    let cache = StageCache::for_model(model, poses)?.with_options(options.coupling.clone());
+    let (m, subs, plan, grid, file) = (
+        model.machine(),
+        model.substructures(),
+        model.plan(),
+        model.grid(),
+        model.file(),
+    );
     let done = AtomicUsize::new(0);
     let total = poses.len();
-    let chunk = chunk.max(1);
+    let chunk = options.chunk.max(1);
     let compute = |c: usize| -> Vec<Result<PoseOutputs>> {
         let start = c * chunk;
         poses[start..(start + chunk).min(total)]
             .par_iter()
             .enumerate()
             .map(|(i, pose)| {
-                // `for_poses` checked that `subs` and `plan` are this machine's.
+                // The model's parts were checked to be this machine's when it was made.
                 let staged = couple_checked_stages(m, subs, plan, pose, grid, &cache, file)?;
                 let outs = outputs(m, &staged.receptance, &staged.named, file)?;
-                on_progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(progress) = options.progress {
+                    progress(finished, total);
+                }
                 Ok(PoseOutputs {
                     index: start + i,
                     pose: pose.clone(),
@@ -317,7 +351,7 @@ pub fn sweep(
                 scope.spawn(|_| next = compute(c + 1));
             }
             for r in results {
-                on_result(r?)?;
+                sink.take(r?)?;
             }
             Ok(())
         })?;

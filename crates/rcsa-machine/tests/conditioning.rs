@@ -10,8 +10,8 @@ use rcsa_core::{ConditionEstimate, CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::{plan, Plan};
 use rcsa_machine::stages::{couple_stages, StageCache};
-use rcsa_machine::sweep::{sweep, PoseOutputs, SweepStats};
-use rcsa_machine::{load_machine, Machine};
+use rcsa_machine::sweep::{sweep, PoseOutputs, SweepOptions, SweepStats};
+use rcsa_machine::{load_machine, Machine, Model};
 
 fn example() -> (Machine, Vec<Substructure>, Plan) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
@@ -30,21 +30,16 @@ fn swept(
     options: &CouplingOptions,
 ) -> (Vec<PoseOutputs>, SweepStats) {
     let mut results = Vec::new();
-    let stats = sweep(
-        m,
-        subs,
-        p,
-        poses,
-        grid,
-        "t",
-        2,
-        options,
-        |r| {
-            results.push(r);
-            Ok(())
-        },
-        &|_, _| {},
-    )
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone(), "t").unwrap();
+    let options = SweepOptions {
+        chunk: 2,
+        coupling: options.clone(),
+        ..SweepOptions::default()
+    };
+    let stats = sweep(&model, poses, &options, |r: PoseOutputs| {
+        results.push(r);
+        Ok(())
+    })
     .unwrap();
     (results, stats)
 }

@@ -8,10 +8,10 @@ use std::path::Path;
 
 use rcsa_core::{CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::build_all;
-use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
-use rcsa_machine::sweep::{outputs, poses, sweep};
+use rcsa_machine::sweep::{outputs, poses, sweep, PoseOutputs, SweepOptions};
+use rcsa_machine::{load_machine, Model};
 
 #[test]
 fn sweep_is_ordered_exact_and_cached() {
@@ -34,24 +34,20 @@ fn sweep_is_ordered_exact_and_cached() {
     }
     let mut got = Vec::new();
     let progress = std::sync::atomic::AtomicUsize::new(0);
-    let stats = sweep(
-        &m,
-        &subs,
-        &p,
-        &list,
-        &grid,
-        "t",
-        3,
-        &CouplingOptions::default(),
-        |r| {
-            got.push(r);
-            Ok(())
-        },
-        &|done, total| {
-            assert!(done <= total);
-            progress.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
-        },
-    )
+    let model = Model::new(m.clone(), subs.clone(), p, grid.clone(), "t").unwrap();
+    let report = |done: usize, total: usize| {
+        assert!(done <= total);
+        progress.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+    };
+    let options = SweepOptions {
+        chunk: 3,
+        coupling: CouplingOptions::default(),
+        progress: Some(&report),
+    };
+    let stats = sweep(&model, &list, &options, |r: PoseOutputs| {
+        got.push(r);
+        Ok(())
+    })
     .unwrap();
     assert_eq!(progress.into_inner(), 4);
     assert_eq!(got.iter().map(|r| r.index).collect::<Vec<_>>(), [0, 1, 2, 3]);

@@ -2,6 +2,7 @@
 //! last stage's window projections, and the track nodes a sweep's windows can reach.
 
 use super::*;
+use crate::model::Model;
 
 /// A stage index and the bit patterns of the values of the axes it depends on.
 pub(super) type StageKey = (usize, Vec<u64>);
@@ -25,10 +26,13 @@ pub(super) type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>)
 pub(super) type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
 
 /// Tolerance of the modal substructures' compressed modal factors
-/// ([`ModalFactors::compressed`]): each factor h_r(ω) is reproduced to 1e-12 of its own
-/// largest value on the grid, far below any modal data's accuracy, and the per-pose synthesis
-/// costs the factors' rank (tens of terms per segment of lines) instead of every mode.
-pub(super) const FACTOR_COMPRESSION: f64 = 1e-12;
+/// ([`ModalFactors::compressed`]): each factor h_r(ω) is reproduced to 1e-14 of its own
+/// largest value on the grid, so the per-pose synthesis costs the factors' rank (tens of terms
+/// per segment of lines) instead of every mode. The bound is relative to each factor's peak, not
+/// to its value on a line, and an ill-conditioned interface amplifies it: at 1e-12, random
+/// property cases reached 4.5e-8 on a line with κ(Z) ≈ 4 × 10³ (docs/verification.md,
+/// property 8), so the stages keep two more digits than that.
+pub const FACTOR_COMPRESSION: f64 = 1e-14;
 
 /// Bytes of projected track windows the cache keeps; beyond it projections are computed and not
 /// stored, so a sweep whose windows keep meeting new node sets cannot grow memory without bound.
@@ -113,6 +117,16 @@ impl StageCache {
     pub fn for_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
         crate::build::check_built(m, subs, file)?;
         crate::plan::check_plan(m, plan, file)?;
+        Self::for_checked_poses(m, plan, subs, poses, file)
+    }
+
+    /// [`StageCache::for_poses`] for a [`Model`], whose parts were checked when it was made.
+    pub fn for_model(model: &Model, poses: &[Pose]) -> Result<Self> {
+        let (m, plan, subs) = (model.machine(), model.plan(), model.substructures());
+        Self::for_checked_poses(m, plan, subs, poses, model.file())
+    }
+
+    fn for_checked_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
         let layout = Layout::new(m, plan);
         let candidates: Vec<Vec<(u64, [f64; 3])>> = (0..m.file.contacts.len())
             .map(|k| track_candidates(m, subs, &layout.track_sub, k))

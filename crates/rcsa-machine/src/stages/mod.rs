@@ -35,7 +35,7 @@ use rcsa_core::ModalFactors;
 mod cache;
 
 use cache::*;
-pub use cache::{StageCache, StageCondition};
+pub use cache::{StageCache, StageCondition, FACTOR_COMPRESSION};
 
 /// Whether a receptance is symmetric (Y = Yᵀ): a modal substructure's, and any coupling or
 /// projection of symmetric ones, are; measured ones are not assumed to be. The coupling reads
