@@ -13,6 +13,7 @@ use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
 use rcsa_machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
 use rcsa_machine::{load_machine, Machine, Model};
 
+use crate::npy::NpyArrays;
 use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
 use crate::write::{write_atomic, AtomicFile};
 use crate::{plots, say, BadInput};
@@ -520,27 +521,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
     });
     let mut write_error: Option<anyhow::Error> = None;
     // NumPy arrays, streamed in pose order: the shape is known before the sweep.
-    let mut npy_files: Vec<AtomicFile> = Vec::new();
-    if write_npy_files {
-        for spec in outputs {
-            npy_files.push(AtomicFile::create(&out.join(format!("{}.npy", spec.name)))?);
-        }
-    }
-    // npyz writes the header; each pose's values then go out as one little-endian block
-    // (pushing them one by one through npyz cost more than the sweep's coupling, measured).
-    let complex128: npyz::TypeStr = "<c16".parse().context("the .npy dtype")?;
-    for (o, f) in npy_files.iter_mut().enumerate() {
-        use npyz::WriterBuilder;
-        let n = outputs[o].directions.len() as u64;
-        npyz::WriteOptions::new_header_only()
-            .dtype(npyz::DType::new_scalar(complex128.clone()))
-            .shape(&[list.len() as u64, grid.len() as u64, n, n])
-            .writer(f.writer())
-            .write_header_only()
-            .with_context(|| format!("starting {}.npy", outputs[o].name))?;
-    }
-    let mut npy_poses = 0;
-    let mut npy_block: Vec<u8> = Vec::new();
+    let npy_outputs: Vec<(&str, usize)> = match write_npy_files {
+        true => outputs.iter().map(|o| (o.name.as_str(), o.directions.len())).collect(),
+        false => Vec::new(),
+    };
+    let mut npy = NpyArrays::create(&out, &npy_outputs, list.len(), grid.len())?;
     // UFF 58: one file per output and pose (a dataset per direction pair), in `uff/`.
     let uff_dir = out.join("uff");
     if args.uff {
@@ -625,21 +610,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             }
             Ok(())
         };
-        let mut write_npy = || -> Result<()> {
-            if npy_files.is_empty() {
-                return Ok(());
-            }
-            for (f, (_, frf)) in npy_files.iter_mut().zip(&r.outputs) {
-                npy_block.clear();
-                for z in frf.data() {
-                    npy_block.extend_from_slice(&z.re.to_le_bytes());
-                    npy_block.extend_from_slice(&z.im.to_le_bytes());
-                }
-                f.writer().write_all(&npy_block)?;
-            }
-            npy_poses += 1;
-            Ok(())
-        };
+        let mut write_npy = || npy.push(r.outputs.iter().map(|(_, frf)| frf));
         if let Err(e) = write().and_then(|_| write_uff()).and_then(|_| write_npy()) {
             write_error = Some(e);
             return Err(rcsa_machine::MachineError::Stopped {
@@ -677,12 +648,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         w.finish()?;
     }
     conditioning.finish()?;
-    if !npy_files.is_empty() && npy_poses != list.len() {
-        anyhow::bail!("the .npy files hold {npy_poses} of {} poses", list.len());
-    }
-    for f in npy_files {
-        f.finish()?;
-    }
+    npy.finish()?;
 
     // Plots.
     let t_plots = Instant::now();

@@ -9,6 +9,7 @@ mod check;
 mod commands;
 mod inspect;
 mod interrupt;
+mod npy;
 mod plots;
 mod report;
 mod verify;

@@ -6,8 +6,8 @@
 //! gathered from its FRF array (only the upper triangle if it is declared symmetric) or
 //! synthesised from its mode shapes and cached [`ModalFactors`] (packed upper triangles, never
 //! stored for the whole grid). The chunk's batches are then coupled while those blocks are in
-//! cache. When every block of a batch is symmetric and A is not kept, the kernel takes the
-//! outputs from Z = L D Lᵀ's forward sweep alone ([`CouplingWorkspace::outputs_only`]).
+//! cache. When every block of a batch is symmetric, the kernel forms half of Z and factors it
+//! symmetrically.
 
 use super::*;
 use crate::grid::FrequencyGrid;
@@ -92,10 +92,11 @@ impl CouplingPlan {
             .enumerate()
             .map(|(c, comp)| self.source(c, comp, grid))
             .collect::<Result<_>>()?;
+        // The outputs come through A on every line. The L D Lᵀ outputs
+        // (`CouplingWorkspace::outputs_only`) would save the backward substitution, but a
+        // sweep's stage results then differed in their last bits from a fresh evaluation's on
+        // the unfused build (conditioning.rs), and results must not depend on the cache.
         let mut ws = self.workspace().with_condition_estimate(options.condition_estimate);
-        if !options.keep_a {
-            ws = ws.outputs_only();
-        }
         let (nl, nr, no) = (grid.len(), self.rows.len(), self.outputs.len());
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
         let mut rcond = Vec::with_capacity(nl);

@@ -21,7 +21,8 @@ use std::sync::{Arc, Mutex};
 
 use rcsa_core::{
     rigid_transfer, Channel, Component, ContactPair, CouplingOptions, CouplingPlan, Direction, Dof, DofSet,
-    FrequencyGrid, FrfArray, ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection, VirtualPoint,
+    FrequencyGrid, FrfArray, ModalFactors, ModalModel, OutputRef, PointKind, PointMap, PointRef, Projection,
+    VirtualPoint,
 };
 
 use crate::build::{in_region, MeasuredFrf, Substructure};
@@ -30,7 +31,6 @@ use crate::labels::PointLabels;
 use crate::plan::Plan;
 use crate::pose::{body_frames, joint_in_machine_frame, named_points, problem, rotate_rows, Frame, NamedPoint, Pose};
 use crate::validate::Machine;
-use rcsa_core::ModalFactors;
 
 mod cache;
 
