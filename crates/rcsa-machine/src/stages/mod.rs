@@ -822,8 +822,8 @@ pub fn couple_stages(
     couple_checked_stages(m, subs, plan, pose, grid, cache, file)
 }
 
-/// [`couple_stages`] for inputs already checked to belong to `m` (a sweep checks them once, in
-/// [`StageCache::for_poses`], rather than once per pose).
+/// [`couple_stages`] for inputs already checked to belong to `m` (a sweep's [`crate::Model`]
+/// checked them once when it was made, rather than once per pose).
 pub(crate) fn couple_checked_stages(
     m: &Machine,
     subs: &[Substructure],
