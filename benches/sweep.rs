@@ -27,12 +27,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(path)?;
     let m = load_machine(&text, path)?;
     let t = Instant::now();
-    let subs = build_all(&m, path)?;
+    let subs = build_all(&m)?;
     println!("substructures built and analysed in {:.2} s", t.elapsed().as_secs_f64());
     let p = plan(&m)?;
     let fs = &m.file().frequency;
     let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
-    let model = Model::new(m.clone(), subs, p, grid.clone(), path)?;
+    let model = Model::new(m.clone(), subs, p, grid.clone())?;
     println!(
         "{} lines, {} cores\n{:>4} {:>7} {:>10} {:>12} {:>12} {:>11} {:>11}",
         grid.len(),

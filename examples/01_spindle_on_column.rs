@@ -210,12 +210,17 @@ fn direct_position(
             });
         }
     }
+    let parts: Vec<Part<'_>> = parts
+        .iter()
+        .zip(modal)
+        .map(|(p, m)| Part::new(p).with_modal(m))
+        .collect();
     let sys = CoupledFeSystem::new(
         "spindle on column",
         &parts,
-        &[Some(modal[0]), Some(modal[1])],
         &joints,
         &springs,
+        &DirectOptions::default(),
     )?;
     let io: Vec<(usize, Dof)> = tool_dofs().into_iter().map(|d| (0, d)).collect();
     Ok(sys.frf(grid, &io, &io)?)

@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
     let m = load_machine(&text, &path)?;
     let t = Instant::now();
-    let subs = build_all(&m, &path)?;
+    let subs = build_all(&m)?;
     for s in &subs {
         println!(
             "{:<14} {:>5} DOFs, {:>4} modes kept of {}",
@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("built and analysed in {:.2} s\n", t.elapsed().as_secs_f64());
     // Every contact window must hold track nodes over the whole stroke, not only at the poses.
-    rcsa::machine::pose::check_windows(&m, &subs, &path)?;
+    rcsa::machine::pose::check_windows(&m, &subs)?;
     // 2. The coupling plan: stages in order, each with the axes it depends on.
     let p = plan(&m)?;
     print!("{}", p.to_text());
@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::path::Path::new(&path)
         .parent()
         .unwrap_or(std::path::Path::new("."));
-    let list = poses(&m, dir, &path)?;
+    let list = poses(&m, dir)?;
     std::fs::create_dir_all("out")?;
     let stem = std::path::Path::new(&path)
         .file_stem()
@@ -78,7 +78,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     //    pose order.
     let mut peaks = Vec::new();
     let t = Instant::now();
-    let model = Model::new(m, subs, p, grid.clone(), &path)?;
+    let model = Model::new(m, subs, p, grid.clone())?;
     let options = SweepOptions {
         chunk: 8,
         ..SweepOptions::default()

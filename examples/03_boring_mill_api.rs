@@ -216,8 +216,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     // 2. Validated like a file, its substructures built, its windows checked over the strokes.
     let m = validate(file, "", "boring mill (API)")?;
-    let subs = build_all(&m, "boring mill (API)")?;
-    rcsa::machine::pose::check_windows(&m, &subs, "boring mill (API)")?;
+    let subs = build_all(&m)?;
+    rcsa::machine::pose::check_windows(&m, &subs)?;
     // 3. The plan, and the sweep over W.
     let p = plan(&m)?;
     print!("{}", p.to_text());
@@ -229,7 +229,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let poses = m.file().positions.list.clone().unwrap_or_default();
     println!("\n{:>6} {:>16} {:>20}", "w (m)", "tool peak (Hz)", "1/max|G_xx| (N/µm)");
     let mut peaks: Vec<(f64, f64)> = Vec::new();
-    let model = Model::new(m, subs, p, grid.clone(), "boring mill (API)")?;
+    let model = Model::new(m, subs, p, grid.clone())?;
     let options = SweepOptions {
         chunk: 4,
         ..SweepOptions::default()

@@ -18,12 +18,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use rcsa::core::{Direction, Dof, FrequencyGrid, FrfArray};
-use rcsa::machine::build::{build_all, in_region};
+use rcsa::core::{Direction, Dof, FrfArray};
+use rcsa::machine::build::in_region;
 use rcsa::machine::load_machine;
-use rcsa::machine::plan::plan;
 use rcsa::machine::pose::Pose;
-use rcsa::machine::stages::{couple_staged, StageCache};
+use rcsa::machine::stages::StageCache;
+use rcsa::machine::Model;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. The FE machine, and its head's receptances written as a lab's modal test.
@@ -39,14 +39,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fe_path = dir.join("fe.yaml");
     std::fs::write(&fe_path, &text)?;
     let fe_name = fe_path.display().to_string();
-    let fe = load_machine(&text, &fe_name)?;
-    let fe_subs = build_all(&fe, &fe_name)?;
-    let fs = &fe.file().frequency;
-    let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
+    let fe_model = Model::build(load_machine(&text, &fe_name)?)?;
+    let (fe, grid) = (fe_model.machine(), fe_model.grid().clone());
 
     // The "modal test": receptances at the guide-block patch nodes and the tool node, upper
     // triangle only (the reader fills reciprocals), in the head's own frame.
-    let head = fe_subs
+    let head = fe_model
+        .substructures()
         .iter()
         .find(|s| s.name == "spindle_head")
         .ok_or("no spindle_head")?;
@@ -95,13 +94,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let path = dir.join(file);
         std::fs::write(&path, &text)?;
         let name = path.display().to_string();
-        let m = load_machine(&text, &name)?;
-        let subs = build_all(&m, &name)?;
-        Ok((m, subs, name))
+        Ok((Model::build(load_machine(&text, &name)?)?, name))
     };
-    let (frf, frf_subs, frf_name) = with_head("frf.yaml", "    frf: { file: head.uff, nodes: head_nodes.csv }")?;
+    let (frf, _) = with_head("frf.yaml", "    frf: { file: head.uff, nodes: head_nodes.csv }")?;
     // file_frame maps file coordinates to the head's frame: the transpose of LAB.
-    let (lab, lab_subs, lab_name) = with_head(
+    let (lab, _) = with_head(
         "lab.yaml",
         "    frf: { file: lab.uff, nodes: lab_nodes.csv }\n    \
          file_frame: { rotation: [[0, -1, 0], [1, 0, 0], [0, 0, 1]] }",
@@ -115,14 +112,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut worst_frf, mut worst_lab) = (0.0f64, 0.0f64);
     for z in [0.1, 0.35, 0.6] {
         let pose = Pose::from([("x".into(), 0.0), ("y".into(), 0.0), ("z".into(), z)]);
-        let run = |m, subs: &[_], name: &str| -> Result<_, Box<dyn std::error::Error>> {
+        let run = |model: &Model| -> Result<_, Box<dyn std::error::Error>> {
             let t = Instant::now();
-            let (g, named) = couple_staged(m, subs, &plan(m)?, &pose, &grid, &StageCache::default(), name)?;
-            Ok((g, named, 1e3 * t.elapsed().as_secs_f64()))
+            let staged = model.couple(&pose, &StageCache::default())?;
+            Ok((staged.receptance, staged.named, 1e3 * t.elapsed().as_secs_f64()))
         };
-        let (a, named, ta) = run(&fe, &fe_subs, &fe_name)?;
-        let (b, _, tb) = run(&frf, &frf_subs, &frf_name)?;
-        let (c, _, _) = run(&lab, &lab_subs, &lab_name)?;
+        let (a, named, ta) = run(&fe_model)?;
+        let (b, _, tb) = run(&frf)?;
+        let (c, _, _) = run(&lab)?;
         let labels: Vec<Dof> = named.iter().flat_map(|n| n.labels).collect();
         let worst = |b: &FrfArray| -> Result<f64, Box<dyn std::error::Error>> {
             let mut worst = 0.0f64;

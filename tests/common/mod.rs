@@ -434,18 +434,22 @@ pub fn full_modes(sys: &ToySystem) -> Vec<usize> {
 }
 
 /// Direct full-order reference at the outputs.
+fn toy_parts(sys: &ToySystem) -> Vec<Part<'_>> {
+    sys.parts
+        .iter()
+        .zip(&sys.modal)
+        .map(|(p, m)| Part::new(p).with_modal(m))
+        .collect()
+}
+
 pub fn direct(sys: &ToySystem, grid: &FrequencyGrid) -> FrfArray {
-    let parts: Vec<&FeModel> = sys.parts.iter().collect();
-    let modal: Vec<Option<&ModalModel>> = sys.modal.iter().map(Some).collect();
-    let cs = CoupledFeSystem::new("toy", &parts, &modal, &sys.joints, &[]).unwrap();
+    let cs = CoupledFeSystem::new("toy", &toy_parts(sys), &sys.joints, &[], &DirectOptions::default()).unwrap();
     cs.frf(grid, &sys.outputs, &sys.outputs).unwrap()
 }
 
 /// Lowest non-zero natural frequency (Hz) of the coupled full-order system.
 pub fn lowest_coupled_hz(sys: &ToySystem) -> f64 {
-    let parts: Vec<&FeModel> = sys.parts.iter().collect();
-    let modal: Vec<Option<&ModalModel>> = sys.modal.iter().map(Some).collect();
-    let cs = CoupledFeSystem::new("toy", &parts, &modal, &sys.joints, &[]).unwrap();
+    let cs = CoupledFeSystem::new("toy", &toy_parts(sys), &sys.joints, &[], &DirectOptions::default()).unwrap();
     cs.natural_frequencies_hz()
         .unwrap()
         .into_iter()

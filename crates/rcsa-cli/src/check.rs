@@ -8,7 +8,7 @@ use rcsa_machine::pose::check_windows;
 use rcsa_machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
 use rcsa_machine::Model;
 
-use crate::commands::{axis_range, axis_unit, build_announced, grid_of, load, located, name};
+use crate::commands::{build_announced, load, located, name};
 use crate::say;
 
 /// Arguments of `rcsa validate`.
@@ -40,16 +40,16 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         return Ok(());
     }
     let subs = build_announced(&m, &text, &f)?;
-    located(check_windows(&m, &subs, &f), &text, &f)?;
-    located(rcsa_machine::pose::named_points(&m, &subs, &f), &text, &f)?;
+    located(check_windows(&m, &subs), &text, &f)?;
+    located(rcsa_machine::pose::named_points(&m, &subs), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
     let base = file.parent().unwrap_or(Path::new("."));
-    let list = located(poses(&m, base, &f), &text, &f)?;
+    let list = located(poses(&m, base), &text, &f)?;
     let n_poses = list.len();
     // A dry run: the first position coupled as `run` couples it, so that what only the coupling
     // meets (an FRF file's grid and range, its missing pairs, a singular interface) is found here.
-    let grid = grid_of(&m)?;
-    let model = located(Model::new(m, subs, plan, grid, &f), &text, &f)?;
+    let grid = m.grid().clone();
+    let model = located(Model::new(m, subs, plan, grid), &text, &f)?;
     let dry_run = SweepOptions {
         chunk: 1,
         ..SweepOptions::default()
@@ -87,16 +87,15 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         })
         .collect::<Vec<_>>()
         .join(", ");
-    let axes_text = mf
-        .axes
-        .iter()
+    let axes_text = m
+        .axis_ids()
         .map(|a| {
-            let [lo, hi] = axis_range(a);
+            let (axis, [lo, hi]) = (m.axis(a), m.axis(a).range);
             format!(
                 "{} {} {lo}…{hi} {}",
-                a.name,
-                if a.linear.is_some() { "linear" } else { "rotary" },
-                axis_unit(a)
+                m.axis_name(a),
+                if axis.is_rotary() { "rotary" } else { "linear" },
+                axis.unit()
             )
         })
         .collect::<Vec<_>>()

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrequencyGrid, FrfArray};
+use rcsa_core::{c64, ConditionEstimate, CouplingOptions, FrfArray};
 use rcsa_machine::pose::{check_windows, Pose};
-use rcsa_machine::schema::{AxisRange, AxisSpec, PositionsSpec, Spacing};
+use rcsa_machine::schema::{AxisRange, PositionsSpec};
 use rcsa_machine::sweep::{poses, sweep, PoseOutputs, SweepOptions};
-use rcsa_machine::{load_machine, Machine, Model};
+use rcsa_machine::{load_machine, Machine, Model, SubId};
 
 use crate::npy::NpyArrays;
 use crate::report::{Channel, Metrics, Report, StageLabel, WARN_RCOND};
@@ -36,9 +36,8 @@ const ANNOUNCED_DOFS: usize = 20_000;
 /// Builds the machine's substructures, saying on standard error which large mesh the modal
 /// analysis is taking on as it starts it (a line each) and, on a terminal, how long it has run.
 pub(crate) fn build_announced(m: &Machine, text: &str, f: &str) -> Result<Vec<rcsa_machine::build::Substructure>> {
-    let specs = &m.file().substructures;
-    let large = |i: usize| {
-        let fe = specs[i].fe.as_ref()?;
+    let large = |i: SubId| {
+        let fe = m.substructure(i).fe.as_ref()?;
         rcsa_machine::validate::fe_dof_bound(fe)
             .filter(|&d| d > ANNOUNCED_DOFS)
             .map(|dofs| {
@@ -49,18 +48,19 @@ pub(crate) fn build_announced(m: &Machine, text: &str, f: &str) -> Result<Vec<rc
             })
     };
     let mut spinner: Option<indicatif::ProgressBar> = None;
-    let built = rcsa_machine::build::build_all_telling(m, f, |i| {
+    let built = rcsa_machine::build::build_all_telling(m, |i| {
         if let Some(s) = spinner.take() {
             s.finish_and_clear();
         }
         let Some((dofs, bytes)) = large(i) else { return };
         let what = format!(
             "building `{}`: modal analysis of about {dofs} DOFs (sparse factor up to {:.1} GB); this can take minutes",
-            specs[i].name,
+            m.substructure(i).name,
             bytes / 1e9
         );
         eprintln!("{what}");
-        let s = indicatif::ProgressBar::new_spinner().with_message(format!("`{}`: modal analysis", specs[i].name));
+        let s =
+            indicatif::ProgressBar::new_spinner().with_message(format!("`{}`: modal analysis", m.substructure(i).name));
         if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg}, {elapsed}") {
             s.set_style(style);
         }
@@ -83,33 +83,9 @@ pub(crate) fn name(file: &Path) -> String {
     file.display().to_string()
 }
 
-/// The file's frequency grid.
-pub(crate) fn grid_of(m: &Machine) -> Result<FrequencyGrid> {
-    let fs = &m.file().frequency;
-    Ok(match fs.spacing {
-        Spacing::Linear => FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?,
-        Spacing::Logarithmic => FrequencyGrid::logarithmic(fs.start_hz, fs.stop_hz, fs.lines)?,
-    })
-}
-
-/// An axis's range (m or degrees).
-pub(crate) fn axis_range(a: &AxisSpec) -> [f64; 2] {
-    a.range()
-        .or(a.rotary.as_ref().map(|r| r.range_deg))
-        .unwrap_or([0.0, 0.0])
-}
-
-pub(crate) fn axis_unit(a: &AxisSpec) -> &'static str {
-    if a.linear.is_some() {
-        "m"
-    } else {
-        "°"
-    }
-}
-
 /// Positions from the command line: `axis=from:to:count` / `axis=value` items (a grid; axes
 /// not given sit at the middle of their range), or a CSV file with one column per axis.
-pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machine, Vec<Pose>)> {
+pub(crate) fn cli_positions(m: Machine, spec: &str) -> Result<(Machine, Vec<Pose>)> {
     let bad = |msg: String| BadInput(format!("--positions `{spec}`: {msg}"));
     let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
     if spec.ends_with(".csv") || Path::new(spec).is_file() {
@@ -118,8 +94,8 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
             list: None,
             csv: Some(spec.to_string()),
         };
-        let m = m.with_positions(positions, file)?;
-        let list = poses(&m, Path::new("."), file)?;
+        let m = m.with_positions(positions)?;
+        let list = poses(&m, Path::new("."))?;
         return Ok((m, list));
     }
     let mut grid = BTreeMap::new();
@@ -129,10 +105,8 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
             .ok_or_else(|| bad(format!("`{item}` is not `axis=from:to:count` or `axis=value`")))?;
         let axis = axis.trim();
         let a = m
-            .file()
-            .axes
-            .iter()
-            .find(|a| a.name == axis)
+            .axis_named(axis)
+            .map(|a| m.axis(a))
             .ok_or_else(|| bad(format!("no axis `{axis}` (axes: {})", axes.join(", "))))?;
         let nums: Vec<&str> = values.split(':').collect();
         let num = |s: &str| -> Result<f64> {
@@ -160,14 +134,10 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
             },
             _ => return Err(bad(format!("`{item}` is not `axis=from:to:count` or `axis=value`")).into()),
         };
-        let [lo, hi] = axis_range(a);
+        let [lo, hi] = a.range;
         for v in [range.from, range.to] {
             if v < lo - 1e-12 * (hi - lo).abs().max(1.0) || v > hi + 1e-12 * (hi - lo).abs().max(1.0) {
-                return Err(bad(format!(
-                    "{axis} = {v} is outside its range [{lo}, {hi}] {}",
-                    axis_unit(a)
-                ))
-                .into());
+                return Err(bad(format!("{axis} = {v} is outside its range [{lo}, {hi}] {}", a.unit())).into());
             }
         }
         if grid.insert(axis.to_string(), range).is_some() {
@@ -177,12 +147,12 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
     if grid.is_empty() {
         return Err(bad("no positions given".into()).into());
     }
-    for a in &m.file().axes {
-        if !grid.contains_key(&a.name) {
-            let [lo, hi] = axis_range(a);
+    for a in m.axis_ids() {
+        if !grid.contains_key(m.axis_name(a)) {
+            let [lo, hi] = m.axis(a).range;
             let mid = 0.5 * (lo + hi);
             grid.insert(
-                a.name.clone(),
+                m.axis_name(a).to_string(),
                 AxisRange {
                     from: mid,
                     to: mid,
@@ -196,8 +166,8 @@ pub(crate) fn cli_positions(m: Machine, spec: &str, file: &str) -> Result<(Machi
         list: None,
         csv: None,
     };
-    let m = m.with_positions(positions, file)?;
-    let list = poses(&m, Path::new("."), file)?;
+    let m = m.with_positions(positions)?;
+    let list = poses(&m, Path::new("."))?;
     Ok((m, list))
 }
 
@@ -397,9 +367,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     start_threads(args.threads)?;
     let (m, list) = match &args.positions {
-        Some(spec) => cli_positions(m, spec, &f)?,
+        Some(spec) => cli_positions(m, spec)?,
         None => {
-            let list = located(poses(&m, args.file.parent().unwrap_or(Path::new(".")), &f), &text, &f)?;
+            let list = located(poses(&m, args.file.parent().unwrap_or(Path::new("."))), &text, &f)?;
             (m, list)
         }
     };
@@ -417,10 +387,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
     not_a_file(&out, "`--out` names the directory the results go to")?;
     no_directory_in_the_way(&out, &m)?;
     let subs = build_announced(&m, &text, &f)?;
-    located(check_windows(&m, &subs, &f), &text, &f)?;
+    located(check_windows(&m, &subs), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
-    let grid = grid_of(&m)?;
-    let model = located(Model::new(m, subs, plan, grid, &f), &text, &f)?;
+    let grid = m.grid().clone();
+    let model = located(Model::new(m, subs, plan, grid), &text, &f)?;
     let (m, plan, grid) = (model.machine(), model.plan(), model.grid());
     let t_built = t_start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -672,13 +642,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
             &bode,
         )?);
         for (a, line) in &lines {
-            let spec = m.file().axes.iter().find(|x| &x.name == a).expect("an axis");
+            let unit = m.axis_named(a).map_or("", |id| m.axis(id).unit());
             let values: Vec<f64> = line.iter().map(|&i| list[i][a]).collect();
             let mags: Vec<Vec<f64>> = line
                 .iter()
                 .map(|&i| curves[&i][c].iter().map(|z| z.norm()).collect())
                 .collect();
-            let axis_label = format!("{a} ({})", axis_unit(spec));
+            let axis_label = format!("{a} ({unit})");
             plot_files.extend(plots::colour_map(
                 &out.join(format!("{tag}_map_{a}")),
                 &format!("{} — |G_{}{}| over {a}", ch.output, ch.direction, ch.direction),

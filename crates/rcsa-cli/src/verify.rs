@@ -8,11 +8,13 @@ use anyhow::Result;
 use rcsa_core::FrequencyGrid;
 use rcsa_machine::build::Substructure;
 use rcsa_machine::pose::{check_windows, pose_at, Pose};
-use rcsa_machine::stages::{couple_stages, StageCache, StageCondition};
+use rcsa_machine::resolved::PointSource;
+use rcsa_machine::stages::{StageCache, StageCondition};
 use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
+use rcsa_machine::{Model, NamedId};
 use serde_json::{json, Map, Value};
 
-use crate::commands::{build_announced, cli_positions, grid_of, label_of, load, located, name, start_threads};
+use crate::commands::{build_announced, cli_positions, label_of, load, located, name, start_threads};
 use crate::{say, BadInput, VerificationFailed};
 
 /// Largest accepted difference of check (a), relative to the largest |G| of each line: the
@@ -92,7 +94,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     let (text, m) = load(file)?;
     let f = name(file);
     let (m, list) = match args.positions.as_deref() {
-        Some(spec) => cli_positions(m, spec, &f)?,
+        Some(spec) => cli_positions(m, spec)?,
         None => {
             let mut list = vec![pose_at(&m, 0.0), pose_at(&m, 0.5), pose_at(&m, 1.0)];
             // A machine without axes has one pose.
@@ -101,9 +103,9 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         }
     };
     let subs: Vec<Substructure> = build_announced(&m, &text, &f)?;
-    located(check_windows(&m, &subs, &f), &text, &f)?;
+    located(check_windows(&m, &subs), &text, &f)?;
     let plan = located(rcsa_machine::plan::plan(&m), &text, &f)?;
-    let full = grid_of(&m)?;
+    let full = m.grid();
     let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
     let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
     let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
@@ -113,7 +115,21 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
     // checks the model as `run` couples it.
     let without_residual = without_residuals(&subs);
-    let (modal_subs, modal_cache) = (without_residual.as_deref().unwrap_or(&subs), StageCache::default());
+    let modal_subs = without_residual.as_deref().unwrap_or(&subs);
+    let model = located(
+        Model::new(m.clone(), subs.clone(), plan.clone(), grid.clone()),
+        &text,
+        &f,
+    )?;
+    let modal_model = match &without_residual {
+        Some(retained) => Some(located(
+            Model::new(m.clone(), retained.clone(), plan.clone(), grid.clone()),
+            &text,
+            &f,
+        )?),
+        None => None,
+    };
+    let modal_cache = StageCache::default();
     table!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
     if without_residual.is_some() {
         table!("  (residual flexibility left out here: the assembly has the retained modes only)");
@@ -121,20 +137,17 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     let mut fbs_at = Vec::new();
     let mut round_off_rows = Vec::new();
     for pose in &list {
-        let staged = located(couple_stages(&m, &subs, &plan, pose, &grid, &cache, &f), &text, &f)?;
-        let (condition, modal_fbs) = if without_residual.is_some() {
-            let plain = located(
-                couple_stages(&m, modal_subs, &plan, pose, &grid, &modal_cache, &f),
-                &text,
-                &f,
-            )?;
-            (plain.worst_condition(), Some(plain.receptance))
-        } else {
-            (staged.worst_condition(), None)
+        let staged = located(model.couple(pose, &cache), &text, &f)?;
+        let (condition, modal_fbs) = match &modal_model {
+            Some(retained) => {
+                let plain = located(retained.couple(pose, &modal_cache), &text, &f)?;
+                (plain.worst_condition(), Some(plain.receptance))
+            }
+            None => (staged.worst_condition(), None),
         };
         let (fbs, named) = (staged.receptance, staged.named);
         let compared = modal_fbs.as_ref().unwrap_or(&fbs);
-        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid, &f), &text, &f)?;
+        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid), &text, &f)?;
         let mut worst = 0.0f64;
         for fi in 0..grid.len() {
             let scale = reference.at(fi).norm_max();
@@ -213,17 +226,18 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
                 .join(" ")
         );
         // Outputs on node points only: the direct reference has no virtual points.
-        let points = &m.file().points;
-        let on_node = |n: &str| points.iter().any(|p| p.name == n && p.patch.is_none());
-        let node_points: Vec<usize> = (0..points.len()).filter(|&p| points[p].patch.is_none()).collect();
+        let node_points: Vec<NamedId> = m
+            .named_ids()
+            .filter(|&p| !matches!(m.named(p).source, PointSource::Patch { .. }))
+            .collect();
         let specs = &m.file().outputs;
-        let checked: Vec<usize> = (0..specs.len())
+        let checked: Vec<usize> = (0..m.outputs().len())
             .filter(|&i| {
-                let o = &specs[i];
-                [Some(&o.point), o.excitation.as_ref(), o.relative_to.as_ref()]
+                let o = &m.outputs()[i];
+                [Some(o.point), Some(o.excitation), o.relative_to]
                     .into_iter()
                     .flatten()
-                    .all(|p| on_node(p))
+                    .all(|p| node_points.contains(&p))
             })
             .collect();
         let mut skipped_outputs = Vec::new();
@@ -234,11 +248,11 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         let mut rows = Vec::new();
         for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
             // The same output formulas on both (relative outputs need the cross terms).
-            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points, &f), &text, &f)?;
+            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points), &text, &f)?;
             for &i in &checked {
                 let (spec, name) = (&specs[i], &specs[i].name);
-                let a = rcsa_machine::sweep::output(&m, i, fbs, named, &f)?;
-                let b = rcsa_machine::sweep::output(&m, i, &direct, named, &f)?;
+                let a = rcsa_machine::sweep::output(&m, i, fbs, named)?;
+                let b = rcsa_machine::sweep::output(&m, i, &direct, named)?;
                 for (d, dir) in spec.directions.iter().enumerate() {
                     let errs: Vec<f64> = bands
                         .iter()

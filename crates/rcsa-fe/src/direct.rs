@@ -66,7 +66,7 @@ pub enum DampingSolve {
     LowRank,
 }
 
-/// Options of [`CoupledFeSystem::with_options`].
+/// Options of [`CoupledFeSystem::new`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct DirectOptions {
     /// Which modes modal damping acts on.
@@ -110,6 +110,45 @@ pub struct DistributedJoint {
     pub node_pairs: Vec<(u64, u64)>,
     /// Per-spring law (3 translational directions; rigid is not allowed here).
     pub joint: Joint,
+}
+
+/// One part of a [`CoupledFeSystem`]: its FE model, optionally its modal basis (needed for modal
+/// damping; computed if absent), and the rotation from its body frame to the frame the joints
+/// are given in.
+#[derive(Debug, Clone, Copy)]
+pub struct Part<'a> {
+    /// The FE model.
+    pub model: &'a FeModel,
+    /// Its modal basis, if already computed.
+    pub modal: Option<&'a ModalModel>,
+    /// Maps the part's body-frame vectors into the joints' frame, as a machine pose places
+    /// tilted or turned bodies: a joint row Qᵀ(u_b − u_a) in that frame is
+    /// (R_bᵀQ)ᵀ u_b − (R_aᵀQ)ᵀ u_a in body-frame DOFs. Patches and outputs stay in body frames.
+    pub rotation: [[f64; 3]; 3],
+}
+
+impl<'a> Part<'a> {
+    /// A part whose body frame is the joints' frame, its modes computed when needed.
+    pub fn new(model: &'a FeModel) -> Self {
+        Self {
+            model,
+            modal: None,
+            rotation: IDENTITY,
+        }
+    }
+
+    /// The same part with its modal basis given.
+    pub fn with_modal(self, modal: &'a ModalModel) -> Self {
+        Self {
+            modal: Some(modal),
+            ..self
+        }
+    }
+
+    /// The same part rotated into the joints' frame by `rotation`.
+    pub fn rotated(self, rotation: [[f64; 3]; 3]) -> Self {
+        Self { rotation, ..self }
+    }
 }
 
 /// A coupled full-order model ready for per-frequency solves.
@@ -158,63 +197,21 @@ struct Pattern {
 }
 
 impl CoupledFeSystem {
-    /// Assembles the coupled system. `modal[i]` may supply the full modal basis of part i
-    /// (needed for modal damping; computed if absent). Every part's body frame is the frame
-    /// the joints are given in.
+    /// Assembles the coupled system of `parts` joined by `joints` and `distributed` springs.
+    /// `options` choose which modes modal damping acts on and how it is solved: with
+    /// [`DampedModes::Given`], a part's modal basis may hold its lowest modes only (a sparse
+    /// solve's): the reference then damps those modes and leaves the others undamped, the
+    /// structure FBS with those modes describes up to truncation.
     pub fn new(
         name: &str,
-        parts: &[&FeModel],
-        modal: &[Option<&ModalModel>],
-        joints: &[FeJoint],
-        distributed: &[DistributedJoint],
-    ) -> Result<Self> {
-        Self::with_rotations(name, parts, modal, &vec![IDENTITY; parts.len()], joints, distributed)
-    }
-
-    /// [`CoupledFeSystem::new`] for parts whose body frames are rotated: `rotations[i]` maps
-    /// part i's body-frame vectors into the frame the joints (their axes) are given in, as a
-    /// machine pose places tilted or turned bodies. A joint row Qᵀ(u_b − u_a) in that frame is
-    /// (R_bᵀQ)ᵀ u_b − (R_aᵀQ)ᵀ u_a in body-frame DOFs. Patches and outputs stay in body frames.
-    pub fn with_rotations(
-        name: &str,
-        parts: &[&FeModel],
-        modal: &[Option<&ModalModel>],
-        rotations: &[[[f64; 3]; 3]],
-        joints: &[FeJoint],
-        distributed: &[DistributedJoint],
-    ) -> Result<Self> {
-        Self::with_options(
-            name,
-            parts,
-            modal,
-            rotations,
-            joints,
-            distributed,
-            &DirectOptions::default(),
-        )
-    }
-
-    /// [`CoupledFeSystem::with_rotations`] with a choice of which modes modal damping acts on
-    /// and how it is solved. With [`DampedModes::Given`], `modal[i]` may hold the lowest modes
-    /// of part i only (a sparse solve's): the reference then damps those modes and leaves the
-    /// others undamped, the structure FBS with those modes describes up to truncation.
-    pub fn with_options(
-        name: &str,
-        parts: &[&FeModel],
-        modal: &[Option<&ModalModel>],
-        rotations: &[[[f64; 3]; 3]],
+        parts: &[Part<'_>],
         joints: &[FeJoint],
         distributed: &[DistributedJoint],
         options: &DirectOptions,
     ) -> Result<Self> {
-        if rotations.len() != parts.len() {
-            return Err(FeError::SolveFailed {
-                model: name.into(),
-                reason: format!("{} rotations for {} parts", rotations.len(), parts.len()),
-            });
-        }
+        let rotations: Vec<[[f64; 3]; 3]> = parts.iter().map(|p| p.rotation).collect();
         let mut sys = Self {
-            rotations: rotations.to_vec(),
+            rotations,
             name: name.into(),
             part_dofs: Vec::new(),
             all_dofs: Vec::new(),
@@ -229,7 +226,8 @@ impl CoupledFeSystem {
             dampers: Vec::new(),
         };
         let mut dense_parts = Vec::new();
-        for (p, fe) in parts.iter().enumerate() {
+        for part in parts {
+            let fe = part.model;
             let asm = fe.assemble()?;
             let off = sys.n;
             fn shift(t: &[(usize, usize, f64)], off: usize) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
@@ -246,7 +244,7 @@ impl CoupledFeSystem {
                 }
                 Damping::Modal { .. } => {
                     let owned;
-                    let full = match modal.get(p).copied().flatten() {
+                    let full = match part.modal {
                         Some(mm) => mm,
                         None => {
                             owned = modal_analysis(fe, &ModalOptions::default())?;

@@ -19,7 +19,9 @@ mod refinement;
 pub mod residual;
 pub mod sparse_eigen;
 
-pub use direct::{Attachment, CoupledFeSystem, DampedModes, DampingSolve, DirectOptions, DistributedJoint, FeJoint};
+pub use direct::{
+    Attachment, CoupledFeSystem, DampedModes, DampingSolve, DirectOptions, DistributedJoint, FeJoint, Part,
+};
 pub use eigen::{
     damping_ratios, modal_analysis, modal_analysis_of_matrices, residual_flexibility, EigenSolver, ModalOptions,
     DENSE_DOF_LIMIT, RIGID_TOLERANCE, SPARSE_FROM,

@@ -180,10 +180,16 @@ fn modal_analysis_is_accurate_beyond_128_dofs() {
     let grid = rcsa_core::FrequencyGrid::from_hz(vec![40.0, 300.0, 1500.0]).unwrap();
     let dof = Dof::new(mesh.nearest([0.4, 0.4, 1.2]).0, Direction::Uy);
     let y = modal.receptance(&grid, &[dof]).unwrap();
-    let direct = CoupledFeSystem::new("column", &[&fe], &[Some(&modal)], &[], &[])
-        .unwrap()
-        .frf(&grid, &[(0, dof)], &[(0, dof)])
-        .unwrap();
+    let direct = CoupledFeSystem::new(
+        "column",
+        &[Part::new(&fe).with_modal(&modal)],
+        &[],
+        &[],
+        &DirectOptions::default(),
+    )
+    .unwrap()
+    .frf(&grid, &[(0, dof)], &[(0, dof)])
+    .unwrap();
     for f in 0..grid.len() {
         let (a, b) = (y.get(f, 0, 0), direct.get(f, 0, 0));
         assert!((a - b).norm() <= 1e-9 * b.norm(), "{} Hz: {a} vs {b}", grid.hz()[f]);
@@ -213,7 +219,7 @@ fn dashpot_enters_the_direct_reference_and_is_refused_by_modal_analysis() {
     assert!(e.to_string().contains("non-proportional"), "{e}");
     let grid = rcsa_core::FrequencyGrid::linear(10.0, 300.0, 9).unwrap();
     let dof = Dof::new(1, Direction::Uy);
-    let sys = CoupledFeSystem::new("sdof", &[&fe], &[None], &[], &[]).unwrap();
+    let sys = CoupledFeSystem::new("sdof", &[Part::new(&fe)], &[], &[], &DirectOptions::default()).unwrap();
     let y = sys.frf(&grid, &[(0, dof)], &[(0, dof)]).unwrap();
     for f in 0..grid.len() {
         let w = grid.omega(f);

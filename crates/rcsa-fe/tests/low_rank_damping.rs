@@ -63,8 +63,7 @@ fn lowest_modes_damping_equals_the_modal_sum_with_the_rest_undamped() {
         damped_modes: DampedModes::Given,
         solve: DampingSolve::Auto,
     };
-    let sys =
-        CoupledFeSystem::with_options("column", &[&fe], &[Some(&partial)], &[IDENTITY], &[], &[], &options).unwrap();
+    let sys = CoupledFeSystem::new("column", &[Part::new(&fe).with_modal(&partial)], &[], &[], &options).unwrap();
     assert_eq!((sys.is_dense(), sys.low_rank_modes()), (false, kept));
     let direct = sys.frf(&grid, &io, &io).unwrap();
     let exact = reference.receptance(&grid, &dofs).unwrap();
@@ -87,8 +86,6 @@ fn lowest_modes_damping_equals_the_modal_sum_with_the_rest_undamped() {
     }
 }
 
-const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
 /// The same operator solved three ways: the dense LU of the assembled C, every C as a
 /// low-rank term around the sparse LU, and the default (a full basis's C as a dense block of
 /// the sparse matrix, a partial basis's as a low-rank term), with the full basis and a partial
@@ -110,8 +107,7 @@ fn dense_low_rank_and_block_paths_agree() {
                 damped_modes: DampedModes::Given,
                 solve,
             };
-            let sys = CoupledFeSystem::with_options("column", &[&fe], &[Some(&basis)], &[IDENTITY], &[], &[], &options)
-                .unwrap();
+            let sys = CoupledFeSystem::new("column", &[Part::new(&fe).with_modal(&basis)], &[], &[], &options).unwrap();
             assert_eq!((sys.is_dense(), sys.low_rank_modes()), expected, "{solve:?}");
             sys.frf(&grid, &io, &io).unwrap()
         };
@@ -145,7 +141,14 @@ fn a_partial_basis_needs_damped_modes_given() {
     let (fe, _) = column();
     let full = modal_analysis(&fe, &ModalOptions::default()).unwrap();
     let partial = full.truncated(10);
-    let e = CoupledFeSystem::new("column", &[&fe], &[Some(&partial)], &[], &[]).unwrap_err();
+    let e = CoupledFeSystem::new(
+        "column",
+        &[Part::new(&fe).with_modal(&partial)],
+        &[],
+        &[],
+        &DirectOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("full modal basis (384 modes), got 10"), "{e}");
 }
 
@@ -215,11 +218,12 @@ fn column_and_housing(solve: DampingSolve) -> (CoupledFeSystem, Vec<(usize, Dof)
         damped_modes: DampedModes::Given,
         solve,
     };
-    let sys = CoupledFeSystem::with_options(
+    let sys = CoupledFeSystem::new(
         "column and housing",
-        &[&column, &housing],
-        &[Some(&cpart), Some(&hpart)],
-        &[IDENTITY, IDENTITY],
+        &[
+            Part::new(&column).with_modal(&cpart),
+            Part::new(&housing).with_modal(&hpart),
+        ],
         &joints,
         &[],
         &options,
@@ -333,7 +337,7 @@ fn lines_on_resonances_of_the_undamped_part_agree_or_are_reported() {
             damped_modes: DampedModes::Given,
             solve,
         };
-        CoupledFeSystem::with_options("column", &[&fe], &[Some(&partial)], &[IDENTITY], &[], &[], &options).unwrap()
+        CoupledFeSystem::new("column", &[Part::new(&fe).with_modal(&partial)], &[], &[], &options).unwrap()
     };
     let (dense, low) = (system(DampingSolve::Dense), system(DampingSolve::LowRank));
     let mut converged = 0;

@@ -10,7 +10,9 @@ use rcsa_fe::{
 
 use crate::error::{MachineError, Problem, Result};
 use crate::pose::problem;
-use crate::schema::{BeamEnd, FeSpec, MachineFile, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
+use crate::resolved::{PointSource, SubId};
+use crate::schema::{BeamEnd, FeSpec, MaterialSpec, ModeSelection, RegionSpec, SubstructureSpec};
+use crate::validate::Machine;
 
 /// A substructure ready for coupling: its FE model (for references), node coordinates in its
 /// body frame, and its (truncated) modal model at all nodal DOFs (at the DOFs its contacts
@@ -102,20 +104,23 @@ pub struct Interfaces {
 }
 
 impl Interfaces {
-    /// What the contacts and points of `machine` use of substructure `name`.
-    pub fn of(machine: &MachineFile, name: &str) -> Self {
+    /// What the contacts and points of machine `m` use of its substructure `s`.
+    pub fn of(m: &Machine, s: SubId) -> Self {
         let mut out = Self::default();
-        for c in &machine.contacts {
-            for side in [&c.carriage, &c.track] {
-                if side.substructure == name {
+        for k in m.contact_ids() {
+            let (c, spec) = (m.contact(k), m.contact_spec(k));
+            for (sub, side) in [(c.carriage, &spec.carriage), (c.track, &spec.track)] {
+                if sub == s {
                     out.regions.push(side.region.clone());
                 }
             }
         }
-        for p in machine.points.iter().filter(|p| p.substructure == name) {
-            out.nodes.extend(p.node);
-            out.near.extend(p.near.as_ref().map(|n| n.at));
-            out.regions.extend(p.patch.as_ref().map(|q| q.region.clone()));
+        for i in m.named_ids().filter(|&i| m.named(i).sub == s) {
+            match &m.named(i).source {
+                PointSource::Node(id) => out.nodes.push(*id),
+                PointSource::Near { at, .. } => out.near.push(*at),
+                PointSource::Patch { region, .. } => out.regions.push(region.clone()),
+            }
         }
         out
     }
@@ -754,8 +759,8 @@ fn selected_modes(
 /// Checks that `subs` are `m`'s substructures as [`build_all`] builds them: one per entry of the
 /// description, in its order, with its names. The functions that take both index one by the
 /// other, so each public one checks first rather than panic on a mismatched pair.
-pub(crate) fn check_built(m: &crate::validate::Machine, subs: &[Substructure], file: &str) -> Result<()> {
-    let specs = &m.file.substructures;
+pub(crate) fn check_built(m: &Machine, subs: &[Substructure]) -> Result<()> {
+    let (specs, file) = (&m.file.substructures, m.source());
     if subs.len() != specs.len() {
         return Err(problem(
             file,
@@ -786,25 +791,25 @@ pub(crate) fn check_built(m: &crate::validate::Machine, subs: &[Substructure], f
 /// substructure, when the description's grid starts at 0 Hz and a substructure has rigid-body
 /// modes (infinite receptance there): validation cannot know that before the modes are solved,
 /// and every sweep would fail on it later.
-pub fn build_all(m: &crate::validate::Machine, file: &str) -> Result<Vec<Substructure>> {
-    build_all_telling(m, file, |_| {})
+pub fn build_all(m: &Machine) -> Result<Vec<Substructure>> {
+    build_all_telling(m, |_| {})
 }
 
 /// [`build_all`], calling `starting(i)` before substructure `i` is built (a caller shows what a
 /// long modal analysis is working on).
-pub fn build_all_telling(
-    m: &crate::validate::Machine,
-    file: &str,
-    mut starting: impl FnMut(usize),
-) -> Result<Vec<Substructure>> {
+pub fn build_all_telling(m: &Machine, mut starting: impl FnMut(SubId)) -> Result<Vec<Substructure>> {
+    let file = m.source();
     let subs: Vec<Substructure> = m
-        .file
-        .substructures
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            starting(i);
-            build_substructure(s, i, m.file.modal_damping, &Interfaces::of(&m.file, &s.name), file)
+        .substructure_ids()
+        .map(|s| {
+            starting(s);
+            build_substructure(
+                m.substructure(s),
+                s.index(),
+                m.file.modal_damping,
+                &Interfaces::of(m, s),
+                file,
+            )
         })
         .collect::<Result<_>>()?;
     if m.file.frequency.start_hz == 0.0 {

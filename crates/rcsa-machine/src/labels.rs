@@ -14,21 +14,23 @@
 
 use crate::build::Substructure;
 use crate::error::Result;
+use crate::resolved::{ContactId, NamedId, SubId};
+use crate::validate::Machine;
 
 /// A point of a coupled result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Point {
-    /// Contact k's carriage virtual point.
-    Carriage(usize),
-    /// Contact k's track virtual point (its window).
-    Track(usize),
-    /// Named point i.
-    Named(usize),
+    /// A contact's carriage virtual point.
+    Carriage(ContactId),
+    /// A contact's track virtual point (its window).
+    Track(ContactId),
+    /// A named point.
+    Named(NamedId),
     /// Node `node` of substructure `sub`, kept as nodal DOFs between stages (a track merged
     /// before a later contact on it is coupled).
     TrackNode {
-        /// The substructure's index.
-        sub: usize,
+        /// The substructure.
+        sub: SubId,
         /// Its node id.
         node: u64,
     },
@@ -54,18 +56,18 @@ pub struct PointLabels {
 }
 
 impl PointLabels {
-    /// The labels for `contacts` contacts and `named` named points of the built `subs`. Fails
-    /// when a node id is 2⁶³ or more, or the substructures' node ids together span more than
-    /// the labels have room for.
-    pub fn new(subs: &[Substructure], contacts: usize, named: usize, file: &str) -> Result<Self> {
+    /// The labels of machine `m`'s points with its built `subs`. Fails when a node id is 2⁶³ or
+    /// more, or the substructures' node ids together span more than the labels have room for.
+    pub fn new(m: &Machine, subs: &[Substructure]) -> Result<Self> {
         let tops: Vec<u64> = subs
             .iter()
             .map(|s| s.nodes.iter().chain(&s.solid_nodes).map(|n| n.0).max().unwrap_or(0))
             .collect();
-        Self::for_nodes(&tops, contacts, named, file)
+        Self::for_nodes(&tops, m.contact_ids().len(), m.named_ids().len(), m.source())
     }
 
-    /// [`PointLabels::new`] from each substructure's largest node id.
+    /// [`PointLabels::new`] from each substructure's largest node id and the numbers of
+    /// contacts and named points; `file` names the description in errors.
     pub fn for_nodes(tops: &[u64], contacts: usize, named: usize, file: &str) -> Result<Self> {
         let refuse = |path: String, message: String| Err(crate::pose::problem(file, path, message));
         let (contacts, named) = (contacts as u64, named as u64);
@@ -106,37 +108,37 @@ impl PointLabels {
     }
 
     /// Contact k's carriage point (k: a contact of the machine these labels were made for).
-    pub fn carriage(&self, k: usize) -> u64 {
-        debug_assert!((k as u64) < self.contacts);
-        CONTACTS_TOP - 2 * k as u64
+    pub fn carriage(&self, k: ContactId) -> u64 {
+        debug_assert!((k.index() as u64) < self.contacts);
+        CONTACTS_TOP - 2 * k.index() as u64
     }
 
     /// Contact k's track point (k: as for [`PointLabels::carriage`]).
-    pub fn track(&self, k: usize) -> u64 {
+    pub fn track(&self, k: ContactId) -> u64 {
         self.carriage(k) - 1
     }
 
     /// Named point i (i: a named point of the machine these labels were made for).
-    pub fn named(&self, i: usize) -> u64 {
-        debug_assert!((i as u64) < self.named);
-        u64::MAX - i as u64
+    pub fn named(&self, i: NamedId) -> u64 {
+        debug_assert!((i.index() as u64) < self.named);
+        u64::MAX - i.index() as u64
     }
 
     /// Node `node` of substructure `sub` as a track node (`node`: one of that substructure's).
-    pub fn track_node(&self, sub: usize, node: u64) -> u64 {
-        debug_assert!(self.track_nodes.get(sub).is_some_and(|&(_, top)| node <= top));
-        self.track_nodes[sub].0 + node
+    pub fn track_node(&self, sub: SubId, node: u64) -> u64 {
+        debug_assert!(self.track_nodes.get(sub.index()).is_some_and(|&(_, top)| node <= top));
+        self.track_nodes[sub.index()].0 + node
     }
 
     /// The label of `p`, or `None` for a point the machine does not have (an index past its
     /// contacts, named points or substructures, or a node id above its substructure's).
     pub fn label(&self, p: Point) -> Option<u64> {
         match p {
-            Point::Carriage(k) => ((k as u64) < self.contacts).then(|| self.carriage(k)),
-            Point::Track(k) => ((k as u64) < self.contacts).then(|| self.track(k)),
-            Point::Named(i) => ((i as u64) < self.named).then(|| self.named(i)),
+            Point::Carriage(k) => ((k.index() as u64) < self.contacts).then(|| self.carriage(k)),
+            Point::Track(k) => ((k.index() as u64) < self.contacts).then(|| self.track(k)),
+            Point::Named(i) => ((i.index() as u64) < self.named).then(|| self.named(i)),
             Point::TrackNode { sub, node } => {
-                let &(_, top) = self.track_nodes.get(sub)?;
+                let &(_, top) = self.track_nodes.get(sub.index())?;
                 (node <= top).then(|| self.track_node(sub, node))
             }
         }
@@ -147,11 +149,11 @@ impl PointLabels {
     pub fn point(&self, label: u64) -> Option<Point> {
         if label > CONTACTS_TOP {
             let i = u64::MAX - label;
-            return (i < self.named).then_some(Point::Named(i as usize));
+            return (i < self.named).then_some(Point::Named(NamedId::new(i as usize)));
         }
         let down = CONTACTS_TOP - label;
         if down < 2 * self.contacts {
-            let k = (down / 2) as usize;
+            let k = ContactId::new((down / 2) as usize);
             return Some(if down.is_multiple_of(2) {
                 Point::Carriage(k)
             } else {
@@ -163,7 +165,7 @@ impl PointLabels {
             .enumerate()
             .find(|(_, &(first, top))| label >= first && label - first <= top)
             .map(|(sub, &(first, _))| Point::TrackNode {
-                sub,
+                sub: SubId::new(sub),
                 node: label - first,
             })
     }
@@ -182,11 +184,11 @@ mod tests {
     /// Every point of a small machine (track nodes: both ends of each range and some between),
     /// with its label.
     fn all(labels: &PointLabels, tops: &[u64], contacts: usize, named: usize) -> Vec<(Point, u64)> {
-        let mut points: Vec<Point> = (0..contacts)
+        let mut points: Vec<Point> = ContactId::all(contacts)
             .flat_map(|k| [Point::Carriage(k), Point::Track(k)])
             .collect();
-        points.extend((0..named).map(Point::Named));
-        for (sub, &top) in tops.iter().enumerate() {
+        points.extend(NamedId::all(named).map(Point::Named));
+        for (sub, &top) in SubId::all(tops.len()).zip(tops) {
             for node in [0, 1, top / 3, top / 2, top.saturating_sub(1), top] {
                 let p = Point::TrackNode { sub, node };
                 if node <= top && !points.contains(&p) {
@@ -217,18 +219,18 @@ mod tests {
                 assert_eq!(labels.is_track_node(l), matches!(p, Point::TrackNode { .. }));
             }
             // Points the machine does not have have no label; node ids stand for no point.
-            assert_eq!(labels.label(Point::Carriage(contacts)), None);
-            assert_eq!(labels.label(Point::Named(named)), None);
+            assert_eq!(labels.label(Point::Carriage(ContactId::new(contacts))), None);
+            assert_eq!(labels.label(Point::Named(NamedId::new(named))), None);
             assert_eq!(
                 labels.label(Point::TrackNode {
-                    sub: tops.len(),
+                    sub: SubId::new(tops.len()),
                     node: 0
                 }),
                 None
             );
             assert_eq!(
                 labels.label(Point::TrackNode {
-                    sub: 0,
+                    sub: SubId::new(0),
                     node: tops[0] + 1
                 }),
                 None
@@ -241,10 +243,10 @@ mod tests {
     fn named_and_contact_labels_do_not_depend_on_the_node_ids() {
         let a = PointLabels::for_nodes(&[441, 1_200], 7, 2, "a.yaml").unwrap();
         let b = PointLabels::for_nodes(&[50_000_000, 3], 7, 2, "b.yaml").unwrap();
-        for i in 0..2 {
+        for i in NamedId::all(2) {
             assert_eq!(a.named(i), b.named(i));
         }
-        for k in 0..7 {
+        for k in ContactId::all(7) {
             assert_eq!((a.carriage(k), a.track(k)), (b.carriage(k), b.track(k)));
         }
     }

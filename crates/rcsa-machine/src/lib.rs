@@ -12,9 +12,11 @@ pub mod build;
 pub mod error;
 pub mod labels;
 pub mod load;
+mod machine;
 pub mod model;
 pub mod plan;
 pub mod pose;
+pub mod resolved;
 pub mod schema;
 pub mod stages;
 pub mod sweep;
@@ -27,6 +29,7 @@ pub use model::Model;
 /// Meshes with this many free DOFs or more, given a mode selection, are solved for the selected
 /// lowest modes only (the sparse eigensolver).
 pub use rcsa_fe::SPARSE_FROM;
+pub use resolved::{AxisId, ContactId, NamedId, SubId};
 pub use validate::{validate, Machine, MAX_COORDINATE, MAX_FE_DOFS, MIN_ELEMENT_LENGTH};
 
 /// Parses and validates a machine description.

@@ -1,6 +1,5 @@
 //! [`Model`]: a validated machine with everything a sweep needs, checked to belong together
-//! once: its built substructures, its coupling plan, the frequency grid and the file name its
-//! errors are located in.
+//! once: its built substructures, its coupling plan and the frequency grid.
 
 use rcsa_core::FrequencyGrid;
 
@@ -16,38 +15,29 @@ pub struct Model {
     substructures: Vec<Substructure>,
     plan: Plan,
     grid: FrequencyGrid,
-    file: String,
 }
 
 impl Model {
-    /// Builds every substructure of `machine` and plans its stages; the grid is the file's
-    /// `frequency`. `file` names the description in errors.
-    pub fn build(machine: Machine, file: &str) -> Result<Self> {
-        let substructures = build_all(&machine, file)?;
+    /// Builds every substructure of `machine` and plans its stages; the grid is the machine's
+    /// [`Machine::grid`].
+    pub fn build(machine: Machine) -> Result<Self> {
+        let substructures = build_all(&machine)?;
         let plan = plan(&machine)?;
-        let fs = &machine.file().frequency;
-        let grid = FrequencyGrid::linear(fs.start_hz, fs.stop_hz, fs.lines)?;
-        Self::new(machine, substructures, plan, grid, file)
+        let grid = machine.grid().clone();
+        Self::new(machine, substructures, plan, grid)
     }
 
     /// The model of parts made separately (substructures built with progress reports, a
     /// user's plan, another grid). Fails unless `substructures` are `machine`'s, in its order,
     /// and `plan` is the plan of `machine`.
-    pub fn new(
-        machine: Machine,
-        substructures: Vec<Substructure>,
-        plan: Plan,
-        grid: FrequencyGrid,
-        file: &str,
-    ) -> Result<Self> {
-        check_built(&machine, &substructures, file)?;
-        check_plan(&machine, &plan, file)?;
+    pub fn new(machine: Machine, substructures: Vec<Substructure>, plan: Plan, grid: FrequencyGrid) -> Result<Self> {
+        check_built(&machine, &substructures)?;
+        check_plan(&machine, &plan)?;
         Ok(Self {
             machine,
             substructures,
             plan,
             grid,
-            file: file.to_string(),
         })
     }
 
@@ -71,9 +61,9 @@ impl Model {
         &self.grid
     }
 
-    /// The name errors are located in.
-    pub fn file(&self) -> &str {
-        &self.file
+    /// The name errors are located in (the machine's [`Machine::source`]).
+    pub fn source(&self) -> &str {
+        self.machine.source()
     }
 
     /// The same model on another grid.

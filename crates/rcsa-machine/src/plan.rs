@@ -12,19 +12,22 @@ use std::collections::BTreeSet;
 use serde::Serialize;
 
 use crate::error::{MachineError, Problem, Result};
+use crate::resolved::{AxisId, ContactId, SubId};
 use crate::validate::Machine;
 
 /// One coupling stage.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Stage {
-    /// Indices into the machine's contacts.
-    pub contacts: Vec<usize>,
+    /// The contacts it couples.
+    pub contacts: Vec<ContactId>,
     /// Contact names (for printing).
     pub contact_names: Vec<String>,
     /// Axes the stage's result depends on (its own contacts' and its inputs').
     pub depends_on: Vec<String>,
-    /// Substructures merged by the end of this stage (the cluster the stage produces).
+    /// Names of the substructures merged by the end of this stage (the cluster it produces).
     pub substructures: Vec<String>,
+    /// The same substructures.
+    pub members: Vec<SubId>,
 }
 
 /// A coupling plan.
@@ -35,14 +38,13 @@ pub struct Plan {
 }
 
 /// Axes on the path from substructure `s` to the base.
-fn path_axes(m: &Machine, s: usize) -> BTreeSet<usize> {
+fn path_axes(m: &Machine, s: SubId) -> BTreeSet<AxisId> {
     let mut axes = BTreeSet::new();
     let mut cur = Some(s);
     while let Some(c) = cur {
-        if let Some(a) = m.axis_of[c] {
-            axes.insert(a);
-        }
-        cur = m.parent[c];
+        let p = m.placement(c);
+        axes.extend(p.axis);
+        cur = p.parent;
     }
     axes
 }
@@ -50,33 +52,22 @@ fn path_axes(m: &Machine, s: usize) -> BTreeSet<usize> {
 /// Axes a contact's coupling depends on: those that move its two bodies relative to each other
 /// (they move the window over the track) and the rotary axes that turn either body (they turn
 /// receptances in the machine frame). Translating both bodies together changes nothing.
-fn contact_axes(m: &Machine, k: usize) -> BTreeSet<usize> {
-    let c = &m.file.contacts[k];
-    let (a, b) = (
-        path_axes(m, sub_index(m, &c.carriage.substructure)),
-        path_axes(m, sub_index(m, &c.track.substructure)),
-    );
-    let mut d: BTreeSet<usize> = a.symmetric_difference(&b).copied().collect();
-    d.extend(a.union(&b).copied().filter(|&x| m.file.axes[x].rotary.is_some()));
+fn contact_axes(m: &Machine, k: ContactId) -> BTreeSet<AxisId> {
+    let c = m.contact(k);
+    let (a, b) = (path_axes(m, c.carriage), path_axes(m, c.track));
+    let mut d: BTreeSet<AxisId> = a.symmetric_difference(&b).copied().collect();
+    d.extend(a.union(&b).copied().filter(|&x| m.axis(x).is_rotary()));
     d
-}
-
-fn sub_index(m: &Machine, name: &str) -> usize {
-    m.file
-        .substructures
-        .iter()
-        .position(|s| s.name == name)
-        .expect("validated")
 }
 
 /// Checks that `p` is `m`'s plan (what [`plan`] gives: the stages index the machine's contacts,
 /// so one made for another machine would couple the wrong ones or index past them).
-pub(crate) fn check_plan(m: &Machine, p: &Plan, file: &str) -> Result<()> {
+pub(crate) fn check_plan(m: &Machine, p: &Plan) -> Result<()> {
     if *p == plan(m)? {
         return Ok(());
     }
     Err(MachineError::Invalid(vec![Problem {
-        file: file.into(),
+        file: m.source().into(),
         path: "stages".into(),
         line: None,
         message: "the plan given is not this machine's: make it with `plan::plan` from the machine \
@@ -85,22 +76,62 @@ pub(crate) fn check_plan(m: &Machine, p: &Plan, file: &str) -> Result<()> {
     }]))
 }
 
+/// Groups of substructures merged so far: each substructure's representative and the axes its
+/// group's result depends on.
+struct Clusters {
+    rep: Vec<SubId>,
+    deps: Vec<BTreeSet<AxisId>>,
+}
+
+impl Clusters {
+    fn new(m: &Machine) -> Self {
+        Self {
+            rep: m.substructure_ids().collect(),
+            deps: vec![BTreeSet::new(); m.substructure_ids().len()],
+        }
+    }
+
+    /// The representatives of the groups `contacts` join.
+    fn joined(&self, m: &Machine, contacts: &[ContactId]) -> BTreeSet<SubId> {
+        contacts
+            .iter()
+            .flat_map(|&k| [m.contact(k).carriage, m.contact(k).track])
+            .map(|s| self.rep[s.index()])
+            .collect()
+    }
+
+    /// The axes the result of coupling `contacts` depends on: theirs and their groups'.
+    fn result_axes(&self, m: &Machine, contacts: &[ContactId]) -> BTreeSet<AxisId> {
+        let mut d: BTreeSet<AxisId> = contacts.iter().flat_map(|&k| contact_axes(m, k)).collect();
+        for rep in self.joined(m, contacts) {
+            d.extend(self.deps[rep.index()].iter().copied());
+        }
+        d
+    }
+
+    /// Couples `contacts`: their groups become one, represented by its first member. Returns
+    /// the representative.
+    fn merge(&mut self, m: &Machine, contacts: &[ContactId]) -> Option<SubId> {
+        let d = self.result_axes(m, contacts);
+        let members = self.joined(m, contacts);
+        let rep = *members.first()?;
+        for r in self.rep.iter_mut() {
+            if members.contains(r) {
+                *r = rep;
+            }
+        }
+        self.deps[rep.index()] = d;
+        Some(rep)
+    }
+}
+
 /// The plan: the file's `stages` override if given, else the default strategy.
 pub fn plan(m: &Machine) -> Result<Plan> {
-    let f = &m.file;
-    let groups: Vec<Vec<usize>> = match &f.stages {
-        Some(stages) => stages
-            .iter()
-            .map(|st| {
-                st.contacts
-                    .iter()
-                    .map(|c| f.contacts.iter().position(|x| &x.name == c).expect("validated"))
-                    .collect()
-            })
-            .collect(),
+    let groups: Vec<Vec<ContactId>> = match m.stage_override() {
+        Some(stages) => stages.to_vec(),
         None => {
-            let mut by_deps: Vec<(BTreeSet<usize>, Vec<usize>)> = Vec::new();
-            for k in 0..f.contacts.len() {
+            let mut by_deps: Vec<(BTreeSet<AxisId>, Vec<ContactId>)> = Vec::new();
+            for k in m.contact_ids() {
                 let d = contact_axes(m, k);
                 match by_deps.iter_mut().find(|g| g.0 == d) {
                     Some(g) => g.1.push(k),
@@ -110,100 +141,48 @@ pub fn plan(m: &Machine) -> Result<Plan> {
             greedy_order(m, by_deps.into_iter().map(|g| g.1).collect())
         }
     };
-    // Track clusters (union-find by representative) and cumulative dependencies.
-    let n = f.substructures.len();
-    let mut cluster: Vec<usize> = (0..n).collect();
-    let mut deps: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
-    let mut stages = Vec::new();
-    for contacts in groups {
-        let mut d = BTreeSet::new();
-        let mut members = BTreeSet::new();
-        for &k in &contacts {
-            let c = &f.contacts[k];
-            d.extend(contact_axes(m, k));
-            for s in [
-                sub_index(m, &c.carriage.substructure),
-                sub_index(m, &c.track.substructure),
-            ] {
-                members.insert(cluster[s]);
-            }
-        }
-        for &rep in &members {
-            d.extend(deps[rep].iter().copied());
-        }
-        let rep = *members.iter().next().expect("a stage has contacts");
-        for s in 0..n {
-            if members.contains(&cluster[s]) {
-                cluster[s] = rep;
-            }
-        }
-        deps[rep] = d.clone();
-        stages.push(Stage {
-            contact_names: contacts.iter().map(|&k| f.contacts[k].name.clone()).collect(),
-            contacts,
-            depends_on: d.iter().map(|&a| f.axes[a].name.clone()).collect(),
-            substructures: (0..n)
-                .filter(|&s| cluster[s] == rep)
-                .map(|s| f.substructures[s].name.clone())
-                .collect(),
-        });
-    }
-    if (0..n).any(|s| cluster[s] != cluster[0]) {
-        return Err(MachineError::Invalid(vec![Problem {
-            file: String::new(),
+    let not_joined = || {
+        MachineError::Invalid(vec![Problem {
+            file: m.source().into(),
             path: "stages".into(),
             line: None,
             message: "the stages do not join every substructure into one assembly".into(),
-        }]));
+        }])
+    };
+    let mut clusters = Clusters::new(m);
+    let mut stages = Vec::new();
+    for contacts in groups {
+        let rep = clusters.merge(m, &contacts).ok_or_else(not_joined)?;
+        let members: Vec<SubId> = m
+            .substructure_ids()
+            .filter(|s| clusters.rep[s.index()] == rep)
+            .collect();
+        stages.push(Stage {
+            contact_names: contacts.iter().map(|&k| m.contact_spec(k).name.clone()).collect(),
+            contacts,
+            depends_on: clusters.deps[rep.index()]
+                .iter()
+                .map(|&a| m.axis_name(a).to_string())
+                .collect(),
+            substructures: members.iter().map(|&s| m.substructure(s).name.clone()).collect(),
+            members,
+        });
+    }
+    if clusters.rep.iter().any(|&r| r != clusters.rep[0]) {
+        return Err(not_joined());
     }
     Ok(Plan { stages })
 }
 
 /// Orders groups so that each step produces the result with the fewest axes: merging a
 /// single-axis branch before it meets the rest keeps its result cacheable per value of that axis.
-fn greedy_order(m: &Machine, mut groups: Vec<Vec<usize>>) -> Vec<Vec<usize>> {
-    let n = m.file.substructures.len();
-    let mut cluster: Vec<usize> = (0..n).collect();
-    let mut deps: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+fn greedy_order(m: &Machine, mut groups: Vec<Vec<ContactId>>) -> Vec<Vec<ContactId>> {
+    let mut clusters = Clusters::new(m);
     let mut order = Vec::new();
-    while !groups.is_empty() {
-        let result = |g: &Vec<usize>| {
-            let mut d = BTreeSet::new();
-            for &k in g {
-                let c = &m.file.contacts[k];
-                d.extend(contact_axes(m, k));
-                for s in [
-                    sub_index(m, &c.carriage.substructure),
-                    sub_index(m, &c.track.substructure),
-                ] {
-                    d.extend(deps[cluster[s]].iter().copied());
-                }
-            }
-            d
-        };
-        let best = (0..groups.len())
-            .min_by_key(|&i| (result(&groups[i]).len(), groups[i][0]))
-            .expect("non-empty");
+    while let Some(best) = (0..groups.len()).min_by_key(|&i| (clusters.result_axes(m, &groups[i]).len(), groups[i][0]))
+    {
         let g = groups.remove(best);
-        let d = result(&g);
-        let members: BTreeSet<usize> = g
-            .iter()
-            .flat_map(|&k| {
-                let c = &m.file.contacts[k];
-                [
-                    sub_index(m, &c.carriage.substructure),
-                    sub_index(m, &c.track.substructure),
-                ]
-            })
-            .map(|s| cluster[s])
-            .collect();
-        let rep = *members.iter().next().expect("a group has contacts");
-        for s in 0..n {
-            if members.contains(&cluster[s]) {
-                cluster[s] = rep;
-            }
-        }
-        deps[rep] = d;
+        clusters.merge(m, &g);
         order.push(g);
     }
     order

@@ -6,13 +6,13 @@ use std::collections::BTreeMap;
 use faer::Mat;
 use rcsa_core::{
     ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, Direction, Dof, DofSet, FrequencyGrid, FrfArray, Joint,
-    JointDirection, ModalModel, OutputRef, PointKind, PointRef, VirtualPoint,
+    ModalModel, OutputRef, PointKind, PointRef, VirtualPoint,
 };
 
 use crate::build::{in_region, Substructure};
 use crate::error::{MachineError, Problem, Result};
 use crate::labels::PointLabels;
-use crate::schema::{DirectionLaw, MachineFile};
+use crate::resolved::{AxisId, ContactId, Motion, NamedId, PointSource, SubId};
 use crate::validate::Machine;
 
 /// A rigid placement: x_machine = r · x_body + t.
@@ -103,11 +103,6 @@ impl Frame {
     }
 }
 
-fn unit(v: [f64; 3]) -> [f64; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / n, v[1] / n, v[2] / n]
-}
-
 /// A pose: axis name → value (m for linear axes, degrees for rotary ones).
 pub type Pose = BTreeMap<String, f64>;
 
@@ -132,67 +127,49 @@ pub(crate) fn problem(file: &str, path: String, message: String) -> MachineError
     }])
 }
 
-/// Body frames of all substructures at `pose`.
-pub fn body_frames(m: &Machine, pose: &Pose, file: &str) -> Result<Vec<Frame>> {
-    let f = &m.file;
-    let n = f.substructures.len();
-    let mut frames: Vec<Option<Frame>> = vec![None; n];
-    let place = |s: usize| {
-        f.kinematics
-            .iter()
-            .find(|p| p.substructure == f.substructures[s].name)
-            .expect("validated")
-    };
-    // Parents before children: walk up from each substructure.
-    fn resolve(
-        s: usize,
-        m: &Machine,
-        pose: &Pose,
-        frames: &mut Vec<Option<Frame>>,
-        file: &str,
-        place: &dyn Fn(usize) -> Frame,
-    ) -> Result<Frame> {
-        if let Some(fr) = frames[s] {
-            return Ok(fr);
-        }
-        let parent = match m.parent[s] {
-            Some(p) => resolve(p, m, pose, frames, file, place)?,
-            None => Frame::IDENTITY,
-        };
-        let mut local = place(s);
-        if let Some(a) = m.axis_of[s] {
-            let axis = &m.file.axes[a];
-            let v = *pose.get(&axis.name).ok_or_else(|| {
-                problem(
-                    file,
-                    "positions".into(),
-                    format!("the pose gives no value for axis `{}`", axis.name),
-                )
-            })?;
-            let motion = if let Some(l) = &axis.linear {
-                let d = unit(l.direction);
-                Frame {
-                    t: [v * d[0], v * d[1], v * d[2]],
-                    ..Frame::IDENTITY
-                }
-            } else {
-                let ro = axis.rotary.as_ref().expect("validated");
-                Frame::rotation_about(ro.point, unit(ro.direction), v.to_radians())
-            };
-            local = motion.then(&local);
-        }
-        let fr = parent.then(&local);
-        frames[s] = Some(fr);
-        Ok(fr)
+/// Body frames of all substructures at `pose`, by [`SubId`] index.
+pub fn body_frames(m: &Machine, pose: &Pose) -> Result<Vec<Frame>> {
+    let mut frames: Vec<Option<Frame>> = vec![None; m.substructure_ids().len()];
+    for s in m.substructure_ids() {
+        body_frame(m, pose, s, &mut frames)?;
     }
-    let offsets = |s: usize| Frame {
-        t: place(s).offset,
+    Ok(frames.into_iter().map(|f| f.unwrap_or(Frame::IDENTITY)).collect())
+}
+
+/// Substructure `s`'s frame at `pose`, its parents' first (kept in `frames`).
+fn body_frame(m: &Machine, pose: &Pose, s: SubId, frames: &mut [Option<Frame>]) -> Result<Frame> {
+    if let Some(fr) = frames[s.index()] {
+        return Ok(fr);
+    }
+    let place = m.placement(s);
+    let parent = match place.parent {
+        Some(p) => body_frame(m, pose, p, frames)?,
+        None => Frame::IDENTITY,
+    };
+    let mut local = Frame {
+        t: place.offset,
         ..Frame::IDENTITY
     };
-    for s in 0..n {
-        resolve(s, m, pose, &mut frames, file, &offsets)?;
+    if let Some(a) = place.axis {
+        let v = *pose.get(m.axis_name(a)).ok_or_else(|| {
+            problem(
+                m.source(),
+                "positions".into(),
+                format!("the pose gives no value for axis `{}`", m.axis_name(a)),
+            )
+        })?;
+        let motion = match m.axis(a).motion {
+            Motion::Linear { direction: d } => Frame {
+                t: d.map(|x| v * x),
+                ..Frame::IDENTITY
+            },
+            Motion::Rotary { point, direction } => Frame::rotation_about(point, direction, v.to_radians()),
+        };
+        local = motion.then(&local);
     }
-    Ok(frames.into_iter().map(|f| f.expect("resolved")).collect())
+    let fr = parent.then(&local);
+    frames[s.index()] = Some(fr);
+    Ok(fr)
 }
 
 /// The virtual points of one contact at a pose, each in its own body frame.
@@ -205,17 +182,11 @@ pub struct ContactPoints {
 }
 
 /// The carriage patch and the track window nodes of every contact at a pose.
-pub fn contact_points(
-    m: &Machine,
-    subs: &[Substructure],
-    frames: &[Frame],
-    pose: &Pose,
-    file: &str,
-) -> Result<Vec<ContactPoints>> {
-    crate::build::check_built(m, subs, file)?;
+pub fn contact_points(m: &Machine, subs: &[Substructure], frames: &[Frame], pose: &Pose) -> Result<Vec<ContactPoints>> {
+    crate::build::check_built(m, subs)?;
     if frames.len() != subs.len() {
         return Err(problem(
-            file,
+            m.source(),
             "substructures".into(),
             format!(
                 "{} body frames given for the machine's {} substructures (`body_frames`)",
@@ -224,9 +195,44 @@ pub fn contact_points(
             ),
         ));
     }
-    let labels = PointLabels::new(subs, m.file.contacts.len(), m.file.points.len(), file)?;
-    (0..m.file.contacts.len())
-        .map(|k| contact_point_pair(m, subs, frames, pose, file, &labels, k))
+    let labels = PointLabels::new(m, subs)?;
+    m.contact_ids()
+        .map(|k| contact_point_pair(m, subs, frames, pose, &labels, k))
+        .collect()
+}
+
+/// The solid nodes of contact k's carriage patch (body frame), or the error that names the
+/// region when it holds none.
+pub(crate) fn carriage_patch(m: &Machine, subs: &[Substructure], k: ContactId) -> Result<Vec<(u64, [f64; 3])>> {
+    let c = m.contact_spec(k);
+    let patch: Vec<(u64, [f64; 3])> = subs[m.contact(k).carriage.index()]
+        .solid_nodes
+        .iter()
+        .copied()
+        .filter(|n| in_region(&c.carriage.region, n.1))
+        .collect();
+    if patch.is_empty() {
+        return Err(problem(
+            m.source(),
+            format!("contacts[{k}].carriage.region"),
+            format!(
+                "contact `{}`: no node of `{}` lies in the carriage region (contacts use the nodes of solid elements; beam nodes carry no patch: reach a beam through a link to a solid, or put the region on a solid)",
+                c.name, c.carriage.substructure
+            ),
+        ));
+    }
+    Ok(patch)
+}
+
+/// Every solid node of contact k's track region (body frame), in a fixed order: the nodes its
+/// window may hold.
+pub(crate) fn track_candidates(m: &Machine, subs: &[Substructure], k: ContactId) -> Vec<(u64, [f64; 3])> {
+    let region = &m.contact_spec(k).track.region;
+    subs[m.contact(k).track.index()]
+        .solid_nodes
+        .iter()
+        .copied()
+        .filter(|n| in_region(region, n.1))
         .collect()
 }
 
@@ -236,36 +242,14 @@ fn contact_point_pair(
     subs: &[Substructure],
     frames: &[Frame],
     pose: &Pose,
-    file: &str,
     labels: &PointLabels,
-    k: usize,
+    k: ContactId,
 ) -> Result<ContactPoints> {
-    let f: &MachineFile = &m.file;
-    let idx = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    let c = &f.contacts[k];
+    let file = m.source();
+    let c = m.contact_spec(k);
     let path = format!("contacts[{k}]");
-    let (cs, ts) = (idx(&c.carriage.substructure), idx(&c.track.substructure));
-    let kind = if c.dofs == 6 {
-        PointKind::Rigid
-    } else {
-        PointKind::Translational
-    };
-    let patch: Vec<(u64, [f64; 3])> = subs[cs]
-        .solid_nodes
-        .iter()
-        .copied()
-        .filter(|n| in_region(&c.carriage.region, n.1))
-        .collect();
-    if patch.is_empty() {
-        return Err(problem(
-            file,
-            format!("{path}.carriage.region"),
-            format!(
-                "contact `{}`: no node of `{}` lies in the carriage region (contacts use the nodes of solid elements; beam nodes carry no patch: reach a beam through a link to a solid, or put the region on a solid)",
-                c.name, c.carriage.substructure
-            ),
-        ));
-    }
+    let kind = m.contact(k).dofs.kind();
+    let patch = carriage_patch(m, subs, k)?;
     let centroid = |nodes: &[(u64, [f64; 3])]| {
         let n = nodes.len() as f64;
         [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n)
@@ -280,12 +264,13 @@ fn contact_point_pair(
     )
     .map_err(|e| problem(file, format!("{path}.carriage.region"), e.to_string()))?;
     // Track nodes in the window, tested in the carriage frame.
-    let (fc, ft) = (frames[cs], frames[ts]);
-    let window: Vec<(u64, [f64; 3])> = subs[ts]
-        .solid_nodes
-        .iter()
-        .copied()
-        .filter(|n| in_region(&c.track.region, n.1) && in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
+    let (fc, ft) = (
+        frames[m.contact(k).carriage.index()],
+        frames[m.contact(k).track.index()],
+    );
+    let window: Vec<(u64, [f64; 3])> = track_candidates(m, subs, k)
+        .into_iter()
+        .filter(|n| in_region(&c.window, fc.inverse_apply(ft.apply(n.1))))
         .collect();
     let pose_text = pose_text(pose);
     if window.is_empty() {
@@ -312,39 +297,18 @@ fn contact_point_pair(
     Ok(ContactPoints { carriage, track })
 }
 
-/// The core joint of a contact with its axes in the machine frame.
-pub fn joint_in_machine_frame(c: &crate::schema::ContactSpec, carriage: &Frame) -> Result<Joint> {
-    let q = c.joint.frame.unwrap_or(Frame::IDENTITY.r);
+/// Contact `k`'s joint with its axes in the machine frame (`carriage`: the carriage body's
+/// frame at the pose).
+pub fn joint_in_machine_frame(m: &Machine, k: ContactId, carriage: &Frame) -> Result<Joint> {
+    let c = m.contact(k);
+    let q = c.joint_frame;
     let mut rows = [[0.0; 3]; 3];
     for i in 0..3 {
         for a in 0..3 {
             rows[i][a] = (0..3).map(|b| carriage.r[a][b] * q[i][b]).sum();
         }
     }
-    let laws = c
-        .joint
-        .directions
-        .iter()
-        .map(|d| match d {
-            DirectionLaw::Keyword(k) if k == "rigid" => JointDirection::Rigid,
-            DirectionLaw::Keyword(_) => JointDirection::Free,
-            DirectionLaw::Flexible {
-                stiffness,
-                damping,
-                damping_ratio,
-                reference_mass,
-            } => match (damping, damping_ratio) {
-                (Some(cc), _) => JointDirection::flexible(*stiffness, *cc),
-                (None, Some(z)) => JointDirection::with_damping_ratio(
-                    *stiffness,
-                    *z,
-                    reference_mass.unwrap_or(rcsa_core::joint::DEFAULT_REFERENCE_MASS),
-                ),
-                (None, None) => JointDirection::flexible(*stiffness, 0.0),
-            },
-        })
-        .collect();
-    Ok(Joint::new(&c.name, rows, laws)?)
+    Ok(Joint::new(&m.contact_spec(k).name, rows, c.laws.clone())?)
 }
 
 /// Rotates the translation (and rotation) rows of every point of `model` from the body frame
@@ -393,8 +357,8 @@ pub(crate) fn rotate_rows(model: &ModalModel, r: &[[f64; 3]; 3]) -> Result<Modal
 /// A named point resolved to a node, or to a virtual point of a node patch.
 #[derive(Debug, Clone)]
 pub struct NamedPoint {
-    /// Substructure index.
-    pub substructure: usize,
+    /// The substructure it belongs to.
+    pub substructure: SubId,
     /// Node id in that substructure (for a patch point: the patch node nearest its centre).
     pub node: u64,
     /// Its x, y, z labels in coupled results (unique across the machine).
@@ -434,104 +398,76 @@ impl NamedPoint {
     }
 }
 
-/// Resolves every named point to a node (by id, or the nearest node within the tolerance).
-pub fn named_points(m: &Machine, subs: &[Substructure], file: &str) -> Result<Vec<NamedPoint>> {
-    crate::build::check_built(m, subs, file)?;
-    let f = &m.file;
-    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    let labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
-    let mut out = Vec::new();
-    for (i, p) in f.points.iter().enumerate() {
-        let s = sub_index(&p.substructure);
-        let node = match (&p.node, &p.near) {
-            (Some(id), _) => subs[s].nodes.iter().find(|n| n.0 == *id).map(|n| n.0).ok_or_else(|| {
-                problem(
+/// Resolves every named point to a node (by id, or the nearest node within the tolerance), or
+/// to the virtual point of its patch.
+pub fn named_points(m: &Machine, subs: &[Substructure]) -> Result<Vec<NamedPoint>> {
+    crate::build::check_built(m, subs)?;
+    let labels = PointLabels::new(m, subs)?;
+    m.named_ids()
+        .map(|i| named_point(m, &subs[m.named(i).sub.index()], &labels, i))
+        .collect()
+}
+
+/// Named point `i` of `m`, on its built substructure `sub`.
+fn named_point(m: &Machine, sub: &Substructure, labels: &PointLabels, i: NamedId) -> Result<NamedPoint> {
+    let (file, name, np) = (m.source(), m.named_name(i), m.named(i));
+    let sub_name = &m.substructure(np.sub).name;
+    let point = |node: u64, patch: Option<NamedPatch>| NamedPoint {
+        substructure: np.sub,
+        node,
+        labels: Direction::TRANSLATIONS.map(|d| Dof::new(labels.named(i), d)),
+        patch,
+    };
+    let distance = |x: [f64; 3], y: [f64; 3]| (0..3).map(|a| (x[a] - y[a]).powi(2)).sum::<f64>().sqrt();
+    let nearest = |nodes: &[(u64, [f64; 3])], at: [f64; 3]| {
+        nodes
+            .iter()
+            .copied()
+            .min_by(|a, b| distance(a.1, at).total_cmp(&distance(b.1, at)))
+    };
+    match &np.source {
+        PointSource::Node(id) => match sub.nodes.iter().find(|n| n.0 == *id) {
+            Some(n) => Ok(point(n.0, None)),
+            None => Err(problem(
+                file,
+                format!("points[{i}].node"),
+                format!("point `{name}`: `{sub_name}` has no node {id}"),
+            )),
+        },
+        PointSource::Near { at, tolerance } => match nearest(&sub.nodes, *at) {
+            Some(best) if distance(best.1, *at) <= *tolerance => Ok(point(best.0, None)),
+            best => Err(problem(
+                file,
+                format!("points[{i}].near"),
+                match best {
+                    Some(best) => format!(
+                        "point `{name}`: the nearest node of `{sub_name}` is {:.4} m from {at:?}, beyond the tolerance {tolerance} m",
+                        distance(best.1, *at)
+                    ),
+                    None => format!("point `{name}`: `{sub_name}` has no nodes"),
+                },
+            )),
+        },
+        PointSource::Patch { region, centre, dofs } => {
+            let nodes: Vec<(u64, [f64; 3])> = sub.nodes.iter().copied().filter(|n| in_region(region, n.1)).collect();
+            let n = nodes.len() as f64;
+            let centre = centre.unwrap_or_else(|| [0, 1, 2].map(|a| nodes.iter().map(|x| x.1[a]).sum::<f64>() / n));
+            let Some(node) = nearest(&nodes, centre) else {
+                return Err(problem(
                     file,
-                    format!("points[{i}].node"),
-                    format!("point `{}`: `{}` has no node {id}", p.name, p.substructure),
-                )
-            })?,
-            (None, Some(near)) => {
-                let d = |x: [f64; 3]| {
-                    ((x[0] - near.at[0]).powi(2) + (x[1] - near.at[1]).powi(2) + (x[2] - near.at[2]).powi(2)).sqrt()
-                };
-                let best = subs[s]
-                    .nodes
-                    .iter()
-                    .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
-                    .expect("a model has nodes");
-                if d(best.1) > near.tolerance {
-                    return Err(problem(
-                        file,
-                        format!("points[{i}].near"),
-                        format!(
-                            "point `{}`: the nearest node of `{}` is {:.4} m from {:?}, beyond the tolerance {} m",
-                            p.name,
-                            p.substructure,
-                            d(best.1),
-                            near.at,
-                            near.tolerance
-                        ),
-                    ));
-                }
-                best.0
+                    format!("points[{i}].patch.region"),
+                    format!("point `{name}`: no node of `{sub_name}` lies in the patch region"),
+                ));
+            };
+            let kind = dofs.kind();
+            let p = point(node.0, Some(NamedPatch { nodes, centre, kind }));
+            // A rank-deficient patch (too few or collinear nodes for its DOFs) is an input error.
+            if let Some(Err(e)) = p.virtual_point(name, |x| x) {
+                return Err(problem(file, format!("points[{i}].patch"), format!("point `{name}`: {e}")));
             }
-            _ => {
-                let spec = p.patch.as_ref().expect("validated: exactly one of node, near, patch");
-                let nodes: Vec<(u64, [f64; 3])> = subs[s]
-                    .nodes
-                    .iter()
-                    .copied()
-                    .filter(|n| in_region(&spec.region, n.1))
-                    .collect();
-                if nodes.is_empty() {
-                    return Err(problem(
-                        file,
-                        format!("points[{i}].patch.region"),
-                        format!(
-                            "point `{}`: no node of `{}` lies in the patch region",
-                            p.name, p.substructure
-                        ),
-                    ));
-                }
-                let n = nodes.len() as f64;
-                let centre = spec
-                    .centre
-                    .unwrap_or_else(|| [0, 1, 2].map(|a| nodes.iter().map(|x| x.1[a]).sum::<f64>() / n));
-                let kind = if spec.dofs == 6 {
-                    PointKind::Rigid
-                } else {
-                    PointKind::Translational
-                };
-                let dist = |x: [f64; 3]| (0..3).map(|a| (x[a] - centre[a]).powi(2)).sum::<f64>();
-                let nearest = nodes
-                    .iter()
-                    .min_by(|a, b| dist(a.1).total_cmp(&dist(b.1)))
-                    .expect("non-empty")
-                    .0;
-                let point = NamedPoint {
-                    substructure: s,
-                    node: nearest,
-                    labels: Direction::TRANSLATIONS.map(|d| Dof::new(labels.named(i), d)),
-                    patch: Some(NamedPatch { nodes, centre, kind }),
-                };
-                // A rank-deficient patch (too few or collinear nodes for its DOFs) is an input error.
-                point
-                    .virtual_point(&p.name, |x| x)
-                    .expect("a patch point")
-                    .map_err(|e| problem(file, format!("points[{i}].patch"), format!("point `{}`: {e}", p.name)))?;
-                out.push(point);
-                continue;
-            }
-        };
-        out.push(NamedPoint {
-            substructure: s,
-            node,
-            labels: Direction::TRANSLATIONS.map(|d| Dof::new(labels.named(i), d)),
-            patch: None,
-        });
+            Ok(p)
+        }
     }
-    Ok(out)
 }
 
 /// The coupled receptance of the whole machine at one pose, at every named point's translations
@@ -542,8 +478,8 @@ pub struct PoseResult {
     pub coupled: CoupledFrf,
     /// For each named point, its x, y, z labels in `coupled`.
     pub point_dofs: Vec<[Dof; 3]>,
-    /// For each named point, its substructure index and node id.
-    pub point_nodes: Vec<(usize, u64)>,
+    /// For each named point, its substructure and node id.
+    pub point_nodes: Vec<(SubId, u64)>,
     /// The contact points used at this pose.
     pub contacts: Vec<ContactPoints>,
 }
@@ -561,19 +497,18 @@ pub struct PoseModels {
     pub outputs: Vec<OutputRef>,
     /// For each named point, its x, y, z labels.
     pub point_dofs: Vec<[Dof; 3]>,
-    /// For each named point, its substructure index and node id.
-    pub point_nodes: Vec<(usize, u64)>,
+    /// For each named point, its substructure and node id.
+    pub point_nodes: Vec<(SubId, u64)>,
     /// The contact points used at this pose.
     pub contacts: Vec<ContactPoints>,
 }
 
 /// The projected models, pairs and outputs of a pose.
-pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) -> Result<PoseModels> {
-    crate::build::check_built(m, subs, file)?;
-    let f = &m.file;
+pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose) -> Result<PoseModels> {
+    crate::build::check_built(m, subs)?;
     if let Some(i) = subs.iter().position(|s| s.frf.is_some()) {
         return Err(problem(
-            file,
+            m.source(),
             format!("substructures[{i}].frf"),
             format!(
                 "`{}` is known by FRFs only and has no modes for the one-shot modal assembly; the staged \
@@ -582,23 +517,22 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
             ),
         ));
     }
-    let frames = body_frames(m, pose, file)?;
-    let points = contact_points(m, subs, &frames, pose, file)?;
-    let point_labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
-    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
+    let frames = body_frames(m, pose)?;
+    let points = contact_points(m, subs, &frames, pose)?;
+    let point_labels = PointLabels::new(m, subs)?;
     // Named points: the node (or nearest node) DOFs, relabelled to the point's unique id.
-    let named = named_points(m, subs, file)?;
+    let named = named_points(m, subs)?;
     let mut keep: Vec<Vec<(Dof, Dof)>> = vec![Vec::new(); subs.len()];
     let mut point_dofs = Vec::new();
     let mut point_nodes = Vec::new();
     // Patch points are virtual points (body frame, like the contact points here).
-    let mut named_vps: Vec<(usize, VirtualPoint)> = Vec::new();
-    for (i, np) in named.iter().enumerate() {
-        match np.virtual_point(&f.points[i].name, |x| x) {
+    let mut named_vps: Vec<(SubId, VirtualPoint)> = Vec::new();
+    for (i, np) in m.named_ids().zip(&named) {
+        match np.virtual_point(m.named_name(i), |x| x) {
             Some(vp) => named_vps.push((np.substructure, vp?)),
             None => {
                 for (k, d) in Direction::TRANSLATIONS.iter().enumerate() {
-                    keep[np.substructure].push((Dof::new(np.node, *d), np.labels[k]));
+                    keep[np.substructure.index()].push((Dof::new(np.node, *d), np.labels[k]));
                 }
             }
         }
@@ -608,12 +542,11 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
     // Project every substructure onto its contact points and kept DOFs, in the machine frame.
     let mut vps: Vec<Vec<&VirtualPoint>> = vec![Vec::new(); subs.len()];
     for (s, vp) in &named_vps {
-        vps[*s].push(vp);
+        vps[s.index()].push(vp);
     }
-    let points_ref = &points;
-    for (k, c) in f.contacts.iter().enumerate() {
-        vps[sub_index(&c.carriage.substructure)].push(&points_ref[k].carriage);
-        vps[sub_index(&c.track.substructure)].push(&points_ref[k].track);
+    for (k, p) in m.contact_ids().zip(&points) {
+        vps[m.contact(k).carriage.index()].push(&p.carriage);
+        vps[m.contact(k).track.index()].push(&p.track);
     }
     let mut projected = Vec::with_capacity(subs.len());
     for (s, sub) in subs.iter().enumerate() {
@@ -635,14 +568,12 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
         let relabelled = p.relabelled(DofSet::new(labels, &sub.name)?)?;
         projected.push(rotate_rows(&relabelled, &frames[s].r)?);
     }
-    let pairs: Vec<ContactPair> = f
-        .contacts
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let (cs, ts) = (sub_index(&c.carriage.substructure), sub_index(&c.track.substructure));
+    let pairs: Vec<ContactPair> = m
+        .contact_ids()
+        .map(|k| {
+            let (cs, ts) = (m.contact(k).carriage.index(), m.contact(k).track.index());
             Ok(ContactPair {
-                name: c.name.clone(),
+                name: m.contact_spec(k).name.clone(),
                 a: PointRef {
                     component: ts,
                     point: point_labels.track(k),
@@ -651,7 +582,7 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
                     component: cs,
                     point: point_labels.carriage(k),
                 },
-                joint: joint_in_machine_frame(c, &frames[cs])?,
+                joint: joint_in_machine_frame(m, k, &frames[cs])?,
             })
         })
         .collect::<Result<_>>()?;
@@ -659,7 +590,7 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
         .iter()
         .flat_map(|np| {
             np.labels.iter().map(move |&dof| OutputRef {
-                component: np.substructure,
+                component: np.substructure.index(),
                 dof,
             })
         })
@@ -675,13 +606,7 @@ pub fn pose_models(m: &Machine, subs: &[Substructure], pose: &Pose, file: &str) 
 }
 
 /// Couples all contacts at `pose` in one stage.
-pub fn couple_at_pose(
-    m: &Machine,
-    subs: &[Substructure],
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    file: &str,
-) -> Result<PoseResult> {
+pub fn couple_at_pose(m: &Machine, subs: &[Substructure], pose: &Pose, grid: &FrequencyGrid) -> Result<PoseResult> {
     let PoseModels {
         projected,
         pairs,
@@ -689,7 +614,7 @@ pub fn couple_at_pose(
         point_dofs,
         point_nodes,
         contacts,
-    } = pose_models(m, subs, pose, file)?;
+    } = pose_models(m, subs, pose)?;
     let mut frfs = Vec::with_capacity(projected.len());
     let sets: Vec<&DofSet> = projected.iter().map(|p| p.dofs()).collect();
     let plan = CouplingPlan::new(&sets, &pairs, &outputs)?;
@@ -708,12 +633,10 @@ pub fn couple_at_pose(
 
 /// The pose with every axis at fraction `t` of its range (0 = minimum, 1 = maximum).
 pub fn pose_at(m: &Machine, t: f64) -> Pose {
-    m.file
-        .axes
-        .iter()
+    m.axis_ids()
         .map(|a| {
-            let r = a.range().expect("validated");
-            (a.name.clone(), r[0] + t * (r[1] - r[0]))
+            let r = m.axis(a).range;
+            (m.axis_name(a).to_string(), r[0] + t * (r[1] - r[0]))
         })
         .collect()
 }
@@ -725,42 +648,28 @@ const WINDOW_CHECK_POSES: usize = 2000;
 /// kinematic path of the contact's two bodies (linear axes at 9 values, rotary axes every 5°,
 /// ends included; others at their middle), the window must hold track nodes that form a
 /// non-degenerate patch. Returns every problem, naming the contact and the pose.
-pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<()> {
-    crate::build::check_built(m, subs, file)?;
-    let f = &m.file;
-    let labels = PointLabels::new(subs, f.contacts.len(), f.points.len(), file)?;
+pub fn check_windows(m: &Machine, subs: &[Substructure]) -> Result<()> {
+    crate::build::check_built(m, subs)?;
+    let labels = PointLabels::new(m, subs)?;
     let mid = pose_at(m, 0.5);
-    let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-    let path_axes = |mut s: usize| {
-        let mut v = Vec::new();
-        loop {
-            if let Some(a) = m.axis_of[s] {
-                v.push(a);
-            }
-            match m.parent[s] {
-                Some(p) => s = p,
-                None => return v,
-            }
-        }
+    let path_axes = |s: SubId| {
+        std::iter::successors(Some(m.placement(s)), |p| p.parent.map(|q| m.placement(q))).filter_map(|p| p.axis)
     };
     let mut problems = Vec::new();
-    for (k, c) in f.contacts.iter().enumerate() {
-        let mut axes = path_axes(sub_index(&c.carriage.substructure));
-        axes.extend(path_axes(sub_index(&c.track.substructure)));
-        axes.sort_unstable();
-        axes.dedup();
+    for k in m.contact_ids() {
+        let c = m.contact(k);
+        let axes: std::collections::BTreeSet<AxisId> = path_axes(c.carriage).chain(path_axes(c.track)).collect();
         // A grid over the contact's axes (1–3 in practice): linear axes at 9 values, rotary ones
         // every 5° or finer, both ends included, so that a window that loses its nodes part of
         // the way round (a box over a bearing ring at 30–45°) or only past the middle is found;
         // thinned evenly where the grid would pass WINDOW_CHECK_POSES.
-        let ranges: Vec<(usize, [f64; 2], usize)> = axes
+        let ranges: Vec<(AxisId, [f64; 2], usize)> = axes
             .iter()
             .map(|&a| {
-                let ax = &f.axes[a];
-                let r = ax.range().expect("validated");
-                let count = match ax.rotary {
-                    Some(_) => ((r[1] - r[0]).abs() / 5.0).ceil() as usize + 1,
-                    None => 9,
+                let r = m.axis(a).range;
+                let count = match m.axis(a).motion {
+                    Motion::Rotary { .. } => ((r[1] - r[0]).abs() / 5.0).ceil() as usize + 1,
+                    Motion::Linear { .. } => 9,
                 };
                 (a, r, count.clamp(1, 145))
             })
@@ -775,14 +684,14 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
         }
         let mut poses = vec![mid.clone()];
         for (&(a, r, _), &count) in ranges.iter().zip(&counts) {
-            let ax = &f.axes[a];
+            let name = m.axis_name(a);
             poses = poses
                 .into_iter()
                 .flat_map(|p| {
                     (0..count).map(move |i| {
                         let t = if count == 1 { 0.5 } else { i as f64 / (count - 1) as f64 };
                         let mut q = p.clone();
-                        q.insert(ax.name.clone(), r[0] + t * (r[1] - r[0]));
+                        q.insert(name.to_string(), r[0] + t * (r[1] - r[0]));
                         q
                     })
                 })
@@ -791,8 +700,8 @@ pub fn check_windows(m: &Machine, subs: &[Substructure], file: &str) -> Result<(
         // Report the first three failing poses of a contact and count the rest.
         let mut failing = Vec::new();
         for pose in &poses {
-            let frames = body_frames(m, pose, file)?;
-            if let Err(MachineError::Invalid(ps)) = contact_point_pair(m, subs, &frames, pose, file, &labels, k) {
+            let frames = body_frames(m, pose)?;
+            if let Err(MachineError::Invalid(ps)) = contact_point_pair(m, subs, &frames, pose, &labels, k) {
                 for p in ps.into_iter().filter(|p| p.path.starts_with(&format!("contacts[{k}]"))) {
                     if !failing.contains(&p) {
                         failing.push(p);

@@ -11,7 +11,8 @@ use rcsa_core::{CouplingOptions, Direction, Dof, DofSet, FrfArray};
 use crate::error::{MachineError, Problem, Result};
 use crate::model::Model;
 use crate::pose::{NamedPoint, Pose};
-use crate::stages::{couple_checked_stages, StageCache, StageCondition};
+use crate::resolved::NamedId;
+use crate::stages::{StageCache, StageCondition};
 use crate::validate::Machine;
 
 fn problem(file: &str, path: &str, message: String) -> MachineError {
@@ -31,8 +32,8 @@ pub const MAX_POSES: usize = 1_000_000;
 /// The poses of a description, in a deterministic order (grid: the last axis name varies
 /// fastest). A CSV path is relative to `base_dir`. Fails on a grid or file of more than
 /// [`MAX_POSES`].
-pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
-    let p = &m.file.positions;
+pub fn poses(m: &Machine, base_dir: &Path) -> Result<Vec<Pose>> {
+    let (p, file) = (&m.file.positions, m.source());
     if let Some(grid) = &p.grid {
         let total = grid.values().try_fold(1usize, |acc, r| acc.checked_mul(r.count));
         if total.is_none_or(|t| t > MAX_POSES) {
@@ -88,7 +89,7 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
         .collect();
     let mut ranges = Vec::with_capacity(header.len());
     for (c, h) in header.iter().enumerate() {
-        let Some(axis) = m.file.axes.iter().find(|a| &a.name == h) else {
+        let Some(axis) = m.axis_ids().find(|&a| m.axis_name(a) == h) else {
             return Err(problem(
                 file,
                 "positions.csv",
@@ -102,14 +103,13 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
                 format!("{}: axis `{h}` has two columns", full.display()),
             ));
         }
-        ranges.push(axis.range().expect("validated"));
+        ranges.push(m.axis(axis).range);
     }
     let missing: Vec<String> = m
-        .file
-        .axes
-        .iter()
-        .filter(|a| !header.contains(&a.name))
-        .map(|a| format!("`{}`", a.name))
+        .axis_ids()
+        .map(|a| m.axis_name(a))
+        .filter(|a| !header.iter().any(|h| h == a))
+        .map(|a| format!("`{a}`"))
         .collect();
     if !missing.is_empty() {
         return Err(problem(
@@ -159,60 +159,46 @@ pub fn poses(m: &Machine, base_dir: &Path, file: &str) -> Result<Vec<Pose>> {
 
 /// The receptances of the machine's outputs from the coupled matrix at the named points, in the
 /// description's order. Rows and columns are labelled with the output's directions at point id 0
-/// (response) and 1 (excitation). `file` names the description in errors.
-pub fn outputs(m: &Machine, coupled: &FrfArray, named: &[NamedPoint], file: &str) -> Result<Vec<(String, FrfArray)>> {
-    (0..m.file.outputs.len())
-        .map(|i| Ok((m.file.outputs[i].name.clone(), output(m, i, coupled, named, file)?)))
+/// (response) and 1 (excitation).
+pub fn outputs(m: &Machine, coupled: &FrfArray, named: &[NamedPoint]) -> Result<Vec<(String, FrfArray)>> {
+    (0..m.outputs().len())
+        .map(|i| Ok((m.file.outputs[i].name.clone(), output(m, i, coupled, named)?)))
         .collect()
 }
 
-/// The receptance of output `index` (into `m.file().outputs`), as [`outputs`] gives it.
-pub fn output(
-    m: &Machine,
-    index: usize,
-    coupled: &FrfArray,
-    named: &[NamedPoint],
-    file_name: &str,
-) -> Result<FrfArray> {
-    let file = &m.file;
-    let Some(o) = file.outputs.get(index) else {
+/// The receptance of output `index` (into [`Machine::outputs`]), as [`outputs`] gives it.
+pub fn output(m: &Machine, index: usize, coupled: &FrfArray, named: &[NamedPoint]) -> Result<FrfArray> {
+    let (Some(o), Some(spec)) = (m.outputs().get(index), m.file.outputs.get(index)) else {
         return Err(problem(
-            file_name,
+            m.source(),
             "outputs",
-            format!("no output {index}: the machine has {}", file.outputs.len()),
+            format!("no output {index}: the machine has {}", m.outputs().len()),
         ));
     };
-    if named.len() != file.points.len() {
+    if named.len() != m.named_ids().len() {
         return Err(problem(
-            file_name,
+            m.source(),
             "points",
             format!(
                 "{} named points given for the machine's {}",
                 named.len(),
-                file.points.len()
+                m.named_ids().len()
             ),
         ));
     }
-    // Validation checked the names and directions: a `Machine` is always a valid one.
-    let point = |name: &str| file.points.iter().position(|p| p.name == name).expect("validated");
-    let dirs: Vec<Direction> = o
-        .directions
-        .iter()
-        .map(|d| Direction::parse(d).expect("validated"))
-        .collect();
-    let label = |p: usize, d: Direction| named[p].labels[d.index()];
-    let resp = point(&o.point);
-    let exc = o.excitation.as_deref().map_or(resp, point);
-    let wp = o.relative_to.as_deref().map(point);
-    let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), &o.name)?;
-    let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), &o.name)?;
+    let dirs = &o.directions;
+    let label = |p: NamedId, d: Direction| named[p.index()].labels[d.index()];
+    let (resp, exc, wp) = (o.point, o.excitation, o.relative_to);
+    let name = &spec.name;
+    let rows = DofSet::new(dirs.iter().map(|&d| Dof::new(0, d)).collect(), name)?;
+    let cols = DofSet::new(dirs.iter().map(|&d| Dof::new(1, d)).collect(), name)?;
     let mut frf = FrfArray::zeros(coupled.grid().clone(), rows, cols);
     // Label lookups once per output, not per line.
-    let row_of = |p: usize, d: Direction| coupled.outputs().require(&label(p, d), &o.name);
-    let col_of = |p: usize, d: Direction| coupled.inputs().require(&label(p, d), &o.name);
+    let row_of = |p: NamedId, d: Direction| coupled.outputs().require(&label(p, d), name);
+    let col_of = |p: NamedId, d: Direction| coupled.inputs().require(&label(p, d), name);
     let mut terms: Vec<Vec<(usize, usize, f64)>> = Vec::with_capacity(dirs.len() * dirs.len());
-    for &di in &dirs {
-        for &dj in &dirs {
+    for &di in dirs {
+        for &dj in dirs {
             // Relative receptance: displacement tool − workpiece for the force pair +F at the
             // tool, −F at the workpiece.
             let pairs = match wp {
@@ -309,13 +295,7 @@ impl<F: FnMut(PoseOutputs) -> Result<()>> PoseSink for F {
 /// ([`StageCache::for_model`]).
 pub fn sweep(model: &Model, poses: &[Pose], options: &SweepOptions<'_>, mut sink: impl PoseSink) -> Result<SweepStats> {
     let cache = StageCache::for_model(model, poses)?.with_options(options.coupling.clone());
-    let (m, subs, plan, grid, file) = (
-        model.machine(),
-        model.substructures(),
-        model.plan(),
-        model.grid(),
-        model.file(),
-    );
+    let m = model.machine();
     let done = AtomicUsize::new(0);
     let total = poses.len();
     let chunk = options.chunk.max(1);
@@ -325,9 +305,8 @@ pub fn sweep(model: &Model, poses: &[Pose], options: &SweepOptions<'_>, mut sink
             .par_iter()
             .enumerate()
             .map(|(i, pose)| {
-                // The model's parts were checked to be this machine's when it was made.
-                let staged = couple_checked_stages(m, subs, plan, pose, grid, &cache, file)?;
-                let outs = outputs(m, &staged.receptance, &staged.named, file)?;
+                let staged = model.couple(pose, &cache)?;
+                let outs = outputs(m, &staged.receptance, &staged.named)?;
                 let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(progress) = options.progress {
                     progress(finished, total);

@@ -1,5 +1,5 @@
 //! Independent checks of a machine's FBS result: the coupled model assembled directly in the
-//! modal coordinates of the same retained modes (issue 3 check (a)).
+//! modal coordinates of the same retained modes, and the direct full-order FE reference.
 //!
 //! Each substructure contributes diag(m_r (ω_r² − ω² + 2i ζ_r ω ω_r)) in its modal coordinates
 //! η_s; each joint direction with gap g = ψ η (ψ = axis · (φ_b − φ_a) at the virtual points)
@@ -24,6 +24,7 @@ use rcsa_core::{c64, Direction, Dof, DofSet, FrequencyGrid, FrfArray, JointDirec
 use crate::build::Substructure;
 use crate::error::Result;
 use crate::pose::{pose_models, Pose};
+use crate::resolved::NamedId;
 use crate::validate::Machine;
 
 /// The substructures with their retained modes alone, or `None` when none has residual
@@ -48,9 +49,8 @@ pub fn modal_assembly_at_pose(
     subs: &[Substructure],
     pose: &Pose,
     grid: &FrequencyGrid,
-    file: &str,
 ) -> Result<FrfArray> {
-    let pm = pose_models(m, subs, pose, file)?;
+    let pm = pose_models(m, subs, pose)?;
     let offsets: Vec<usize> = pm
         .projected
         .iter()
@@ -147,7 +147,7 @@ pub fn modal_assembly_at_pose(
     Ok(result)
 }
 
-/// The direct full-order reference (issue 3 check (b)): every substructure's full FE model
+/// The direct full-order reference: every substructure's full FE model
 /// coupled with the same idealisation as FBS (joints between the virtual-point motions of the
 /// pose's patches and windows), at the x, y, z of named point `point`. Dense solves when every
 /// substructure has its full modal basis (modal damping makes C full), meant for a few lines;
@@ -161,10 +161,9 @@ pub fn direct_at_pose(
     subs: &[Substructure],
     pose: &Pose,
     grid: &FrequencyGrid,
-    point: usize,
-    file: &str,
+    point: NamedId,
 ) -> Result<FrfArray> {
-    direct_at_points(m, subs, pose, grid, &[point], file)
+    direct_at_points(m, subs, pose, grid, &[point])
 }
 
 /// [`direct_at_pose`] at several named points at once, with the cross receptances between
@@ -175,40 +174,29 @@ pub fn direct_at_points(
     subs: &[Substructure],
     pose: &Pose,
     grid: &FrequencyGrid,
-    named: &[usize],
-    file: &str,
+    named: &[NamedId],
 ) -> Result<FrfArray> {
-    use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
-    if let Some(&p) = named.iter().find(|&&p| p >= m.file.points.len()) {
+    use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint, Part};
+    let file = m.source();
+    if let Some(&p) = named.iter().find(|&&p| p.index() >= m.named_ids().len()) {
         return Err(crate::pose::problem(
             file,
             "points".into(),
-            format!("no named point {p}: the machine has {}", m.file.points.len()),
+            format!("no named point {p}: the machine has {}", m.named_ids().len()),
         ));
     }
-    let frames = crate::pose::body_frames(m, pose, file)?;
-    let points = crate::pose::contact_points(m, subs, &frames, pose, file)?;
-    let idx = |n: &str| {
-        m.file
-            .substructures
-            .iter()
-            .position(|s| s.name == n)
-            .expect("validated")
-    };
+    let frames = crate::pose::body_frames(m, pose)?;
+    let points = crate::pose::contact_points(m, subs, &frames, pose)?;
     let joints = m
-        .file
-        .contacts
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
+        .contact_ids()
+        .zip(&points)
+        .map(|(k, p)| {
+            let c = m.contact(k);
             Ok(FeJoint {
-                name: c.name.clone(),
-                a: (idx(&c.track.substructure), Attachment::Patch(points[k].track.clone())),
-                b: (
-                    idx(&c.carriage.substructure),
-                    Attachment::Patch(points[k].carriage.clone()),
-                ),
-                joint: crate::pose::joint_in_machine_frame(c, &frames[idx(&c.carriage.substructure)])?,
+                name: m.contact_spec(k).name.clone(),
+                a: (c.track.index(), Attachment::Patch(p.track.clone())),
+                b: (c.carriage.index(), Attachment::Patch(p.carriage.clone())),
+                joint: crate::pose::joint_in_machine_frame(m, k, &frames[c.carriage.index()])?,
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -233,34 +221,38 @@ pub fn direct_at_points(
             })
         })
         .collect::<Result<_>>()?;
-    let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
-    let rotations: Vec<[[f64; 3]; 3]> = frames.iter().map(|f| f.r).collect();
+    let parts: Vec<Part<'_>> = parts
+        .iter()
+        .zip(subs)
+        .zip(&frames)
+        .map(|((fe, s), frame)| Part::new(fe).with_modal(&s.full_modal).rotated(frame.r))
+        .collect();
     // A sparse-solved substructure has its lowest modes only: the reference damps those (a
     // low-rank term around the sparse LU) and leaves its higher modes undamped.
     let options = rcsa_fe::DirectOptions {
         damped_modes: rcsa_fe::DampedModes::Given,
         solve: rcsa_fe::DampingSolve::Auto,
     };
-    let sys = CoupledFeSystem::with_options(&m.file.name, &parts, &modal, &rotations, &joints, &[], &options)?;
-    let all = crate::pose::named_points(m, subs, file)?;
+    let sys = CoupledFeSystem::new(&m.file.name, &parts, &joints, &[], &options)?;
+    let all = crate::pose::named_points(m, subs)?;
     let mut io: Vec<(usize, Dof)> = Vec::new();
     let mut labels = Vec::new();
     for &point in named {
-        let np = &all[point];
+        let np = &all[point.index()];
         if np.patch.is_some() {
             return Err(crate::pose::problem(
                 file,
                 format!("points[{point}].patch"),
                 format!(
                     "point `{}`: the direct full-order reference reports node points only, not patch points",
-                    m.file.points[point].name
+                    m.named_name(point)
                 ),
             ));
         }
         io.extend(
             Direction::TRANSLATIONS
                 .iter()
-                .map(|&d| (np.substructure, Dof::new(np.node, d))),
+                .map(|&d| (np.substructure.index(), Dof::new(np.node, d))),
         );
         labels.extend(np.labels);
     }
@@ -268,7 +260,10 @@ pub fn direct_at_points(
     let set = DofSet::new(labels, "direct reference")?;
     let raw = sys.frf_labelled(grid, &io, &io, set.clone(), set.clone())?;
     // Machine frame: block (a, b) is R_a G_body R_bᵀ.
-    let rot: Vec<[[f64; 3]; 3]> = named.iter().map(|&p| frames[all[p].substructure].r).collect();
+    let rot: Vec<[[f64; 3]; 3]> = named
+        .iter()
+        .map(|&p| frames[all[p.index()].substructure.index()].r)
+        .collect();
     let mut out = FrfArray::zeros(grid.clone(), set.clone(), set);
     let np3 = named.len();
     for f in 0..grid.len() {

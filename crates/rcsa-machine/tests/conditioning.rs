@@ -9,7 +9,7 @@ use std::path::Path;
 use rcsa_core::{ConditionEstimate, CouplingOptions, FrequencyGrid};
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::{plan, Plan};
-use rcsa_machine::stages::{couple_stages, StageCache};
+use rcsa_machine::stages::StageCache;
 use rcsa_machine::sweep::{sweep, PoseOutputs, SweepOptions, SweepStats};
 use rcsa_machine::{load_machine, Machine, Model};
 
@@ -18,7 +18,7 @@ fn example() -> (Machine, Vec<Substructure>, Plan) {
     let text = std::fs::read_to_string(&path).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
     let p = plan(&m).unwrap();
-    let subs = build_all(&m, "t").unwrap();
+    let subs = build_all(&m).unwrap();
     (m, subs, p)
 }
 
@@ -30,7 +30,7 @@ fn swept(
     options: &CouplingOptions,
 ) -> (Vec<PoseOutputs>, SweepStats) {
     let mut results = Vec::new();
-    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone(), "t").unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
     let options = SweepOptions {
         chunk: 2,
         coupling: options.clone(),
@@ -60,7 +60,9 @@ fn each_stage_reports_its_smallest_line_estimate() {
     let (m, subs, p) = example();
     let grid = FrequencyGrid::linear(40.0, 1200.0, 8).unwrap();
     let at = pose(0.1, 0.35);
-    let full = couple_stages(&m, &subs, &p, &at, &grid, &StageCache::default(), "t").unwrap();
+    let full = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+        .and_then(|model| model.couple(&at, &StageCache::default()))
+        .unwrap();
     assert_eq!(
         full.conditions.iter().map(|c| c.stage).collect::<Vec<_>>(),
         (0..p.stages.len()).collect::<Vec<_>>(),
@@ -75,7 +77,9 @@ fn each_stage_reports_its_smallest_line_estimate() {
     let mut first_stage = Vec::new();
     for &hz in grid.hz() {
         let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
-        let single = couple_stages(&m, &subs, &p, &at, &one, &StageCache::default(), "t").unwrap();
+        let single = Model::new(m.clone(), subs.to_vec(), p.clone(), one.clone())
+            .and_then(|model| model.couple(&at, &StageCache::default()))
+            .unwrap();
         first_stage.push(single.conditions[0].rcond);
         for (s, c) in single.conditions.iter().enumerate() {
             assert_eq!(c.hz, hz);
@@ -116,7 +120,9 @@ fn cached_stages_report_the_conditions_they_were_computed_with() {
     assert!(stats.cache_hits > 0, "the sweep reuses stages: {stats:?}");
     assert_eq!(results.len(), poses.len());
     for (r, at) in results.iter().zip(&poses) {
-        let fresh = couple_stages(m, subs, p, at, &grid, &StageCache::default(), "t").unwrap();
+        let fresh = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(at, &StageCache::default()))
+            .unwrap();
         assert_eq!(r.conditions, fresh.conditions, "pose {at:?}");
     }
     // The position-invariant first stage is the same evaluation at every pose.

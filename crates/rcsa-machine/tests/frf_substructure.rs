@@ -14,13 +14,13 @@ use rcsa_core::{Direction, Dof, FrequencyGrid};
 use rcsa_machine::build::{build_all, in_region, Substructure};
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
-use rcsa_machine::stages::{couple_staged, StageCache};
-use rcsa_machine::{load_machine, Machine};
+use rcsa_machine::stages::StageCache;
+
+use rcsa_machine::{load_machine, Machine, Model};
 
 struct Built {
     m: Machine,
     subs: Vec<Substructure>,
-    name: String,
 }
 
 fn build_at(dir: &Path, file: &str, text: &str) -> std::result::Result<Built, String> {
@@ -28,8 +28,8 @@ fn build_at(dir: &Path, file: &str, text: &str) -> std::result::Result<Built, St
     std::fs::write(&path, text).unwrap();
     let name = path.to_str().unwrap().to_string();
     let m = load_machine(text, &name).map_err(|e| e.to_string())?;
-    let subs = build_all(&m, &name).map_err(|e| e.to_string())?;
-    Ok(Built { m, subs, name })
+    let subs = build_all(&m).map_err(|e| e.to_string())?;
+    Ok(Built { m, subs })
 }
 
 fn grid() -> FrequencyGrid {
@@ -38,16 +38,10 @@ fn grid() -> FrequencyGrid {
 
 fn couple(x: &Built, t: f64, grid: &FrequencyGrid) -> std::result::Result<(rcsa_core::FrfArray, Vec<Dof>), String> {
     let pose = pose_at(&x.m, t);
-    let (g, named) = couple_staged(
-        &x.m,
-        &x.subs,
-        &plan(&x.m).unwrap(),
-        &pose,
-        grid,
-        &StageCache::default(),
-        &x.name,
-    )
-    .map_err(|e| e.to_string())?;
+    let (g, named) = Model::new(x.m.clone(), x.subs.to_vec(), plan(&x.m).unwrap(), grid.clone())
+        .and_then(|model| model.couple(&pose, &StageCache::default()))
+        .map(|s| (s.receptance, s.named))
+        .map_err(|e| e.to_string())?;
     Ok((g, named.iter().flat_map(|n| n.labels).collect()))
 }
 

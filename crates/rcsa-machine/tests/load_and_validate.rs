@@ -193,7 +193,7 @@ fn fe_failures_while_building_name_the_substructure() {
     // The fixed region swallows the whole bed.
     let text = example().replacen("max: [0.6, 0.8, -0.3]", "max: [0.6, 0.8, 2.0]", 1);
     let m = load_machine(&text, "m.yaml").unwrap();
-    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err();
+    let e = rcsa_machine::build::build_all(&m).unwrap_err();
     assert!(matches!(e, MachineError::Invalid(_)), "{e:?}");
     assert!(
         e.to_string()
@@ -219,7 +219,7 @@ fn fe_failures_while_building_name_the_substructure() {
         1,
     );
     let m = load_machine(&text, "m.yaml").unwrap();
-    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err();
+    let e = rcsa_machine::build::build_all(&m).unwrap_err();
     assert!(matches!(e, MachineError::Invalid(_)), "{e:?}");
     let e = e.to_string();
     assert!(e.contains("m.yaml: substructures[2].fe: model `spindle_head`"), "{e}");
@@ -245,7 +245,7 @@ fn residual_flexibility_needs_an_interface_node() {
         "{e}"
     );
     // With the machine's own interfaces the same substructure builds, with its residual.
-    let own = rcsa_machine::build::Interfaces::of(m.file(), "bed");
+    let own = rcsa_machine::build::Interfaces::of(&m, m.substructure_ids().next().unwrap());
     let bed =
         rcsa_machine::build::build_substructure(&m.file().substructures[0], 0, m.file().modal_damping, &own, "m.yaml")
             .unwrap();
@@ -303,13 +303,11 @@ fn floating_parts_of_a_model_are_reported() {
     );
     let m = load_machine(&text, "m.yaml").unwrap();
     let head = m
-        .file()
-        .substructures
-        .iter()
-        .position(|s| s.name == "spindle_head")
+        .substructure_ids()
+        .find(|&s| m.substructure(s).name == "spindle_head")
         .unwrap();
-    let interfaces = rcsa_machine::build::Interfaces::of(m.file(), "spindle_head");
-    let e = rcsa_machine::build::build_substructure(&m.file().substructures[head], head, 0.02, &interfaces, "m.yaml")
+    let interfaces = rcsa_machine::build::Interfaces::of(&m, head);
+    let e = rcsa_machine::build::build_substructure(m.substructure(head), head.index(), 0.02, &interfaces, "m.yaml")
         .unwrap_err()
         .to_string();
     assert!(
@@ -357,8 +355,8 @@ fn meshes_past_the_dof_limit_are_rejected_before_meshing() {
 fn contact_windows_are_checked_over_the_strokes() {
     let build = |text: &str| {
         let m = load_machine(text, "m.yaml").unwrap();
-        let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
-        rcsa_machine::pose::check_windows(&m, &subs, "m.yaml")
+        let subs = rcsa_machine::build::build_all(&m).unwrap();
+        rcsa_machine::pose::check_windows(&m, &subs)
     };
     build(&example()).unwrap();
     // A z stroke that runs the upper blocks off the top of the column (1.2 m).
@@ -377,18 +375,18 @@ fn zero_hz_with_free_substructures_names_the_model() {
     // The description's own grid: building the substructures finds the free ones.
     let text = example().replacen("frequency: { start_hz: 5,", "frequency: { start_hz: 0,", 1);
     let m = load_machine(&text, "m.yaml").unwrap();
-    let e = rcsa_machine::build::build_all(&m, "m.yaml").unwrap_err().to_string();
+    let e = rcsa_machine::build::build_all(&m).unwrap_err().to_string();
     assert!(
         e.contains("m.yaml: frequency.start_hz") && e.contains("rigid-body mode") && e.contains("substructures["),
         "{e}"
     );
     // A grid given to a pose directly (library use) is checked per model as it is coupled.
     let m = load_machine(&example(), "m.yaml").unwrap();
-    let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
+    let subs = rcsa_machine::build::build_all(&m).unwrap();
     let grid = rcsa_core::FrequencyGrid::linear(0.0, 100.0, 3).unwrap();
     let pose =
         std::collections::BTreeMap::from([("x".to_string(), 0.0), ("y".to_string(), 0.0), ("z".to_string(), 0.3)]);
-    let e = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid, "m.yaml")
+    let e = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid)
         .unwrap_err()
         .to_string();
     assert!(
@@ -438,18 +436,15 @@ fn toolpath_csv_poses_are_read_in_order_and_checked() {
     let dir = tempfile::tempdir().unwrap();
     let m = load_machine(&example(), "m.yaml")
         .unwrap()
-        .with_positions(
-            rcsa_machine::schema::PositionsSpec {
-                grid: None,
-                list: None,
-                csv: Some("path.csv".into()),
-            },
-            "m.yaml",
-        )
+        .with_positions(rcsa_machine::schema::PositionsSpec {
+            grid: None,
+            list: None,
+            csv: Some("path.csv".into()),
+        })
         .unwrap();
     let poses_of = |m: &Machine, text: &str| {
         std::fs::write(dir.path().join("path.csv"), text).unwrap();
-        rcsa_machine::sweep::poses(m, dir.path(), "m.yaml").map_err(|e| e.to_string())
+        rcsa_machine::sweep::poses(m, dir.path()).map_err(|e| e.to_string())
     };
     // Columns in any order, spaces around values, a range limit exactly.
     let poses = poses_of(&m, "z,x,y\n0.1, 0.0,-0.2\n0.6,0.2,0.1\n").unwrap();
@@ -488,7 +483,7 @@ fn toolpath_csv_poses_are_read_in_order_and_checked() {
 fn residual_flexibility_needs_modes_left_out() {
     let build = |text: &str| {
         let m = load_machine(text, "m.yaml").unwrap();
-        rcsa_machine::build::build_all(&m, "m.yaml")
+        rcsa_machine::build::build_all(&m)
     };
     // The example asks for every substructure's residual; this test turns on the column's alone.
     let plain = example().replace(", residual: true }", " }");
@@ -581,15 +576,15 @@ fn machines_stay_valid_after_validation() {
     };
     let moved = m
         .clone()
-        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.6)]), "m.yaml")
+        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.6)]))
         .unwrap();
-    let poses = rcsa_machine::sweep::poses(&moved, root(), "m.yaml").unwrap();
+    let poses = rcsa_machine::sweep::poses(&moved, root()).unwrap();
     assert_eq!(poses.len(), 1);
     assert_eq!(poses[0]["z"], 0.6);
     // z's stroke is [0.1, 0.6]; a grid must give every axis.
     let e = m
         .clone()
-        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.9)]), "m.yaml")
+        .with_positions(grid(&[("x", 0.1), ("y", 0.0), ("z", 0.9)]))
         .unwrap_err()
         .to_string();
     assert!(
@@ -598,7 +593,7 @@ fn machines_stay_valid_after_validation() {
     );
     let e = m
         .clone()
-        .with_positions(grid(&[("x", 0.1), ("z", 0.3)]), "m.yaml")
+        .with_positions(grid(&[("x", 0.1), ("z", 0.3)]))
         .unwrap_err()
         .to_string();
     assert!(
@@ -621,22 +616,22 @@ fn machines_stay_valid_after_validation() {
     );
 
     // Outputs by index, the index checked.
-    let subs = rcsa_machine::build::build_all(&m, "m.yaml").unwrap();
+    let subs = rcsa_machine::build::build_all(&m).unwrap();
     let pose = rcsa_machine::pose::pose_at(&m, 0.5);
     let grid = rcsa_core::FrequencyGrid::from_hz(vec![100.0]).unwrap();
-    let one = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid, "m.yaml").unwrap();
-    let named = rcsa_machine::pose::named_points(&m, &subs, "m.yaml").unwrap();
+    let one = rcsa_machine::pose::couple_at_pose(&m, &subs, &pose, &grid).unwrap();
+    let named = rcsa_machine::pose::named_points(&m, &subs).unwrap();
     let labels: Vec<_> = one.point_dofs.iter().flatten().copied().collect();
     let coupled = one.coupled.receptance.select(&labels, &labels).unwrap();
-    let all = rcsa_machine::sweep::outputs(&m, &coupled, &named, "m.yaml").unwrap();
+    let all = rcsa_machine::sweep::outputs(&m, &coupled, &named).unwrap();
     assert_eq!(all.len(), m.file().outputs.len());
-    let last = rcsa_machine::sweep::output(&m, all.len() - 1, &coupled, &named, "m.yaml").unwrap();
+    let last = rcsa_machine::sweep::output(&m, all.len() - 1, &coupled, &named).unwrap();
     assert_eq!(last.at(0), all[all.len() - 1].1.at(0));
-    let e = rcsa_machine::sweep::output(&m, all.len(), &coupled, &named, "m.yaml")
+    let e = rcsa_machine::sweep::output(&m, all.len(), &coupled, &named)
         .unwrap_err()
         .to_string();
     assert!(e.contains("m.yaml: outputs: no output 2: the machine has 2"), "{e}");
-    let e = rcsa_machine::sweep::output(&m, 0, &coupled, &named[..1], "m.yaml")
+    let e = rcsa_machine::sweep::output(&m, 0, &coupled, &named[..1])
         .unwrap_err()
         .to_string();
     assert!(
@@ -647,8 +642,7 @@ fn machines_stay_valid_after_validation() {
     // Built substructures, plans and point indices that are not this machine's are refused.
     let err = |r: Result<()>| r.unwrap_err().to_string();
     let couple = |subs: &[rcsa_machine::build::Substructure], p: &rcsa_machine::plan::Plan| {
-        let cache = rcsa_machine::stages::StageCache::default();
-        rcsa_machine::stages::couple_stages(&m, subs, p, &pose, &grid, &cache, "m.yaml").map(|_| ())
+        rcsa_machine::Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone()).map(|_| ())
     };
     let own_plan = rcsa_machine::plan::plan(&m).unwrap();
     let e = err(couple(&subs[..4], &own_plan));
@@ -670,20 +664,120 @@ fn machines_stay_valid_after_validation() {
         e.contains("m.yaml: stages: the plan given is not this machine's"),
         "{e}"
     );
-    let e =
-        err(
-            rcsa_machine::stages::StageCache::for_poses(&m, &other_plan, &subs, std::slice::from_ref(&pose), "m.yaml")
-                .map(|_| ()),
-        );
-    assert!(e.contains("not this machine's"), "{e}");
-    let e = err(rcsa_machine::pose::check_windows(&m, &subs[1..], "m.yaml"));
+    let e = err(rcsa_machine::pose::check_windows(&m, &subs[1..]));
     assert!(e.contains("4 built substructures"), "{e}");
-    let frames = rcsa_machine::pose::body_frames(&m, &pose, "m.yaml").unwrap();
-    let e = err(rcsa_machine::pose::contact_points(&m, &subs, &frames[1..], &pose, "m.yaml").map(|_| ()));
+    let frames = rcsa_machine::pose::body_frames(&m, &pose).unwrap();
+    let e = err(rcsa_machine::pose::contact_points(&m, &subs, &frames[1..], &pose).map(|_| ()));
     assert!(
         e.contains("4 body frames given for the machine's 5 substructures"),
         "{e}"
     );
-    let e = err(rcsa_machine::verify::direct_at_points(&m, &subs, &pose, &grid, &[0, 2], "m.yaml").map(|_| ()));
+    // A named point of another machine with more of them.
+    let three = example().replacen(
+        "points:\n",
+        "points:\n  - { name: extra, substructure: table, near: { at: [0.0, 0.0, 0.0], tolerance: 1.0 } }\n",
+        1,
+    );
+    let third = load_machine(&three, "three.yaml").unwrap().named_ids().last().unwrap();
+    let first = m.named_ids().next().unwrap();
+    let e = err(rcsa_machine::verify::direct_at_points(&m, &subs, &pose, &grid, &[first, third]).map(|_| ()));
     assert!(e.contains("m.yaml: points: no named point 2: the machine has 2"), "{e}");
+}
+
+/// Validation resolves every name of the description into the id of what it names and every
+/// choice into its enum, once: the ids index the lists the YAML names, the laws are the YAML's
+/// (c = 2 ζ √(k · 1 kg) for a damping ratio), directions are unit vectors.
+#[test]
+fn validation_resolves_names_into_ids_and_choices_into_enums() {
+    use rcsa_core::JointDirection;
+    use rcsa_machine::resolved::{Motion, PointSource};
+    use rcsa_machine::schema::DirectionLaw;
+    for path in example_files() {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let m = load_machine(&text, "m.yaml").unwrap();
+        let f = m.file();
+        assert_eq!(m.source(), "m.yaml");
+        for k in m.contact_ids() {
+            let (c, spec) = (m.contact(k), m.contact_spec(k));
+            assert_eq!(m.substructure(c.carriage).name, spec.carriage.substructure);
+            assert_eq!(m.substructure(c.track).name, spec.track.substructure);
+            assert_eq!(c.dofs.count(), usize::from(spec.dofs));
+            assert_eq!(c.laws.len(), spec.joint.directions.len());
+            for (law, yaml) in c.laws.iter().zip(&spec.joint.directions) {
+                let expected = match yaml {
+                    DirectionLaw::Keyword(w) if w == "free" => JointDirection::Free,
+                    DirectionLaw::Keyword(_) => JointDirection::Rigid,
+                    DirectionLaw::Flexible {
+                        stiffness,
+                        damping: Some(d),
+                        ..
+                    } => JointDirection::flexible(*stiffness, *d),
+                    DirectionLaw::Flexible {
+                        stiffness,
+                        damping_ratio,
+                        ..
+                    } => JointDirection::flexible(*stiffness, 2.0 * damping_ratio.unwrap_or(0.0) * stiffness.sqrt()),
+                };
+                assert_eq!(*law, expected, "{}: contact `{}`", path.display(), spec.name);
+            }
+        }
+        assert_eq!(m.placement(m.root()).parent, None);
+        for s in m.substructure_ids() {
+            let yaml = f
+                .kinematics
+                .iter()
+                .find(|p| p.substructure == m.substructure(s).name)
+                .unwrap();
+            let p = m.placement(s);
+            assert_eq!(p.parent.map(|q| m.substructure(q).name.clone()), yaml.parent);
+            assert_eq!(p.axis.map(|a| m.axis_name(a).to_string()), yaml.axis);
+        }
+        for a in m.axis_ids() {
+            let d = match m.axis(a).motion {
+                Motion::Linear { direction } | Motion::Rotary { direction, .. } => direction,
+            };
+            assert!((d.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-15);
+            assert_eq!(m.axis_named(m.axis_name(a)), Some(a));
+        }
+        for i in m.named_ids() {
+            let yaml = &f.points[i.index()];
+            assert_eq!(m.substructure(m.named(i).sub).name, yaml.substructure);
+            match &m.named(i).source {
+                PointSource::Node(n) => assert_eq!(Some(*n), yaml.node),
+                PointSource::Near { at, .. } => assert_eq!(Some(*at), yaml.near.as_ref().map(|n| n.at)),
+                PointSource::Patch { region, .. } => {
+                    assert_eq!(Some(region), yaml.patch.as_ref().map(|p| &p.region))
+                }
+            }
+        }
+        for (o, yaml) in m.outputs().iter().zip(&f.outputs) {
+            assert_eq!(m.named_name(o.point), yaml.point);
+            assert_eq!(
+                m.named_name(o.excitation),
+                yaml.excitation.as_ref().unwrap_or(&yaml.point)
+            );
+            assert_eq!(o.relative_to.map(|w| m.named_name(w).to_string()), yaml.relative_to);
+            let dirs: Vec<String> = o.directions.iter().map(|d| d.to_string()).collect();
+            assert_eq!(dirs.len(), yaml.directions.len());
+        }
+    }
+}
+
+/// The model's grid is the description's, logarithmic spacing included.
+#[test]
+fn a_logarithmic_frequency_grid_reaches_the_model() {
+    let text = example().replacen(
+        "frequency: { start_hz: 5, stop_hz: 2000, lines: 1000 }",
+        "frequency: { start_hz: 5, stop_hz: 2000, lines: 9, spacing: logarithmic }",
+        1,
+    );
+    let m = load_machine(&text, "m.yaml").unwrap();
+    let hz = m.grid().hz().to_vec();
+    assert_eq!(hz.len(), 9);
+    let ratio = (2000.0f64 / 5.0).powf(1.0 / 8.0);
+    for w in hz.windows(2) {
+        assert!((w[1] / w[0] - ratio).abs() < 1e-12 * ratio, "{hz:?}");
+    }
+    let model = rcsa_machine::Model::build(m).unwrap();
+    assert_eq!(model.grid().hz(), hz);
 }

@@ -15,8 +15,9 @@ use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
 use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
+use rcsa_machine::Model;
 
 #[test]
 fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
@@ -26,14 +27,17 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
         let m = load_machine(&text, name).unwrap();
         // The examples ask for residual flexibility, which has no modal coordinate: both sides
         // take the retained modes alone.
-        let subs = without_residuals(&build_all(&m, name).unwrap()).expect("the examples ask for residual flexibility");
+        let subs = without_residuals(&build_all(&m).unwrap()).expect("the examples ask for residual flexibility");
         let p = plan(&m).unwrap();
         let cache = StageCache::default();
         let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();
         for t in [0.0, 0.5, 1.0] {
             let pose = pose_at(&m, t);
-            let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
-            let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
+            let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+                .and_then(|model| model.couple(&pose, &cache))
+                .map(|s| (s.receptance, s.named))
+                .unwrap();
+            let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();
             let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
             let d = worst_difference_at(&fbs, &reference, &labels);
             assert!(
@@ -58,11 +62,14 @@ fn stiff_joints_cost_the_modal_assembly_no_digits() {
     for k in ["1.0e8", "1.0e11", "1.0e12", "1.0e14"] {
         let name = format!("bar at {k} N/m");
         let m = load_machine(&text.replace("1.0e14", k), &name).unwrap();
-        let subs = without_residuals(&build_all(&m, &name).unwrap()).expect("the bar asks for residual flexibility");
+        let subs = without_residuals(&build_all(&m).unwrap()).expect("the bar asks for residual flexibility");
         let p = plan(&m).unwrap();
         let pose = pose_at(&m, 0.0);
-        let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), &name).unwrap();
-        let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, &name).unwrap();
+        let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &StageCache::default()))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
+        let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
         let d = worst_difference_at(&fbs, &reference, &labels);
         assert!(d <= 1e-9, "{name}: FBS differs from the modal assembly by {d:e}");

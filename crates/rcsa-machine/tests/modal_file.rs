@@ -13,7 +13,8 @@ use rcsa_core::FrequencyGrid;
 use rcsa_machine::build::{build_all, Substructure};
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
+use rcsa_machine::Model;
 use rcsa_machine::{load_machine, Machine};
 
 /// A machine written to `dir/file` and built from there (so relative data paths resolve).
@@ -28,7 +29,7 @@ fn build_at(dir: &Path, file: &str, text: &str) -> Built {
     std::fs::write(&path, text).unwrap();
     let name = path.to_str().unwrap().to_string();
     let m = load_machine(text, &name).unwrap();
-    let subs = build_all(&m, &name).unwrap();
+    let subs = build_all(&m).unwrap();
     Built { m, subs, name }
 }
 
@@ -38,16 +39,10 @@ fn worst_difference(a: &Built, b: &Built, t: f64) -> f64 {
     let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
     let run = |x: &Built| {
         let pose = pose_at(&x.m, t);
-        couple_staged(
-            &x.m,
-            &x.subs,
-            &plan(&x.m).unwrap(),
-            &pose,
-            &grid,
-            &StageCache::default(),
-            &x.name,
-        )
-        .unwrap()
+        Model::new(x.m.clone(), x.subs.to_vec(), plan(&x.m).unwrap(), grid.clone())
+            .and_then(|model| model.couple(&pose, &StageCache::default()))
+            .map(|s| (s.receptance, s.named))
+            .unwrap()
     };
     let ((ga, named), (gb, _)) = (run(a), run(b));
     let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
@@ -115,7 +110,7 @@ fn bad_modal_references_name_the_path() {
         let text = example().replace(COLUMN_FE, source);
         match load_machine(&text, &name) {
             Err(e) => e.to_string(),
-            Ok(m) => build_all(&m, &name).err().map(|e| e.to_string()).unwrap_or_default(),
+            Ok(m) => build_all(&m).err().map(|e| e.to_string()).unwrap_or_default(),
         }
     };
     let e = build("    modal: { json: missing.json }");
@@ -252,7 +247,7 @@ fn column_from_matrix_market_reproduces_the_fe_column() {
     // Broken inputs.
     let broken = |file: &str, content: &str, expect: &str| {
         std::fs::write(dir.join(file), content).unwrap();
-        let e = build_all(&load_machine(&text, name).unwrap(), name)
+        let e = build_all(&load_machine(&text, name).unwrap())
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default();
@@ -496,7 +491,7 @@ fn large_modal_file_keeps_part_of_its_modes_with_a_residual() {
     std::fs::write(&path, &whole).unwrap();
     let name = path.to_str().unwrap().to_string();
     let m = load_machine(&whole, &name).unwrap();
-    let e = build_all(&m, &name).unwrap_err().to_string();
+    let e = build_all(&m).unwrap_err().to_string();
     assert!(
         e.contains("substructures[1].modes.residual")
             && e.contains(&format!("use {n} of its DOFs"))

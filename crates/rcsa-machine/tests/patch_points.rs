@@ -13,8 +13,9 @@ use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::{couple_at_pose, pose_at, NamedPoint};
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
 use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
+use rcsa_machine::Model;
 
 const TOOL_NEAR: &str = "near: { at: [0.0, 0.275, -0.18], tolerance: 0.001 }";
 const WORKPIECE_NEAR: &str = "near: { at: [0.05, 0.05, 0.18], tolerance: 0.001 }";
@@ -46,10 +47,15 @@ fn one_node_patch_equals_the_node() {
     let mut results = Vec::new();
     for text in [&node_text, &patch_text] {
         let m = load_machine(text, "t").unwrap();
-        let subs = build_all(&m, "t").unwrap();
+        let subs = build_all(&m).unwrap();
         let p = plan(&m).unwrap();
         let pose = pose_at(&m, 0.3);
-        results.push(couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), "t").unwrap());
+        results.push(
+            Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+                .and_then(|model| model.couple(&pose, &StageCache::default()))
+                .map(|s| (s.receptance, s.named))
+                .unwrap(),
+        );
     }
     let e = worst(&results[1].0, &results[0].0, &results[0].1);
     // The one-node translational virtual point is the identity map, up to its SVD's round-off.
@@ -70,13 +76,12 @@ fn multi_node_patch_agrees_across_coupling_paths() {
         "patch: { region: { min: [-0.001, 0.274, -0.181], max: [0.001, 0.276, -0.1] }, dofs: 6 }",
     );
     let m = load_machine(&bad, "bad.yaml").unwrap();
-    let subs = build_all(&m, "bad.yaml").unwrap();
+    let subs = build_all(&m).unwrap();
     let e = couple_at_pose(
         &m,
         &subs,
         &pose_at(&m, 0.5),
         &FrequencyGrid::from_hz(vec![100.0]).unwrap(),
-        "bad.yaml",
     )
     .unwrap_err()
     .to_string();
@@ -90,7 +95,7 @@ fn multi_node_patch_agrees_across_coupling_paths() {
         "patch: { region: { min: [-0.001, 0.274, -0.181], max: [0.001, 0.276, -0.1] } }",
     );
     let m = load_machine(&text, "t").unwrap();
-    let subs = build_all(&m, "t").unwrap();
+    let subs = build_all(&m).unwrap();
     let p = plan(&m).unwrap();
     // The example's residual flexibility couples in both FBS paths; the modal assembly has the
     // retained modes only, so it is compared with FBS of those.
@@ -99,11 +104,17 @@ fn multi_node_patch_agrees_across_coupling_paths() {
     let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
     for t in [0.0, 1.0] {
         let pose = pose_at(&m, t);
-        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
+        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
         assert!(named.iter().all(|n| n.patch.is_some()));
-        let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap().coupled.receptance;
-        let (staged_retained, _) = couple_staged(&m, &retained, &p, &pose, &grid, &retained_cache, "t").unwrap();
-        let modal = modal_assembly_at_pose(&m, &retained, &pose, &grid, "t").unwrap();
+        let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap().coupled.receptance;
+        let (staged_retained, _) = Model::new(m.clone(), retained.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &retained_cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
+        let modal = modal_assembly_at_pose(&m, &retained, &pose, &grid).unwrap();
         let (e1, e2) = (worst(&staged, &one, &named), worst(&staged_retained, &modal, &named));
         assert!(
             e1 <= 1e-9 && e2 <= 1e-9,

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use rcsa_core::{Direction, Dof, FrequencyGrid};
-use rcsa_fe::{Attachment, CoupledFeSystem, FeJoint};
+use rcsa_fe::{Attachment, CoupledFeSystem, DirectOptions, FeJoint, Part};
 use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::pose::{body_frames, couple_at_pose, joint_in_machine_frame};
@@ -17,7 +17,7 @@ fn three_axis_column_pose_matches_direct_assembly() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/three_axis_column.yaml");
     let text = std::fs::read_to_string(&root).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
-    let mut subs: Vec<_> = build_all(&m, "three_axis_column.yaml").unwrap();
+    let mut subs: Vec<_> = build_all(&m).unwrap();
     for s in &mut subs {
         s.modal = s.full_modal.clone();
     }
@@ -25,36 +25,32 @@ fn three_axis_column_pose_matches_direct_assembly() {
     for z in [0.1, 0.6] {
         let pose: BTreeMap<String, f64> =
             [("x".to_string(), 0.2), ("y".to_string(), -0.2), ("z".to_string(), z)].into();
-        let fbs = couple_at_pose(&m, &subs, &pose, &grid, "three_axis_column.yaml").unwrap();
-        let frames = body_frames(&m, &pose, "t").unwrap();
-        let idx = |n: &str| m.file().substructures.iter().position(|s| s.name == n).unwrap();
+        let fbs = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
+        let frames = body_frames(&m, &pose).unwrap();
         let joints: Vec<FeJoint> = m
-            .file()
-            .contacts
-            .iter()
-            .enumerate()
-            .map(|(k, c)| FeJoint {
-                name: c.name.clone(),
-                a: (
-                    idx(&c.track.substructure),
-                    Attachment::Patch(fbs.contacts[k].track.clone()),
-                ),
-                b: (
-                    idx(&c.carriage.substructure),
-                    Attachment::Patch(fbs.contacts[k].carriage.clone()),
-                ),
-                joint: joint_in_machine_frame(c, &frames[idx(&c.carriage.substructure)]).unwrap(),
+            .contact_ids()
+            .zip(&fbs.contacts)
+            .map(|(k, points)| {
+                let c = m.contact(k);
+                FeJoint {
+                    name: m.contact_spec(k).name.clone(),
+                    a: (c.track.index(), Attachment::Patch(points.track.clone())),
+                    b: (c.carriage.index(), Attachment::Patch(points.carriage.clone())),
+                    joint: joint_in_machine_frame(&m, k, &frames[c.carriage.index()]).unwrap(),
+                }
             })
             .collect();
-        let parts: Vec<_> = subs.iter().map(|s| s.fe.as_ref().unwrap()).collect();
-        let modal: Vec<_> = subs.iter().map(|s| Some(&s.full_modal)).collect();
-        let sys = CoupledFeSystem::new("machine", &parts, &modal, &joints, &[]).unwrap();
+        let parts: Vec<_> = subs
+            .iter()
+            .map(|s| Part::new(s.fe.as_ref().unwrap()).with_modal(&s.full_modal))
+            .collect();
+        let sys = CoupledFeSystem::new("machine", &parts, &joints, &[], &DirectOptions::default()).unwrap();
         // Node ids repeat across substructures, so the reference is solved point by point
         // (three DOFs of one node have distinct labels).
         for (p, &(sub, node)) in fbs.point_nodes.iter().enumerate() {
             let io: Vec<(usize, Dof)> = Direction::TRANSLATIONS
                 .iter()
-                .map(|&d| (sub, Dof::new(node, d)))
+                .map(|&d| (sub.index(), Dof::new(node, d)))
                 .collect();
             let direct = sys.frf(&grid, &io, &io).unwrap();
             for f in 0..grid.len() {
@@ -89,7 +85,7 @@ fn rotated_trunnion_pose_matches_direct_assembly() {
     let name = "five_axis_trunnion.yaml";
     let text = std::fs::read_to_string(&root).unwrap();
     let m = load_machine(&text, name).unwrap();
-    let mut subs: Vec<_> = build_all(&m, name).unwrap();
+    let mut subs: Vec<_> = build_all(&m).unwrap();
     for s in &mut subs {
         s.modal = s.full_modal.clone();
     }
@@ -103,12 +99,12 @@ fn rotated_trunnion_pose_matches_direct_assembly() {
             ("c".to_string(), c),
         ]
         .into();
-        let fbs = couple_at_pose(&m, &subs, &pose, &grid, name).unwrap();
+        let fbs = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
         // Both points at once: their blocks and the cross terms between them (tool on the
         // head, workpiece on the turned and tilted table).
-        let points: Vec<usize> = (0..m.file().points.len()).collect();
-        let direct = direct_at_points(&m, &subs, &pose, &grid, &points, name).unwrap();
-        let labels: Vec<_> = points.iter().flat_map(|&p| fbs.point_dofs[p]).collect();
+        let points: Vec<_> = m.named_ids().collect();
+        let direct = direct_at_points(&m, &subs, &pose, &grid, &points).unwrap();
+        let labels: Vec<_> = points.iter().flat_map(|&p| fbs.point_dofs[p.index()]).collect();
         for f in 0..grid.len() {
             let scale = direct.at(f).norm_max();
             for (i, li) in labels.iter().enumerate() {
@@ -141,17 +137,17 @@ fn sparse_solved_column_reference_matches_the_densely_solved_one() {
     let reference = |column: &str| {
         let name = "fine.yaml";
         let m = load_machine(&text.replace(coarse, column), name).unwrap();
-        let subs = build_all(&m, name).unwrap();
+        let subs = build_all(&m).unwrap();
         let pose: BTreeMap<String, f64> =
             [("x".to_string(), 0.1), ("y".to_string(), -0.1), ("z".to_string(), 0.4)].into();
         let grid = FrequencyGrid::from_hz(vec![30.0, 240.0, 900.0, 1900.0]).unwrap();
-        let points: Vec<usize> = (0..m.file().points.len()).collect();
+        let points: Vec<_> = m.named_ids().collect();
         let col = subs.iter().find(|s| s.name == "column").unwrap();
         let modes = (
             col.full_modal.nmodes(),
             col.fe.as_ref().unwrap().assemble().unwrap().nfree(),
         );
-        (modes, direct_at_points(&m, &subs, &pose, &grid, &points, name).unwrap())
+        (modes, direct_at_points(&m, &subs, &pose, &grid, &points).unwrap())
     };
     let (sparse_modes, sparse) = reference("divisions: [4, 2, 24] }\n    modes: { up_to_hz: 6000 }");
     let (dense_modes, dense) = reference("divisions: [4, 2, 24] }");

@@ -12,8 +12,9 @@ use rcsa_machine::build::build_all;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
 use rcsa_machine::schema::*;
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
 use rcsa_machine::validate;
+use rcsa_machine::Model;
 
 /// Body i is a 0.3 × 0.3 × 0.1 m box stacked at height 0.1·i, keeping 12 modes and, with
 /// `residual`, the residual flexibility of the others.
@@ -244,12 +245,12 @@ proptest! {
     fn every_staging_equals_one_shot(c in case()) {
         let file = machine(&c);
         let m = validate(file, "", "random").map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let subs = build_all(&m, "random").unwrap();
+        let subs = build_all(&m).unwrap();
         let p = plan(&m).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let pose: BTreeMap<String, f64> = m.file().axes.iter().enumerate().map(|(i, a)| (a.name.clone(), 0.02 * c.values[i % c.values.len()])).collect();
         let grid = FrequencyGrid::from_hz(vec![150.0, 1200.0]).unwrap();
-        let one = couple_at_pose(&m, &subs, &pose, &grid, "random").unwrap();
-        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), "random").unwrap();
+        let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
+        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone()).and_then(|model| model.couple(&pose, &StageCache::default())).map(|s| (s.receptance, s.named)).unwrap();
         for f in 0..grid.len() {
             let scale = staged.at(f).norm_max();
             for a in named.iter().flat_map(|n| n.labels) {

@@ -16,8 +16,9 @@ use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::pose_at;
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
 use rcsa_machine::verify::{modal_assembly_at_pose, without_residuals};
+use rcsa_machine::Model;
 
 /// The three-axis example with its column meshed to 5 × 3 × 25 nodes = 1 125 DOFs: above
 /// SPARSE_FROM, still quick to check densely; the rail lines x = ±0.1 stay on nodes.
@@ -34,7 +35,7 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
     let text = fine_column_example();
     let name = "fine_column.yaml";
     let m = load_machine(&text, name).unwrap();
-    let subs = build_all(&m, name).unwrap();
+    let subs = build_all(&m).unwrap();
     let column = subs.iter().find(|s| s.name == "column").unwrap();
     assert!(column.fe.as_ref().unwrap().assemble().unwrap().nfree() >= SPARSE_FROM);
     // Sparse-solved: the "full" basis is the selection itself.
@@ -63,8 +64,11 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
     let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0]).unwrap();
     for t in [0.0, 1.0] {
         let pose = pose_at(&m, t);
-        let (fbs, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, name).unwrap();
-        let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid, name).unwrap();
+        let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
+        let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
         let d = worst_difference_at(&fbs, &reference, &labels);
         assert!(d <= 1e-9, "{pose:?}: FBS differs from the modal assembly by {d:e}");
@@ -90,7 +94,7 @@ fn sparse_column_residual_equals_the_dense_sum() {
         );
     let name = "fine_column_residual.yaml";
     let m = load_machine(&text, name).unwrap();
-    let subs = build_all(&m, name).unwrap();
+    let subs = build_all(&m).unwrap();
     let c = subs.iter().position(|s| s.name == "column").unwrap();
     let column = &subs[c];
     let at: Vec<_> = column.modal.dofs().iter().copied().collect();
@@ -136,8 +140,14 @@ fn sparse_column_residual_equals_the_dense_sum() {
     let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0, 2500.0]).unwrap();
     for t in [0.0, 0.5, 1.0] {
         let pose = pose_at(&m, t);
-        let (sparse, named) = couple_staged(&m, &subs, &p, &pose, &grid, &StageCache::default(), name).unwrap();
-        let (dense, _) = couple_staged(&m, &reference, &p, &pose, &grid, &StageCache::default(), name).unwrap();
+        let (sparse, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &StageCache::default()))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
+        let (dense, _) = Model::new(m.clone(), reference.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &StageCache::default()))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
         let d = worst_difference_at(&sparse, &dense, &labels);
         // The two column models differ by the sparse and dense shapes (measured 1.7e-10).

@@ -9,7 +9,8 @@ use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
 use rcsa_machine::pose::couple_at_pose;
-use rcsa_machine::stages::{couple_staged, StageCache};
+use rcsa_machine::stages::StageCache;
+use rcsa_machine::Model;
 
 /// Staged and one-shot results agree at every named-point DOF pair to 1e-9 of the largest entry.
 fn assert_same(
@@ -55,13 +56,16 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
     assert_eq!(p.stages.last().unwrap().depends_on, ["x", "y", "z"], "{text_plan}");
     assert!(p.to_json().contains("\"depends_on\""));
 
-    let subs: Vec<_> = build_all(&m, "t").unwrap();
+    let subs: Vec<_> = build_all(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![60.0, 300.0]).unwrap();
     let cache = StageCache::default();
     for (x, z) in [(0.0, 0.1), (0.0, 0.35), (0.2, 0.6)] {
         let pose: BTreeMap<String, f64> = [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into();
-        let one = couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap();
-        let (staged, named) = couple_staged(&m, &subs, &p, &pose, &grid, &cache, "t").unwrap();
+        let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
+        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(&pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
         assert_same(&staged, &one.coupled.receptance, &named, &pose);
     }
     // Three poses: the invariant stage once; x takes two values, so x_guides twice.
@@ -76,23 +80,27 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines/five_axis_trunnion.yaml");
     let text = std::fs::read_to_string(&path).unwrap();
     let m = load_machine(&text, "five_axis_trunnion.yaml").unwrap();
-    let subs: Vec<_> = build_all(&m, "t").unwrap();
-    rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
+    let subs: Vec<_> = build_all(&m).unwrap();
+    rcsa_machine::pose::check_windows(&m, &subs).unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![80.0, 400.0]).unwrap();
     let cache = StageCache::default();
-    let poses = rcsa_machine::sweep::poses(&m, Path::new("."), "t").unwrap();
+    let poses = rcsa_machine::sweep::poses(&m, Path::new(".")).unwrap();
     for pose in &poses {
-        let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
-        let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
+        let one = couple_at_pose(&m, &subs, pose, &grid).unwrap();
+        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
         assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
     // Tilting and turning the workpiece changes the tool–workpiece dynamics.
     let rel = |pose| {
-        let (s, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
-        rcsa_machine::sweep::outputs(&m, &s, &named, "t").unwrap()[1]
-            .1
-            .get(0, 1, 1)
+        let (s, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
+        rcsa_machine::sweep::outputs(&m, &s, &named).unwrap()[1].1.get(0, 1, 1)
     };
     let (a, b) = (rel(&poses[0]), rel(&poses[1]));
     assert!((a - b).norm() > 1e-3 * a.norm(), "{a} vs {b}");
@@ -111,17 +119,20 @@ fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
         "{}",
         p.to_text()
     );
-    let subs: Vec<_> = build_all(&m, "t").unwrap();
-    rcsa_machine::pose::check_windows(&m, &subs, "t").unwrap();
+    let subs: Vec<_> = build_all(&m).unwrap();
+    rcsa_machine::pose::check_windows(&m, &subs).unwrap();
     let grid = FrequencyGrid::from_hz(vec![50.0, 250.0]).unwrap();
     let cache = StageCache::default();
-    for pose in rcsa_machine::sweep::poses(&m, Path::new("."), "t")
+    for pose in rcsa_machine::sweep::poses(&m, Path::new("."))
         .unwrap()
         .iter()
         .step_by(3)
     {
-        let one = couple_at_pose(&m, &subs, pose, &grid, "t").unwrap();
-        let (staged, named) = couple_staged(&m, &subs, &p, pose, &grid, &cache, "t").unwrap();
+        let one = couple_at_pose(&m, &subs, pose, &grid).unwrap();
+        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
+            .and_then(|model| model.couple(pose, &cache))
+            .map(|s| (s.receptance, s.named))
+            .unwrap();
         assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
 }

@@ -18,8 +18,8 @@ fn sweep_is_ordered_exact_and_cached() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
     let text = std::fs::read_to_string(dir.join("three_axis_column.yaml")).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
-    assert_eq!(poses(&m, &dir, "t").unwrap().len(), 27);
-    let subs: Vec<_> = build_all(&m, "t").unwrap();
+    assert_eq!(poses(&m, &dir).unwrap().len(), 27);
+    let subs: Vec<_> = build_all(&m).unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::linear(20.0, 800.0, 40).unwrap();
     let mut list = Vec::new();
@@ -34,7 +34,7 @@ fn sweep_is_ordered_exact_and_cached() {
     }
     let mut got = Vec::new();
     let progress = std::sync::atomic::AtomicUsize::new(0);
-    let model = Model::new(m.clone(), subs.clone(), p, grid.clone(), "t").unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
     let report = |done: usize, total: usize| {
         assert!(done <= total);
         progress.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
@@ -55,16 +55,10 @@ fn sweep_is_ordered_exact_and_cached() {
     // stage per pose.
     assert_eq!(stats.stage_evaluations, 1 + 2 + 2 + 4, "{stats:?}");
     for r in &got {
-        let one = couple_at_pose(&m, &subs, &r.pose, &grid, "t").unwrap();
+        let one = couple_at_pose(&m, &subs, &r.pose, &grid).unwrap();
         let labels: Vec<_> = one.point_dofs.iter().flatten().copied().collect();
-        let named = rcsa_machine::pose::named_points(&m, &subs, "t").unwrap();
-        let expect = outputs(
-            &m,
-            &one.coupled.receptance.select(&labels, &labels).unwrap(),
-            &named,
-            "t",
-        )
-        .unwrap();
+        let named = rcsa_machine::pose::named_points(&m, &subs).unwrap();
+        let expect = outputs(&m, &one.coupled.receptance.select(&labels, &labels).unwrap(), &named).unwrap();
         for ((name, a), (_, b)) in r.outputs.iter().zip(&expect) {
             for f in 0..grid.len() {
                 let scale = b.at(f).norm_max();
@@ -99,11 +93,11 @@ fn mirrored_table_positions_give_the_same_tool_point_response() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/machines");
     let text = std::fs::read_to_string(dir.join("three_axis_column.yaml")).unwrap();
     let m = load_machine(&text, "three_axis_column.yaml").unwrap();
-    let subs: Vec<_> = build_all(&m, "t").unwrap();
+    let subs: Vec<_> = build_all(&m).unwrap();
     let grid = FrequencyGrid::linear(20.0, 1500.0, 60).unwrap();
     let at = |x: f64| {
         let pose = BTreeMap::from([("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), 0.35)]);
-        couple_at_pose(&m, &subs, &pose, &grid, "t").unwrap()
+        couple_at_pose(&m, &subs, &pose, &grid).unwrap()
     };
     let (plus, minus, centre) = (at(0.2), at(-0.2), at(0.0));
     let tool = plus.point_dofs[0];

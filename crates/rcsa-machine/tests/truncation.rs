@@ -29,13 +29,13 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
         // The same file with its modes alone.
         let text = residual_text.replace(", residual: true }", " }");
         let m = load_machine(&text, name).unwrap();
-        let base: Vec<_> = build_all(&m, name).unwrap();
+        let base: Vec<_> = build_all(&m).unwrap();
         assert_eq!(
             residual_text.matches("modes: { up_to_hz:").count(),
             m.file().substructures.len(),
             "{name}: every substructure selects its modes by `up_to_hz`"
         );
-        let with_residual = build_all(&load_machine(&residual_text, name).unwrap(), name).unwrap();
+        let with_residual = build_all(&load_machine(&residual_text, name).unwrap()).unwrap();
         assert!(
             with_residual.iter().all(|s| s.modal.residual().is_some()),
             "{name}: every substructure asks for residual flexibility"
@@ -52,9 +52,9 @@ fn truncation_error_falls_with_doubled_modes_and_with_residual_flexibility() {
         for t in [0.0, 1.0] {
             // Every axis at the same end of its range, rotary ones included.
             let pose = rcsa_machine::pose::pose_at(&m, t);
-            let direct = direct_at_pose(&m, &base, &pose, &grid, 0, name).unwrap();
+            let direct = direct_at_pose(&m, &base, &pose, &grid, m.named_ids().next().unwrap()).unwrap();
             let err = |subs: &[_]| {
-                let c = couple_at_pose(&m, subs, &pose, &grid, name).unwrap();
+                let c = couple_at_pose(&m, subs, &pose, &grid).unwrap();
                 let labels = c.point_dofs[0];
                 bands.map(|(_, lo, hi)| {
                     [0, 1, 2].map(|d| {

@@ -2,7 +2,6 @@
 //! last stage's window projections, and the track nodes a sweep's windows can reach.
 
 use super::*;
-use crate::model::Model;
 
 /// A stage index and the bit patterns of the values of the axes it depends on.
 pub(super) type StageKey = (usize, Vec<u64>);
@@ -20,7 +19,7 @@ pub(super) type StageSlot = Arc<Mutex<Option<StageResult>>>;
 
 /// A stage index, the input stage it projects with that stage's key, and per contact the track
 /// labels its window holds.
-pub(super) type ProjectionKey = (usize, usize, Vec<u64>, Vec<(usize, Vec<u64>)>);
+pub(super) type ProjectionKey = (usize, usize, Vec<u64>, Vec<(ContactId, Vec<u64>)>);
 
 /// The track nodes a window holds (label, machine-frame coordinates) and the window centre.
 pub(super) type Window = (Vec<(u64, [f64; 3])>, [f64; 3]);
@@ -89,7 +88,7 @@ pub struct StageCache {
     pub(super) options: CouplingOptions,
     /// Per modal substructure, its modal factors on the grid last used (they depend on its
     /// modes alone, not on the points its shapes are projected to).
-    pub(super) factors: Mutex<HashMap<usize, Arc<ModalFactors>>>,
+    pub(super) factors: Mutex<HashMap<SubId, Arc<ModalFactors>>>,
 }
 
 impl StageCache {
@@ -110,40 +109,27 @@ impl StageCache {
         &self.options
     }
 
-    /// A cache for a sweep over `poses`: stages carry only the track nodes these poses' windows
-    /// reach, which shrinks the stored results and every stage that handles them. Results are
-    /// then valid for these poses only (or any pose whose windows stay on those nodes); for
-    /// arbitrary poses use `StageCache::default()`.
-    pub fn for_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
-        crate::build::check_built(m, subs, file)?;
-        crate::plan::check_plan(m, plan, file)?;
-        Self::for_checked_poses(m, plan, subs, poses, file)
-    }
-
-    /// [`StageCache::for_poses`] for a [`Model`], whose parts were checked when it was made.
+    /// A cache for a sweep of `model` over `poses`: stages carry only the track nodes these
+    /// poses' windows reach, which shrinks the stored results and every stage that handles
+    /// them. Results are then valid for these poses only (or any pose whose windows stay on
+    /// those nodes); for arbitrary poses use `StageCache::default()`.
     pub fn for_model(model: &Model, poses: &[Pose]) -> Result<Self> {
         let (m, plan, subs) = (model.machine(), model.plan(), model.substructures());
-        Self::for_checked_poses(m, plan, subs, poses, model.file())
-    }
-
-    fn for_checked_poses(m: &Machine, plan: &Plan, subs: &[Substructure], poses: &[Pose], file: &str) -> Result<Self> {
         let layout = Layout::new(m, plan);
-        let candidates: Vec<Vec<(u64, [f64; 3])>> = (0..m.file.contacts.len())
-            .map(|k| track_candidates(m, subs, &layout.track_sub, k))
-            .collect();
+        let candidates: Vec<Vec<(u64, [f64; 3])>> = m.contact_ids().map(|k| track_candidates(m, subs, k)).collect();
         let mut reachable: Vec<Option<BTreeSet<u64>>> = layout
             .nodal_track
             .iter()
             .map(|&nodal| nodal.then(BTreeSet::new))
             .collect();
         for pose in poses {
-            let frames = body_frames(m, pose, file)?;
-            for (k, reach) in reachable.iter_mut().enumerate() {
+            let frames = body_frames(m, pose)?;
+            for (k, reach) in m.contact_ids().zip(reachable.iter_mut()) {
                 let Some(reach) = reach else { continue };
-                let window = &m.file.contacts[k].window;
-                let (fc, ft) = (frames[layout.carriage_sub[k]], frames[layout.track_sub[k]]);
+                let (c, window) = (m.contact(k), &m.contact_spec(k).window);
+                let (fc, ft) = (frames[c.carriage.index()], frames[c.track.index()]);
                 reach.extend(
-                    candidates[k]
+                    candidates[k.index()]
                         .iter()
                         .filter(|n| in_region(window, fc.inverse_apply(ft.apply(n.1))))
                         .map(|n| n.0),
@@ -187,7 +173,7 @@ impl StageCache {
     /// computed on first use, compressed to [`FACTOR_COMPRESSION`], and kept.
     pub(super) fn modal_factors(
         &self,
-        s: usize,
+        s: SubId,
         model: &ModalModel,
         grid: &FrequencyGrid,
     ) -> Result<Arc<ModalFactors>> {

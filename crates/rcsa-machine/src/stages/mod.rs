@@ -29,8 +29,13 @@ use crate::build::{in_region, MeasuredFrf, Substructure};
 use crate::error::Result;
 use crate::labels::PointLabels;
 use crate::plan::Plan;
-use crate::pose::{body_frames, joint_in_machine_frame, named_points, problem, rotate_rows, Frame, NamedPoint, Pose};
+use crate::pose::{
+    body_frames, carriage_patch, joint_in_machine_frame, named_points, problem, rotate_rows, track_candidates, Frame,
+    NamedPoint, Pose,
+};
+use crate::resolved::{ContactId, SubId};
 use crate::validate::Machine;
+use crate::Model;
 
 mod cache;
 
@@ -50,7 +55,7 @@ pub(super) enum Symmetry {
 /// modal substructure's model at the stage's points, synthesised by the coupling itself.
 enum Input {
     Receptance(Arc<FrfArray>, Symmetry),
-    Modal(usize, Box<ModalModel>),
+    Modal(SubId, Box<ModalModel>),
 }
 
 impl Input {
@@ -69,54 +74,44 @@ impl Input {
     }
 }
 
-/// Which stage couples each contact, its two substructures, and whether its track is carried
-/// as nodal DOFs (coupled after its track was merged).
+/// Where a stage's input comes from: an earlier stage's result (holding these substructures),
+/// or one substructure by itself.
+enum Origin {
+    Stage(usize, Vec<SubId>),
+    Raw(SubId),
+}
+
+impl Origin {
+    fn holds(&self, s: SubId) -> bool {
+        match self {
+            Origin::Stage(_, members) => members.contains(&s),
+            Origin::Raw(r) => *r == s,
+        }
+    }
+}
+
+/// Which stage couples each contact and whether its track is carried as nodal DOFs (coupled
+/// after its track was merged), by [`ContactId`] index.
 struct Layout {
     stage_of: Vec<usize>,
-    carriage_sub: Vec<usize>,
-    track_sub: Vec<usize>,
     nodal_track: Vec<bool>,
 }
 
 impl Layout {
     fn new(m: &Machine, plan: &Plan) -> Self {
-        let f = &m.file;
-        let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
-        let mut stage_of = vec![0; f.contacts.len()];
+        let mut stage_of = vec![0; m.contact_ids().len()];
         for (i, st) in plan.stages.iter().enumerate() {
             for &k in &st.contacts {
-                stage_of[k] = i;
+                stage_of[k.index()] = i;
             }
         }
-        let carriage_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.carriage.substructure)).collect();
-        let track_sub: Vec<usize> = f.contacts.iter().map(|c| sub_index(&c.track.substructure)).collect();
-        let first_stage = |s: usize| {
-            plan.stages
-                .iter()
-                .position(|st| st.substructures.contains(&f.substructures[s].name))
-                .unwrap_or(0)
-        };
-        let nodal_track = (0..f.contacts.len())
-            .map(|k| stage_of[k] > first_stage(track_sub[k]))
+        let first_stage = |s: SubId| plan.stages.iter().position(|st| st.members.contains(&s)).unwrap_or(0);
+        let nodal_track = m
+            .contact_ids()
+            .map(|k| stage_of[k.index()] > first_stage(m.contact(k).track))
             .collect();
-        Self {
-            stage_of,
-            carriage_sub,
-            track_sub,
-            nodal_track,
-        }
+        Self { stage_of, nodal_track }
     }
-}
-
-/// Every track node of contact k in its track region (body frame), in a fixed order.
-fn track_candidates(m: &Machine, subs: &[Substructure], track_sub: &[usize], k: usize) -> Vec<(u64, [f64; 3])> {
-    let c = &m.file.contacts[k];
-    subs[track_sub[k]]
-        .solid_nodes
-        .iter()
-        .copied()
-        .filter(|n| in_region(&c.track.region, n.1))
-        .collect()
 }
 
 /// Labels of a projection onto virtual points followed by kept nodal DOFs: the points' own
@@ -137,49 +132,40 @@ struct Ctx<'a> {
     plan: &'a Plan,
     pose: &'a Pose,
     grid: &'a FrequencyGrid,
-    file: &'a str,
     frames: Vec<Frame>,
     named: Vec<NamedPoint>,
-    stage_of: Vec<usize>,
-    /// Whether contact k's track is carried as nodal DOFs (coupled after its track was merged).
-    nodal_track: Vec<bool>,
-    carriage_sub: Vec<usize>,
-    track_sub: Vec<usize>,
+    layout: Layout,
     reachable: Option<&'a [Option<BTreeSet<u64>>]>,
     /// The coupled points' labels.
     labels: PointLabels,
 }
 
 impl Ctx<'_> {
-    fn kind(&self, k: usize) -> PointKind {
-        if self.m.file.contacts[k].dofs == 6 {
-            PointKind::Rigid
-        } else {
-            PointKind::Translational
-        }
+    fn kind(&self, k: ContactId) -> PointKind {
+        self.m.contact(k).dofs.kind()
     }
 
-    fn to_machine(&self, s: usize, nodes: &[(u64, [f64; 3])]) -> Vec<(u64, [f64; 3])> {
-        nodes.iter().map(|&(id, x)| (id, self.frames[s].apply(x))).collect()
+    fn file(&self) -> &str {
+        self.m.source()
     }
 
-    fn carriage_vp(&self, k: usize) -> Result<VirtualPoint> {
-        let c = &self.m.file.contacts[k];
-        let s = self.carriage_sub[k];
-        let patch: Vec<_> = self.subs[s]
-            .solid_nodes
-            .iter()
-            .copied()
-            .filter(|n| in_region(&c.carriage.region, n.1))
-            .collect();
-        if patch.is_empty() {
-            return Err(problem(
-                self.file,
-                format!("contacts[{k}].carriage.region"),
-                format!("contact `{}`: no carriage node in the region", c.name),
-            ));
-        }
-        let nodes = self.to_machine(s, &patch);
+    fn frame(&self, s: SubId) -> Frame {
+        self.frames[s.index()]
+    }
+
+    /// Whether contact k's track is carried as nodal DOFs (coupled after its track was merged).
+    fn nodal_track(&self, k: ContactId) -> bool {
+        self.layout.nodal_track[k.index()]
+    }
+
+    fn to_machine(&self, s: SubId, nodes: &[(u64, [f64; 3])]) -> Vec<(u64, [f64; 3])> {
+        nodes.iter().map(|&(id, x)| (id, self.frame(s).apply(x))).collect()
+    }
+
+    fn carriage_vp(&self, k: ContactId) -> Result<VirtualPoint> {
+        let c = self.m.contact_spec(k);
+        let patch = carriage_patch(self.m, self.subs, k)?;
+        let nodes = self.to_machine(self.m.contact(k).carriage, &patch);
         let n = nodes.len() as f64;
         let centre = [0, 1, 2].map(|a| nodes.iter().map(|p| p.1[a]).sum::<f64>() / n);
         VirtualPoint::new(
@@ -190,14 +176,14 @@ impl Ctx<'_> {
             &nodes,
             None,
         )
-        .map_err(|e| problem(self.file, format!("contacts[{k}].carriage.region"), e.to_string()))
+        .map_err(|e| problem(self.file(), format!("contacts[{k}].carriage.region"), e.to_string()))
     }
 
     /// Candidate track nodes (body frame), in a fixed order: those the cache's poses reach, or
     /// every node of the track region.
-    fn track_candidates(&self, k: usize) -> Vec<(u64, [f64; 3])> {
-        let reach = self.reachable.and_then(|r| r[k].as_ref());
-        let mut nodes = track_candidates(self.m, self.subs, &self.track_sub, k);
+    fn track_candidates(&self, k: ContactId) -> Vec<(u64, [f64; 3])> {
+        let reach = self.reachable.and_then(|r| r[k.index()].as_ref());
+        let mut nodes = track_candidates(self.m, self.subs, k);
         nodes.retain(|n| reach.is_none_or(|r| r.contains(&n.0)));
         nodes
     }
@@ -208,10 +194,12 @@ impl Ctx<'_> {
 
     /// The track nodes in contact k's window (machine frame; ids are the track's own, or the
     /// kept labels when nodal) and the window centre in the machine frame.
-    fn track_window(&self, k: usize) -> Result<Window> {
-        let c = &self.m.file.contacts[k];
-        let (cs, ts) = (self.carriage_sub[k], self.track_sub[k]);
-        let (fc, ft) = (self.frames[cs], self.frames[ts]);
+    fn track_window(&self, k: ContactId) -> Result<Window> {
+        let c = self.m.contact_spec(k);
+        let (fc, ft) = (
+            self.frame(self.m.contact(k).carriage),
+            self.frame(self.m.contact(k).track),
+        );
         let mut window = Vec::new();
         for &(id, x) in &self.track_candidates(k) {
             if in_region(&c.window, fc.inverse_apply(ft.apply(x))) {
@@ -220,7 +208,7 @@ impl Ctx<'_> {
         }
         if window.is_empty() {
             return Err(problem(
-                self.file,
+                self.file(),
                 format!("contacts[{k}].window"),
                 format!(
                     "contact `{}`: the window holds no track node at pose {}",
@@ -235,9 +223,9 @@ impl Ctx<'_> {
 
     /// Track node `id` of contact k as its window holds it: under its track-node label when the
     /// track is carried as nodal DOFs, else under the track's own node id.
-    fn window_label(&self, k: usize, id: u64) -> u64 {
-        if self.nodal_track[k] {
-            self.labels.track_node(self.track_sub[k], id)
+    fn window_label(&self, k: ContactId, id: u64) -> u64 {
+        if self.nodal_track(k) {
+            self.labels.track_node(self.m.contact(k).track, id)
         } else {
             id
         }
@@ -245,7 +233,7 @@ impl Ctx<'_> {
 
     /// The nodes of `window` (a track window of contact k) placed by the track frame `frame`
     /// from their body coordinates, in the window's order.
-    fn window_nodes_in(&self, k: usize, window: &[(u64, [f64; 3])], frame: Frame) -> Vec<(u64, [f64; 3])> {
+    fn window_nodes_in(&self, k: ContactId, window: &[(u64, [f64; 3])], frame: Frame) -> Vec<(u64, [f64; 3])> {
         let held: BTreeSet<u64> = window.iter().map(|n| n.0).collect();
         self.track_candidates(k)
             .into_iter()
@@ -256,8 +244,8 @@ impl Ctx<'_> {
     }
 
     /// The window point of contact k about `centre`.
-    fn window_vp(&self, k: usize, window: &[(u64, [f64; 3])], centre: [f64; 3]) -> Result<VirtualPoint> {
-        let c = &self.m.file.contacts[k];
+    fn window_vp(&self, k: ContactId, window: &[(u64, [f64; 3])], centre: [f64; 3]) -> Result<VirtualPoint> {
+        let c = self.m.contact_spec(k);
         VirtualPoint::new(
             &format!("{} (track window)", c.name),
             self.labels.track(k),
@@ -268,7 +256,7 @@ impl Ctx<'_> {
         )
         .map_err(|e| {
             problem(
-                self.file,
+                self.file(),
                 format!("contacts[{k}].window"),
                 format!("at pose {}: {e}", self.pose_text()),
             )
@@ -276,7 +264,7 @@ impl Ctx<'_> {
     }
 
     /// The track window point about the window centre.
-    fn track_vp(&self, k: usize) -> Result<VirtualPoint> {
+    fn track_vp(&self, k: ContactId) -> Result<VirtualPoint> {
         let (window, centre) = self.track_window(k)?;
         self.window_vp(k, &window, centre)
     }
@@ -284,8 +272,7 @@ impl Ctx<'_> {
     /// Substructure s at everything later stages and outputs need, machine frame: its modal
     /// model projected onto the points (the paper's eqs. 3–6 at this pose), or its measured
     /// receptances projected.
-    fn raw(&self, s: usize) -> Result<Input> {
-        let f = &self.m.file;
+    fn raw(&self, s: SubId) -> Result<Input> {
         let mut nodes: Vec<u64> = Vec::new();
         let push = |id: u64, nodes: &mut Vec<u64>| {
             if !nodes.contains(&id) {
@@ -294,14 +281,14 @@ impl Ctx<'_> {
         };
         let mut vps = Vec::new();
         let mut kept: Vec<(Dof, Dof)> = Vec::new();
-        for k in 0..f.contacts.len() {
-            if self.carriage_sub[k] == s {
+        for k in self.m.contact_ids() {
+            if self.m.contact(k).carriage == s {
                 let vp = self.carriage_vp(k)?;
                 vp.nodes().iter().for_each(|&n| push(n, &mut nodes));
                 vps.push(vp);
             }
-            if self.track_sub[k] == s {
-                if self.nodal_track[k] {
+            if self.m.contact(k).track == s {
+                if self.nodal_track(k) {
                     for &(id, _) in &self.track_candidates(k) {
                         push(id, &mut nodes);
                         for d in Direction::TRANSLATIONS {
@@ -318,9 +305,14 @@ impl Ctx<'_> {
                 }
             }
         }
-        for (i, np) in self.named.iter().enumerate().filter(|(_, np)| np.substructure == s) {
+        for (i, np) in self
+            .m
+            .named_ids()
+            .zip(&self.named)
+            .filter(|(_, np)| np.substructure == s)
+        {
             // Patch points become machine-frame virtual points, node points kept node DOFs.
-            match np.virtual_point(&f.points[i].name, |x| self.frames[s].apply(x)) {
+            match np.virtual_point(self.m.named_name(i), |x| self.frame(s).apply(x)) {
                 Some(vp) => {
                     let vp = vp?;
                     vp.nodes().iter().for_each(|&n| push(n, &mut nodes));
@@ -334,7 +326,8 @@ impl Ctx<'_> {
                 }
             }
         }
-        if let Some(measured) = &self.subs[s].frf {
+        let sub = &self.subs[s.index()];
+        if let Some(measured) = &sub.frf {
             let frf = self.raw_from_frf(s, measured, &vps, &kept)?;
             return Ok(Input::Receptance(Arc::new(frf), Symmetry::General));
         }
@@ -343,12 +336,12 @@ impl Ctx<'_> {
             .flat_map(|&n| Dof::of_point(n, &Direction::TRANSLATIONS))
             .collect();
         let refs: Vec<&VirtualPoint> = vps.iter().collect();
-        let model = rotate_rows(&self.subs[s].modal.restricted(&dofs)?, &self.frames[s].r)?;
+        let model = rotate_rows(&sub.modal.restricted(&dofs)?, &self.frame(s).r)?;
         let keep_nodes: Vec<Dof> = kept.iter().map(|k| k.0).collect();
         let p = model.project(&refs, &keep_nodes)?;
         Ok(Input::Modal(
             s,
-            Box::new(p.relabelled(kept_labels(p.dofs(), &kept, &self.subs[s].name)?)?),
+            Box::new(p.relabelled(kept_labels(p.dofs(), &kept, &sub.name)?)?),
         ))
     }
 
@@ -358,21 +351,21 @@ impl Ctx<'_> {
     /// machine-frame directions, and kept node DOFs are turned row by row.
     fn raw_from_frf(
         &self,
-        s: usize,
+        s: SubId,
         data: &MeasuredFrf,
         vps: &[VirtualPoint],
         kept: &[(Dof, Dof)],
     ) -> Result<FrfArray> {
-        let name = &self.subs[s].name;
+        let name = &self.subs[s.index()].name;
         let at = format!("substructures[{s}].frf");
         let set = data.receptance.outputs();
-        let body = self.frames[s].r;
+        let body = self.frame(s).r;
         // Machine axes ← file axes.
         let r: [[f64; 3]; 3] =
             std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| body[i][k] * data.axes[k][j]).sum()));
         let no_frf = |what: String| {
             problem(
-                self.file,
+                self.file(),
                 at.clone(),
                 format!("substructure `{name}`: {} has no FRF at {what}", data.source),
             )
@@ -408,7 +401,7 @@ impl Ctx<'_> {
                 }
             }
             let fit = VirtualPoint::from_channels(vp.name(), vp.id(), vp.centre(), vp.kind(), &channels, None)
-                .map_err(|e| problem(self.file, at.clone(), format!("substructure `{name}`: {e}")))?;
+                .map_err(|e| problem(self.file(), at.clone(), format!("substructure `{name}`: {e}")))?;
             dofs.extend(channels.iter().map(|c| c.dof).filter(|&d| listed.insert(d)));
             fitted.push(fit);
         }
@@ -425,13 +418,13 @@ impl Ctx<'_> {
                 }
             }
         }
-        let index: Vec<usize> = dofs.iter().map(|d| set.position(d).expect("checked above")).collect();
+        let index: Vec<usize> = dofs.iter().filter_map(|d| set.position(d)).collect();
         let n = set.len();
         for (a, &i) in index.iter().enumerate() {
             for (b, &j) in index.iter().enumerate() {
                 if !data.measured[i * n + j] {
                     return Err(problem(
-                        self.file,
+                        self.file(),
                         at.clone(),
                         format!(
                             "substructure `{name}`: {} has no FRF between {} and {} (nor its reciprocal); \
@@ -462,7 +455,7 @@ impl Ctx<'_> {
         } else if data.interpolate {
             block.interpolated(self.grid).map_err(|e| {
                 problem(
-                    self.file,
+                    self.file(),
                     format!("{at}.interpolate"),
                     format!("substructure `{name}`: {e}"),
                 )
@@ -470,7 +463,7 @@ impl Ctx<'_> {
         } else {
             let (g, d) = (self.grid.hz(), block.grid().hz());
             return Err(problem(
-                self.file,
+                self.file(),
                 at,
                 format!(
                     "substructure `{name}`: {} has {} lines from {} to {} Hz but the run uses {} lines from {} to \
@@ -536,15 +529,14 @@ impl Ctx<'_> {
     fn canonical_pose(&self, i: usize) -> Pose {
         let keep = &self.plan.stages[i].depends_on;
         self.m
-            .file
-            .axes
-            .iter()
+            .axis_ids()
             .map(|a| {
-                let v = match keep.contains(&a.name) {
-                    true => self.pose.get(&a.name).copied().unwrap_or(f64::NAN),
-                    false => a.range().map_or(0.0, |r| r[0]),
+                let name = self.m.axis_name(a);
+                let v = match keep.iter().any(|k| k == name) {
+                    true => self.pose.get(name).copied().unwrap_or(f64::NAN),
+                    false => self.m.axis(a).range[0],
                 };
-                (a.name.clone(), v)
+                (name.to_string(), v)
             })
             .collect()
     }
@@ -553,72 +545,67 @@ impl Ctx<'_> {
     fn at_pose<'p>(&'p self, pose: &'p Pose) -> Result<Ctx<'p>> {
         Ok(Ctx {
             pose,
-            frames: body_frames(self.m, pose, self.file)?,
+            frames: body_frames(self.m, pose)?,
             named: self.named.clone(),
-            stage_of: self.stage_of.clone(),
-            nodal_track: self.nodal_track.clone(),
-            carriage_sub: self.carriage_sub.clone(),
-            track_sub: self.track_sub.clone(),
+            layout: Layout {
+                stage_of: self.layout.stage_of.clone(),
+                nodal_track: self.layout.nodal_track.clone(),
+            },
             labels: self.labels.clone(),
             ..*self
         })
     }
 
     fn compute_stage(&self, i: usize, cache: &StageCache) -> Result<StageResult> {
-        let f = &self.m.file;
         let stage = &self.plan.stages[i];
-        let sub_index = |name: &str| f.substructures.iter().position(|s| s.name == name).expect("validated");
         // Inputs: the latest earlier stage containing each substructure, or the raw substructure.
-        let mut inputs: Vec<(Option<usize>, BTreeSet<usize>)> = Vec::new();
-        for name in &stage.substructures {
-            let s = sub_index(name);
-            let prev = (0..i).rev().find(|&j| self.plan.stages[j].substructures.contains(name));
-            if let Some(entry) = inputs
-                .iter_mut()
-                .find(|e| e.0 == prev && (prev.is_some() || e.1.contains(&s)))
-            {
-                entry.1.insert(s);
-            } else {
-                inputs.push((prev, BTreeSet::from([s])));
+        let mut inputs: Vec<Origin> = Vec::new();
+        for &s in &stage.members {
+            match (0..i).rev().find(|&j| self.plan.stages[j].members.contains(&s)) {
+                Some(j) => match inputs.iter_mut().find(|e| matches!(e, Origin::Stage(k, _) if *k == j)) {
+                    Some(Origin::Stage(_, members)) => members.push(s),
+                    _ => inputs.push(Origin::Stage(j, vec![s])),
+                },
+                None => inputs.push(Origin::Raw(s)),
             }
         }
         let mut frfs: Vec<Input> = Vec::new();
         let mut conditions: Vec<StageCondition> = Vec::new();
-        for (prev, members) in &inputs {
-            let input = match prev {
-                Some(j) => {
-                    let upstream = self.stage(*j, cache)?;
+        for origin in &inputs {
+            let input = match *origin {
+                Origin::Stage(j, _) => {
+                    let upstream = self.stage(j, cache)?;
                     merge_conditions(&mut conditions, &upstream.conditions);
                     Input::Receptance(upstream.frf, upstream.symmetry)
                 }
-                None => self.raw(*members.iter().next().expect("one member"))?,
+                Origin::Raw(s) => self.raw(s)?,
             };
             frfs.push(input);
         }
-        let component_of = |s: usize| {
-            inputs
-                .iter()
-                .position(|e| e.1.contains(&s))
-                .expect("member of an input")
-        };
+        // Every substructure of the stage is held by exactly one input (the loop above); a
+        // component past the inputs would be refused by the coupling plan.
+        let component_of = |s: SubId| inputs.iter().position(|e| e.holds(s)).unwrap_or(inputs.len());
         // Project kept track nodes onto this stage's windows; drop the nodal DOFs no later
         // stage needs.
-        let later_nodes: BTreeSet<u64> = (0..f.contacts.len())
-            .filter(|&k| self.stage_of[k] > i && self.nodal_track[k])
+        let later_nodes: BTreeSet<u64> = self
+            .m
+            .contact_ids()
+            .filter(|&k| self.layout.stage_of[k.index()] > i && self.nodal_track(k))
             .flat_map(|k| self.track_candidates(k).into_iter().map(move |(id, _)| (k, id)))
-            .map(|(k, id)| self.labels.track_node(self.track_sub[k], id))
+            .map(|(k, id)| self.labels.track_node(self.m.contact(k).track, id))
             .collect();
         let mut maps: Vec<PointMap> = Vec::new();
         for c in 0..frfs.len() {
-            let ks: Vec<usize> = stage
+            let ks: Vec<ContactId> = stage
                 .contacts
                 .iter()
                 .copied()
-                .filter(|&k| self.nodal_track[k] && component_of(self.track_sub[k]) == c)
+                .filter(|&k| self.nodal_track(k) && component_of(self.m.contact(k).track) == c)
                 .collect();
-            let Some(j) = inputs[c].0.filter(|_| !ks.is_empty()) else {
+            let Origin::Stage(j, _) = inputs[c] else { continue };
+            if ks.is_empty() {
                 continue;
-            };
+            }
             let Input::Receptance(input, symmetry) = &frfs[c] else {
                 unreachable!("an earlier stage's input is receptances")
             };
@@ -632,12 +619,12 @@ impl Ctx<'_> {
                 // their canonical values), so that the projection has the same bits at every
                 // pose that shares the key, whichever of them computes it.
                 let canonical = self.canonical_pose(j);
-                let frames = body_frames(self.m, &canonical, self.file)?;
+                let frames = body_frames(self.m, &canonical)?;
                 let vps: Vec<VirtualPoint> = ks
                     .iter()
                     .zip(&windows)
                     .map(|(&k, (w, _))| {
-                        let nodes = self.window_nodes_in(k, w, frames[self.track_sub[k]]);
+                        let nodes = self.window_nodes_in(k, w, frames[self.m.contact(k).track.index()]);
                         self.window_vp(k, &nodes, centroid(&nodes))
                     })
                     .collect::<Result<_>>()?;
@@ -681,22 +668,23 @@ impl Ctx<'_> {
             .contacts
             .iter()
             .map(|&k| {
-                let c = &f.contacts[k];
+                let c = self.m.contact(k);
                 Ok(ContactPair {
-                    name: c.name.clone(),
+                    name: self.m.contact_spec(k).name.clone(),
                     a: PointRef {
-                        component: component_of(self.track_sub[k]),
+                        component: component_of(c.track),
                         point: self.labels.track(k),
                     },
                     b: PointRef {
-                        component: component_of(self.carriage_sub[k]),
+                        component: component_of(c.carriage),
                         point: self.labels.carriage(k),
                     },
                     joint: joint_in_machine_frame(
-                        c,
+                        self.m,
+                        k,
                         &Frame {
                             t: [0.0; 3],
-                            ..self.frames[self.carriage_sub[k]]
+                            ..self.frame(c.carriage)
                         },
                     )?,
                 })
@@ -790,87 +778,42 @@ impl StagedCoupling {
     }
 }
 
-/// The coupled receptance at every named point's x, y, z (labels as in
-/// [`crate::pose::NamedPoint::labels`]), coupling stage by stage with `cache`. The same as
-/// [`couple_stages`] without the stages' conditioning.
-pub fn couple_staged(
-    m: &Machine,
-    subs: &[Substructure],
-    plan: &Plan,
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    cache: &StageCache,
-    file: &str,
-) -> Result<(FrfArray, Vec<NamedPoint>)> {
-    let c = couple_stages(m, subs, plan, pose, grid, cache, file)?;
-    Ok((c.receptance, c.named))
-}
-
-/// Couples a pose stage by stage with `cache`: the receptance at the named points and each
-/// stage's conditioning.
-pub fn couple_stages(
-    m: &Machine,
-    subs: &[Substructure],
-    plan: &Plan,
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    cache: &StageCache,
-    file: &str,
-) -> Result<StagedCoupling> {
-    crate::build::check_built(m, subs, file)?;
-    crate::plan::check_plan(m, plan, file)?;
-    couple_checked_stages(m, subs, plan, pose, grid, cache, file)
-}
-
-/// [`couple_stages`] for inputs already checked to belong to `m` (a sweep's [`crate::Model`]
-/// checked them once when it was made, rather than once per pose).
-pub(crate) fn couple_checked_stages(
-    m: &Machine,
-    subs: &[Substructure],
-    plan: &Plan,
-    pose: &Pose,
-    grid: &FrequencyGrid,
-    cache: &StageCache,
-    file: &str,
-) -> Result<StagedCoupling> {
-    let Layout {
-        stage_of,
-        carriage_sub,
-        track_sub,
-        nodal_track,
-    } = Layout::new(m, plan);
-    let ctx = Ctx {
-        m,
-        subs,
-        plan,
-        pose,
-        grid,
-        file,
-        frames: body_frames(m, pose, file)?,
-        named: named_points(m, subs, file)?,
-        stage_of,
-        nodal_track,
-        carriage_sub,
-        track_sub,
-        reachable: cache.reachable.as_deref(),
-        labels: PointLabels::new(subs, m.file.contacts.len(), m.file.points.len(), file)?,
-    };
-    let last = plan.stages.len() - 1;
-    let StageResult {
-        frf: all, conditions, ..
-    } = ctx.stage(last, cache)?;
-    let labels: Vec<Dof> = ctx.named.iter().flat_map(|np| np.labels).collect();
-    // The last stage is never cached, so its result is usually ours alone and, when it holds
-    // exactly the named DOFs in order, needs no copy.
-    let exact = |a: &FrfArray| a.outputs().as_slice() == labels.as_slice() && a.inputs() == a.outputs();
-    let receptance = match Arc::try_unwrap(all) {
-        Ok(a) if exact(&a) => a,
-        Ok(a) => a.select(&labels, &labels)?,
-        Err(shared) => shared.select(&labels, &labels)?,
-    };
-    Ok(StagedCoupling {
-        receptance,
-        named: ctx.named,
-        conditions,
-    })
+impl Model {
+    /// Couples the machine at `pose` stage by stage with `cache`: the receptance at every named
+    /// point's x, y, z (labels as in [`crate::pose::NamedPoint::labels`]) and each stage's
+    /// conditioning. A cache made for some poses ([`StageCache::for_model`]) is valid for those
+    /// poses only; `StageCache::default()` for any.
+    pub fn couple(&self, pose: &Pose, cache: &StageCache) -> Result<StagedCoupling> {
+        let (m, subs, plan) = (self.machine(), self.substructures(), self.plan());
+        let ctx = Ctx {
+            m,
+            subs,
+            plan,
+            pose,
+            grid: self.grid(),
+            frames: body_frames(m, pose)?,
+            named: named_points(m, subs)?,
+            layout: Layout::new(m, plan),
+            reachable: cache.reachable.as_deref(),
+            labels: PointLabels::new(m, subs)?,
+        };
+        let last = plan.stages.len() - 1;
+        let StageResult {
+            frf: all, conditions, ..
+        } = ctx.stage(last, cache)?;
+        let labels: Vec<Dof> = ctx.named.iter().flat_map(|np| np.labels).collect();
+        // The last stage is never cached, so its result is usually ours alone and, when it holds
+        // exactly the named DOFs in order, needs no copy.
+        let exact = |a: &FrfArray| a.outputs().as_slice() == labels.as_slice() && a.inputs() == a.outputs();
+        let receptance = match Arc::try_unwrap(all) {
+            Ok(a) if exact(&a) => a,
+            Ok(a) => a.select(&labels, &labels)?,
+            Err(shared) => shared.select(&labels, &labels)?,
+        };
+        Ok(StagedCoupling {
+            receptance,
+            named: ctx.named,
+            conditions,
+        })
+    }
 }

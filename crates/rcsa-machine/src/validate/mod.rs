@@ -10,75 +10,10 @@ use petgraph::visit::Bfs;
 
 use crate::error::{MachineError, Problem, Result};
 use crate::load::{locate, Step};
+pub use crate::machine::Machine;
+use crate::resolved::{ContactId, Resolved, SubId};
 use crate::schema::*;
 use rcsa_core::Direction;
-
-/// A validated machine: the schema data plus the contact graph (substructures as nodes,
-/// contacts as edges) and name indices. Only [`validate`] makes one, and its parts are read
-/// through methods, so every `Machine` is a valid one (the crate's functions rely on that). To
-/// change a description, take it back with [`Machine::into_file`], edit it and validate again.
-#[derive(Debug, Clone)]
-pub struct Machine {
-    pub(crate) file: MachineFile,
-    pub(crate) graph: UnGraph<usize, usize>,
-    pub(crate) nodes: Vec<NodeIndex>,
-    pub(crate) root: usize,
-    pub(crate) parent: Vec<Option<usize>>,
-    pub(crate) axis_of: Vec<Option<usize>>,
-    pub(crate) warnings: Vec<Problem>,
-}
-
-impl Machine {
-    /// What is valid but most likely not meant, each with its location: a substructure that no
-    /// contact holds in some rigid motion (it floats, and the lowest lines' receptance is its
-    /// mass line), a joint stiffness too small to hold anything.
-    pub fn warnings(&self) -> &[Problem] {
-        &self.warnings
-    }
-
-    /// The description as parsed.
-    pub fn file(&self) -> &MachineFile {
-        &self.file
-    }
-
-    /// The description, to edit and [`validate`] again.
-    pub fn into_file(self) -> MachineFile {
-        self.file
-    }
-
-    /// Substructure nodes and contact edges (edge weight: index into `file().contacts`).
-    pub fn graph(&self) -> &UnGraph<usize, usize> {
-        &self.graph
-    }
-
-    /// Graph node of each substructure, by index into `file().substructures`.
-    pub fn nodes(&self) -> &[NodeIndex] {
-        &self.nodes
-    }
-
-    /// Index of the root (fixed base) substructure.
-    pub fn root(&self) -> usize {
-        self.root
-    }
-
-    /// Parent of each substructure in the kinematic tree (`None` for the root).
-    pub fn parent(&self) -> &[Option<usize>] {
-        &self.parent
-    }
-
-    /// Axis moving each substructure relative to its parent (index into `file().axes`).
-    pub fn axis_of(&self) -> &[Option<usize>] {
-        &self.axis_of
-    }
-
-    /// The same machine swept over other positions, checked as [`validate`] checks a file's
-    /// (every axis given, values inside the strokes); `file_name` names the source in errors.
-    pub fn with_positions(self, positions: PositionsSpec, file_name: &str) -> Result<Machine> {
-        let mut file = self.file;
-        file.positions = positions;
-        validate(file, "", file_name)
-    }
-}
 
 mod checks;
 mod floating;
@@ -122,7 +57,7 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
             rcsa_core::FrequencyGrid::logarithmic(f.frequency.start_hz, f.frequency.stop_hz, f.frequency.lines)
         }
     };
-    if let Err(e) = grid {
+    if let Err(e) = &grid {
         r.add(&fp, e.to_string());
     }
     if f.frequency.lines > MAX_LINES {
@@ -433,7 +368,6 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let kp = Path::root("kinematics");
     let n = f.substructures.len();
     let mut parent: Vec<Option<usize>> = vec![None; n];
-    let mut axis_of: Vec<Option<usize>> = vec![None; n];
     let mut placed = vec![false; n];
     let mut roots = Vec::new();
     for (i, pl) in f.kinematics.iter().enumerate() {
@@ -461,7 +395,7 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         }
         if let Some(ax) = &pl.axis {
             match axes.get(ax.as_str()) {
-                Some(&a) => axis_of[s] = Some(a),
+                Some(_) => {}
                 None => r.add(&p.key("axis"), unknown("axis", ax, &axis_names)),
             }
         }
@@ -545,8 +479,8 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     let cp = Path::root("contacts");
     let contacts = index_names(&mut r, &cp, "contact", f.contacts.iter().map(|c| c.name.as_str()));
     let contact_names: Vec<&str> = f.contacts.iter().map(|c| c.name.as_str()).collect();
-    let mut graph = UnGraph::<usize, usize>::new_undirected();
-    let nodes: Vec<NodeIndex> = (0..n).map(|s| graph.add_node(s)).collect();
+    let mut graph = UnGraph::<SubId, ContactId>::new_undirected();
+    let nodes: Vec<NodeIndex> = SubId::all(n).map(|s| graph.add_node(s)).collect();
     for (i, c) in f.contacts.iter().enumerate() {
         let p = cp.index(i);
         let mut ends = Vec::new();
@@ -602,7 +536,7 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
                 ),
             ),
             [a, b] => {
-                graph.add_edge(nodes[a], nodes[b], i);
+                graph.add_edge(nodes[a], nodes[b], ContactId::new(i));
             }
             _ => {}
         }
@@ -620,7 +554,7 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
         let mut reached = vec![false; n];
         let mut bfs = Bfs::new(&graph, nodes[root]);
         while let Some(nx) = bfs.next(&graph) {
-            reached[graph[nx]] = true;
+            reached[graph[nx].index()] = true;
         }
         for s in (0..n).filter(|&s| !reached[s]) {
             r.add(
@@ -797,13 +731,20 @@ pub fn validate(file: MachineFile, text: &str, file_name: &str) -> Result<Machin
     if !r.problems.is_empty() {
         return Err(MachineError::Invalid(r.problems));
     }
+    let (Some(resolved), Ok(grid)) = (Resolved::of(&file), grid) else {
+        r.add(
+            &Path::root("substructures"),
+            "the description passed every check but a name or choice in it could not be resolved (please report this)",
+        );
+        return Err(MachineError::Invalid(r.problems));
+    };
     Ok(Machine {
         file,
+        source: file_name.to_string(),
+        resolved,
+        grid,
         graph,
-        nodes,
-        root,
-        parent,
-        axis_of,
+        root: SubId::new(root),
         warnings: r.warnings,
     })
 }
