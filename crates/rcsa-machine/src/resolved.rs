@@ -1,4 +1,4 @@
-//! A description's names and choices, resolved once by [`crate::validate`]: typed ids into the
+//! A description's names and choices, resolved once by [`crate::validate()`]: typed ids into the
 //! machine's lists ([`SubId`], [`ContactId`], [`AxisId`], [`NamedId`]) and the typed form of
 //! every choice the YAML spells as text or as several optional keys (an axis's motion, a named
 //! point's source, a point's DOFs, a joint's laws, an output's directions).
@@ -210,7 +210,7 @@ pub struct Output {
     pub directions: Vec<Direction>,
 }
 
-/// Everything [`crate::validate`] resolves.
+/// Everything [`crate::validate()`] resolves.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Resolved {
     pub(crate) placements: Vec<Placement>,

@@ -1,7 +1,7 @@
 //! Semantic validation of a parsed description into a [`Machine`]: names, references (with a
 //! "did you mean"), exactly-one-of choices, physical ranges, the kinematic tree, connectivity of
 //! the contact graph to the base, positions inside the strokes and stage overrides. Every
-//! problem is collected with its YAML path and line, pass by pass ([`passes`]).
+//! problem is collected with its YAML path and line, pass by pass (`passes.rs`).
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 

@@ -205,7 +205,7 @@ fn frf_source(r: &mut Report<'_>, p: &Path, s: &SubstructureSpec, frf: &FrfSpec)
 /// and memory bounds.
 fn fe_model(r: &mut Report<'_>, fp: &Path, fe: &FeSpec) {
     if fe.boxes.is_empty() && fe.beams.is_empty() {
-        r.add(&fp, "an FE model needs at least one box or beam");
+        r.add(fp, "an FE model needs at least one box or beam");
     }
     for (b, bx) in fe.boxes.iter().enumerate() {
         let bp = fp.key("boxes").index(b);
@@ -234,7 +234,7 @@ fn fe_model(r: &mut Report<'_>, fp: &Path, fe: &FeSpec) {
     if bound.is_none_or(|d| d > MAX_FE_DOFS) {
         let size = bound.map_or("more than 10¹⁹".into(), |d| format!("about {:.2e}", d as f64));
         r.add(
-            &fp,
+            fp,
             format!(
                 "the boxes and beams would make {size} DOFs; the built-in FE code takes at \
                  most {MAX_FE_DOFS} per substructure: coarsen the divisions or give the \
@@ -246,7 +246,7 @@ fn fe_model(r: &mut Report<'_>, fp: &Path, fe: &FeSpec) {
         let limit = memory_limit_gb();
         if bytes > limit * 1e9 {
             r.add(
-                &fp,
+                fp,
                 format!(
                     "the mesh's sparse factor could take up to {:.1} GB (an upper bound from its DOFs and bandwidth), \
                      over the {limit} GB limit: coarsen the divisions, or raise the limit with the \
