@@ -60,9 +60,8 @@ fn each_stage_reports_its_smallest_line_estimate() {
     let (m, subs, p) = example();
     let grid = FrequencyGrid::linear(40.0, 1200.0, 8).unwrap();
     let at = pose(0.1, 0.35);
-    let full = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-        .and_then(|model| model.couple(&at, &StageCache::default()))
-        .unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
+    let full = model.couple(&at, &StageCache::default()).unwrap();
     assert_eq!(
         full.conditions.iter().map(|c| c.stage).collect::<Vec<_>>(),
         (0..p.stages.len()).collect::<Vec<_>>(),
@@ -77,8 +76,10 @@ fn each_stage_reports_its_smallest_line_estimate() {
     let mut first_stage = Vec::new();
     for &hz in grid.hz() {
         let one = FrequencyGrid::from_hz(vec![hz]).unwrap();
-        let single = Model::new(m.clone(), subs.to_vec(), p.clone(), one.clone())
-            .and_then(|model| model.couple(&at, &StageCache::default()))
+        let single = model
+            .clone()
+            .with_grid(one)
+            .couple(&at, &StageCache::default())
             .unwrap();
         first_stage.push(single.conditions[0].rcond);
         for (s, c) in single.conditions.iter().enumerate() {
@@ -119,10 +120,9 @@ fn cached_stages_report_the_conditions_they_were_computed_with() {
     let (results, stats) = swept(&machine, &poses, &grid, &CouplingOptions::default());
     assert!(stats.cache_hits > 0, "the sweep reuses stages: {stats:?}");
     assert_eq!(results.len(), poses.len());
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
     for (r, at) in results.iter().zip(&poses) {
-        let fresh = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(at, &StageCache::default()))
-            .unwrap();
+        let fresh = model.couple(at, &StageCache::default()).unwrap();
         assert_eq!(r.conditions, fresh.conditions, "pose {at:?}");
     }
     // The position-invariant first stage is the same evaluation at every pose.

@@ -31,12 +31,10 @@ fn staged_fbs_equals_modal_coordinate_assembly_on_every_example() {
         let p = plan(&m).unwrap();
         let cache = StageCache::default();
         let grid = FrequencyGrid::from_hz(vec![30.0, 150.0, 700.0]).unwrap();
+        let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
         for t in [0.0, 0.5, 1.0] {
             let pose = pose_at(&m, t);
-            let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-                .and_then(|model| model.couple(&pose, &cache))
-                .map(|s| (s.receptance, s.named))
-                .unwrap();
+            let (fbs, named) = model.couple(&pose, &cache).map(|s| (s.receptance, s.named)).unwrap();
             let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();
             let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
             let d = worst_difference_at(&fbs, &reference, &labels);
@@ -65,8 +63,9 @@ fn stiff_joints_cost_the_modal_assembly_no_digits() {
         let subs = without_residuals(&build_all(&m).unwrap()).expect("the bar asks for residual flexibility");
         let p = plan(&m).unwrap();
         let pose = pose_at(&m, 0.0);
-        let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &StageCache::default()))
+        let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
+        let (fbs, named) = model
+            .couple(&pose, &StageCache::default())
             .map(|s| (s.receptance, s.named))
             .unwrap();
         let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();

@@ -50,9 +50,10 @@ fn one_node_patch_equals_the_node() {
         let subs = build_all(&m).unwrap();
         let p = plan(&m).unwrap();
         let pose = pose_at(&m, 0.3);
+        let model = Model::new(m, subs, p, grid.clone()).unwrap();
         results.push(
-            Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-                .and_then(|model| model.couple(&pose, &StageCache::default()))
+            model
+                .couple(&pose, &StageCache::default())
                 .map(|s| (s.receptance, s.named))
                 .unwrap(),
         );
@@ -102,16 +103,15 @@ fn multi_node_patch_agrees_across_coupling_paths() {
     let retained = without_residuals(&subs).expect("the example asks for residual flexibility");
     let (cache, retained_cache) = (StageCache::default(), StageCache::default());
     let grid = FrequencyGrid::from_hz(vec![40.0, 250.0, 900.0]).unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
+    let retained_model = Model::new(m.clone(), retained.clone(), p, grid.clone()).unwrap();
     for t in [0.0, 1.0] {
         let pose = pose_at(&m, t);
-        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (staged, named) = model.couple(&pose, &cache).map(|s| (s.receptance, s.named)).unwrap();
         assert!(named.iter().all(|n| n.patch.is_some()));
         let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap().coupled.receptance;
-        let (staged_retained, _) = Model::new(m.clone(), retained.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &retained_cache))
+        let (staged_retained, _) = retained_model
+            .couple(&pose, &retained_cache)
             .map(|s| (s.receptance, s.named))
             .unwrap();
         let modal = modal_assembly_at_pose(&m, &retained, &pose, &grid).unwrap();

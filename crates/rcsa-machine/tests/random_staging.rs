@@ -250,7 +250,9 @@ proptest! {
         let pose: BTreeMap<String, f64> = m.file().axes.iter().enumerate().map(|(i, a)| (a.name.clone(), 0.02 * c.values[i % c.values.len()])).collect();
         let grid = FrequencyGrid::from_hz(vec![150.0, 1200.0]).unwrap();
         let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
-        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone()).and_then(|model| model.couple(&pose, &StageCache::default())).map(|s| (s.receptance, s.named)).unwrap();
+        let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
+        let staged = model.couple(&pose, &StageCache::default()).unwrap();
+        let (staged, named) = (staged.receptance, staged.named);
         for f in 0..grid.len() {
             let scale = staged.at(f).norm_max();
             for a in named.iter().flat_map(|n| n.labels) {

@@ -62,12 +62,10 @@ fn finely_meshed_column_goes_through_the_sparse_solver() {
     let p = plan(&m).unwrap();
     let cache = StageCache::default();
     let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0]).unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
     for t in [0.0, 1.0] {
         let pose = pose_at(&m, t);
-        let (fbs, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (fbs, named) = model.couple(&pose, &cache).map(|s| (s.receptance, s.named)).unwrap();
         let reference = modal_assembly_at_pose(&m, &subs, &pose, &grid).unwrap();
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();
         let d = worst_difference_at(&fbs, &reference, &labels);
@@ -138,14 +136,16 @@ fn sparse_column_residual_equals_the_dense_sum() {
         .unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![40.0, 300.0, 900.0, 2500.0]).unwrap();
+    let sparse_model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
+    let dense_model = Model::new(m.clone(), reference.clone(), p, grid.clone()).unwrap();
     for t in [0.0, 0.5, 1.0] {
         let pose = pose_at(&m, t);
-        let (sparse, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &StageCache::default()))
+        let (sparse, named) = sparse_model
+            .couple(&pose, &StageCache::default())
             .map(|s| (s.receptance, s.named))
             .unwrap();
-        let (dense, _) = Model::new(m.clone(), reference.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &StageCache::default()))
+        let (dense, _) = dense_model
+            .couple(&pose, &StageCache::default())
             .map(|s| (s.receptance, s.named))
             .unwrap();
         let labels: Vec<_> = named.iter().flat_map(|n| n.labels).collect();

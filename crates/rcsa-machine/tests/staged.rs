@@ -4,13 +4,19 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use rcsa_core::FrequencyGrid;
+use rcsa_core::{FrequencyGrid, FrfArray};
 use rcsa_machine::build::build_all;
 use rcsa_machine::load_machine;
 use rcsa_machine::plan::plan;
-use rcsa_machine::pose::couple_at_pose;
+use rcsa_machine::pose::{couple_at_pose, NamedPoint};
 use rcsa_machine::stages::StageCache;
 use rcsa_machine::Model;
+
+/// `model` coupled at `pose` stage by stage: the named points' receptance and the points.
+fn couple(model: &Model, pose: &BTreeMap<String, f64>, cache: &StageCache) -> (FrfArray, Vec<NamedPoint>) {
+    let staged = model.couple(pose, cache).unwrap();
+    (staged.receptance, staged.named)
+}
 
 /// Staged and one-shot results agree at every named-point DOF pair to 1e-9 of the largest entry.
 fn assert_same(
@@ -58,14 +64,12 @@ fn staged_coupling_equals_one_shot_and_caches_invariant_stages() {
 
     let subs: Vec<_> = build_all(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![60.0, 300.0]).unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p.clone(), grid.clone()).unwrap();
     let cache = StageCache::default();
     for (x, z) in [(0.0, 0.1), (0.0, 0.35), (0.2, 0.6)] {
         let pose: BTreeMap<String, f64> = [("x".to_string(), x), ("y".to_string(), 0.1), ("z".to_string(), z)].into();
         let one = couple_at_pose(&m, &subs, &pose, &grid).unwrap();
-        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(&pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (staged, named) = couple(&model, &pose, &cache);
         assert_same(&staged, &one.coupled.receptance, &named, &pose);
     }
     // Three poses: the invariant stage once; x takes two values, so x_guides twice.
@@ -84,22 +88,17 @@ fn trunnion_staged_equals_one_shot_at_rotated_poses() {
     rcsa_machine::pose::check_windows(&m, &subs).unwrap();
     let p = plan(&m).unwrap();
     let grid = FrequencyGrid::from_hz(vec![80.0, 400.0]).unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
     let cache = StageCache::default();
     let poses = rcsa_machine::sweep::poses(&m, Path::new(".")).unwrap();
     for pose in &poses {
         let one = couple_at_pose(&m, &subs, pose, &grid).unwrap();
-        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (staged, named) = couple(&model, pose, &cache);
         assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
     // Tilting and turning the workpiece changes the tool–workpiece dynamics.
     let rel = |pose| {
-        let (s, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (s, named) = couple(&model, pose, &cache);
         rcsa_machine::sweep::outputs(&m, &s, &named).unwrap()[1].1.get(0, 1, 1)
     };
     let (a, b) = (rel(&poses[0]), rel(&poses[1]));
@@ -122,6 +121,7 @@ fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
     let subs: Vec<_> = build_all(&m).unwrap();
     rcsa_machine::pose::check_windows(&m, &subs).unwrap();
     let grid = FrequencyGrid::from_hz(vec![50.0, 250.0]).unwrap();
+    let model = Model::new(m.clone(), subs.clone(), p, grid.clone()).unwrap();
     let cache = StageCache::default();
     for pose in rcsa_machine::sweep::poses(&m, Path::new("."))
         .unwrap()
@@ -129,10 +129,7 @@ fn gantry_loop_is_one_stage_and_staged_equals_one_shot() {
         .step_by(3)
     {
         let one = couple_at_pose(&m, &subs, pose, &grid).unwrap();
-        let (staged, named) = Model::new(m.clone(), subs.to_vec(), p.clone(), grid.clone())
-            .and_then(|model| model.couple(pose, &cache))
-            .map(|s| (s.receptance, s.named))
-            .unwrap();
+        let (staged, named) = couple(&model, pose, &cache);
         assert_same(&staged, &one.coupled.receptance, &named, pose);
     }
 }
