@@ -4,7 +4,10 @@
 //! point's source, a point's DOFs, a joint's laws, an output's directions).
 //!
 //! Invariant: an id handed out by a [`crate::Machine`] indexes that machine's lists, so the
-//! crate looks nothing up by name after validation and no lookup can fail.
+//! crate looks nothing up by name after validation and no lookup can fail. An id means nothing
+//! to another machine: the accessors index by it as a slice does (another machine's id past
+//! this one's lists panics), and the functions that take ids from a caller
+//! ([`crate::verify::direct_at_points`]) check them first.
 
 use rcsa_core::{Direction, JointDirection, PointKind};
 use serde::Serialize;
