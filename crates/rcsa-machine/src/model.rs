@@ -61,11 +61,6 @@ impl Model {
         &self.grid
     }
 
-    /// The name errors are located in (the machine's [`Machine::source`]).
-    pub fn source(&self) -> &str {
-        self.machine.source()
-    }
-
     /// The same model on another grid.
     pub fn with_grid(self, grid: FrequencyGrid) -> Self {
         Self { grid, ..self }

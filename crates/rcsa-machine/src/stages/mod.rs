@@ -92,6 +92,7 @@ impl Origin {
 
 /// Which stage couples each contact and whether its track is carried as nodal DOFs (coupled
 /// after its track was merged), by [`ContactId`] index.
+#[derive(Clone)]
 struct Layout {
     stage_of: Vec<usize>,
     nodal_track: Vec<bool>,
@@ -547,10 +548,7 @@ impl Ctx<'_> {
             pose,
             frames: body_frames(self.m, pose)?,
             named: self.named.clone(),
-            layout: Layout {
-                stage_of: self.layout.stage_of.clone(),
-                nodal_track: self.layout.nodal_track.clone(),
-            },
+            layout: self.layout.clone(),
             labels: self.labels.clone(),
             ..*self
         })
