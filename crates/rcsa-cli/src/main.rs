@@ -12,6 +12,7 @@ mod interrupt;
 mod npy;
 mod plots;
 mod report;
+mod run;
 mod verify;
 mod write;
 
@@ -35,7 +36,7 @@ enum Command {
     /// Print the coupling stages and what each depends on.
     Plan(check::PlanArgs),
     /// Run the sweep: CSV per output, run.json, plots (SVG and PNG) and report.md.
-    Run(commands::RunArgs),
+    Run(run::RunArgs),
     /// Check FBS at chosen positions against (a) the modal-coordinate assembly of the same modes
     /// (must agree to round-off) and (b) direct assembly of the full-order FE models.
     Verify(verify::VerifyArgs),
@@ -107,7 +108,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Validate(args) => check::validate(&args),
         Command::Plan(args) => check::plan(&args),
-        Command::Run(args) => commands::run(&args),
+        Command::Run(args) => run::run(&args),
         Command::Inspect(args) => inspect::inspect(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Schema => {
