@@ -5,13 +5,14 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use rcsa_core::FrequencyGrid;
+use rcsa_core::{FrequencyGrid, FrfArray};
 use rcsa_machine::build::Substructure;
-use rcsa_machine::pose::{check_windows, pose_at, Pose};
+use rcsa_machine::plan::Plan;
+use rcsa_machine::pose::{check_windows, pose_at, NamedPoint, Pose};
 use rcsa_machine::resolved::PointSource;
 use rcsa_machine::stages::{StageCache, StageCondition};
 use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_residuals};
-use rcsa_machine::{Model, NamedId};
+use rcsa_machine::{Machine, Model, NamedId};
 use serde_json::{json, Map, Value};
 
 use crate::commands::{build_announced, cli_positions, label_of, load, located, name, start_threads};
@@ -67,17 +68,52 @@ fn condition_json(c: Option<StageCondition>) -> Value {
 /// The most reference lines `--lines` may ask for.
 const MAX_VERIFY_LINES: usize = 10_000;
 
+/// What both checks work on: the machine and its substructures, the poses and the reference's
+/// lines, and how the figures are shown.
+struct Checks<'a> {
+    m: &'a Machine,
+    subs: &'a [Substructure],
+    plan: &'a Plan,
+    poses: &'a [Pose],
+    grid: &'a FrequencyGrid,
+    axes: Vec<String>,
+    /// The machine file's text and name, for error locations.
+    text: &'a str,
+    file: &'a str,
+    /// JSON at the end instead of the table as it is computed.
+    json: bool,
+}
+
+/// A line of the table, printed as it is computed (check (b) can take minutes); nothing with
+/// `--json`.
+macro_rules! table {
+    ($c:expr, $($t:tt)*) => {
+        if !$c.json {
+            say!($($t)*);
+        }
+    };
+}
+
+/// Check (a)'s figures, and the staged FBS at each pose that check (b) compares.
+struct RoundOff {
+    /// Per pose: the JSON row.
+    rows: Vec<Value>,
+    /// Per pose: the coupled receptance and the named points' labels in it.
+    fbs: Vec<(FrfArray, Vec<NamedPoint>)>,
+    /// Whether the residual flexibility was left out of (a).
+    without_residual: bool,
+    passed: bool,
+}
+
+/// Check (b)'s JSON and whether it passed.
+struct Truncation {
+    json: Value,
+    passed: bool,
+}
+
 /// `rcsa verify`.
 pub fn verify(args: &VerifyArgs) -> Result<()> {
-    let (file, tol, lines, json) = (args.file.as_path(), args.tol, args.lines, args.json);
-    // The table is printed as it is computed (check (b) can take minutes); JSON at the end.
-    macro_rules! table {
-        ($($t:tt)*) => {
-            if !json {
-                say!($($t)*);
-            }
-        };
-    }
+    let (file, tol, lines) = (args.file.as_path(), args.tol, args.lines);
     if !(tol.is_finite() && tol > 0.0) {
         return Err(BadInput(format!("--tol {tol}: give a positive tolerance")).into());
     }
@@ -108,113 +144,145 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
     let full = m.grid();
     let (start, stop) = (full.hz()[0], full.hz()[full.len() - 1]);
     let grid = FrequencyGrid::logarithmic(start, stop, lines)?;
-    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
-    let cache = StageCache::default();
-    let mut failed = false;
-    // (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
-    // has no place for residual flexibility, so (a) couples the retained modes alone; (b)
-    // checks the model as `run` couples it.
-    let without_residual = without_residuals(&subs);
-    let modal_subs = without_residual.as_deref().unwrap_or(&subs);
-    let model = located(
-        Model::new(m.clone(), subs.clone(), plan.clone(), grid.clone()),
-        &text,
-        &f,
-    )?;
-    let modal_model = match &without_residual {
-        Some(retained) => Some(located(
-            Model::new(m.clone(), retained.clone(), plan.clone(), grid.clone()),
-            &text,
-            &f,
-        )?),
-        None => None,
+    let checks = Checks {
+        m: &m,
+        subs: &subs,
+        plan: &plan,
+        poses: &list,
+        grid: &grid,
+        axes: m.file().axes.iter().map(|a| a.name.clone()).collect(),
+        text: &text,
+        file: &f,
+        json: args.json,
     };
-    let modal_cache = StageCache::default();
-    table!("(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):");
-    if without_residual.is_some() {
-        table!("  (residual flexibility left out here: the assembly has the retained modes only)");
+    let round_off = checks.round_off()?;
+    let truncation = checks.truncation(&round_off.fbs, tol)?;
+    let passed = round_off.passed && truncation.passed;
+    if args.json {
+        let document = json!({
+            "format": "rcsa-verify-1",
+            "file": f,
+            "lines": { "count": grid.len(), "from_hz": start, "to_hz": stop, "spacing": "logarithmic" },
+            "round_off": {
+                "limit": ROUND_OFF,
+                "residual_flexibility_left_out": round_off.without_residual,
+                "poses": round_off.rows,
+            },
+            "truncation": truncation.json,
+            "passed": passed,
+        });
+        say!("{}", serde_json::to_string_pretty(&document)?);
     }
-    let mut fbs_at = Vec::new();
-    let mut round_off_rows = Vec::new();
-    for pose in &list {
-        let staged = located(model.couple(pose, &cache), &text, &f)?;
-        let (condition, modal_fbs) = match &modal_model {
-            Some(retained) => {
-                let plain = located(retained.couple(pose, &modal_cache), &text, &f)?;
-                (plain.worst_condition(), Some(plain.receptance))
-            }
-            None => (staged.worst_condition(), None),
+    if !passed {
+        table!(checks, "verification FAILED");
+        return Err(VerificationFailed.into());
+    }
+    table!(checks, "verification passed");
+    Ok(())
+}
+
+impl Checks<'_> {
+    fn located<T>(&self, r: rcsa_machine::Result<T>) -> Result<T> {
+        located(r, self.text, self.file)
+    }
+
+    /// (a): staged FBS against the modal-coordinate assembly of the same modes. That assembly
+    /// has no place for residual flexibility, so (a) couples the retained modes alone; (b)
+    /// checks the model as `run` couples it.
+    fn round_off(&self) -> Result<RoundOff> {
+        let (m, grid) = (self.m, self.grid);
+        let without_residual = without_residuals(self.subs);
+        let modal_subs = without_residual.as_deref().unwrap_or(self.subs);
+        let model =
+            |subs: &[Substructure]| self.located(Model::new(m.clone(), subs.to_vec(), self.plan.clone(), grid.clone()));
+        let full = model(self.subs)?;
+        let retained = without_residual.as_deref().map(model).transpose()?;
+        let (cache, retained_cache) = (StageCache::default(), StageCache::default());
+        table!(
+            self,
+            "(a) FBS vs the coupled model assembled in the same modal coordinates (limit {ROUND_OFF:e}):"
+        );
+        if without_residual.is_some() {
+            table!(
+                self,
+                "  (residual flexibility left out here: the assembly has the retained modes only)"
+            );
+        }
+        let mut out = RoundOff {
+            rows: Vec::new(),
+            fbs: Vec::new(),
+            without_residual: without_residual.is_some(),
+            passed: true,
         };
-        let (fbs, named) = (staged.receptance, staged.named);
-        let compared = modal_fbs.as_ref().unwrap_or(&fbs);
-        let reference = located(modal_assembly_at_pose(&m, modal_subs, pose, &grid), &text, &f)?;
-        let mut worst = 0.0f64;
-        for fi in 0..grid.len() {
-            let scale = reference.at(fi).norm_max();
-            for a in named.iter().flat_map(|n| n.labels) {
-                for b in named.iter().flat_map(|n| n.labels) {
-                    let d = compared.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
-                    worst = worst.max(d.norm() / scale);
+        for pose in self.poses {
+            let staged = self.located(full.couple(pose, &cache))?;
+            let (condition, retained_fbs) = match &retained {
+                Some(r) => {
+                    let plain = self.located(r.couple(pose, &retained_cache))?;
+                    (plain.worst_condition(), Some(plain.receptance))
+                }
+                None => (staged.worst_condition(), None),
+            };
+            let (fbs, named) = (staged.receptance, staged.named);
+            let compared = retained_fbs.as_ref().unwrap_or(&fbs);
+            let reference = self.located(modal_assembly_at_pose(m, modal_subs, pose, grid))?;
+            let mut worst = 0.0f64;
+            for fi in 0..grid.len() {
+                let scale = reference.at(fi).norm_max();
+                for a in named.iter().flat_map(|n| n.labels) {
+                    for b in named.iter().flat_map(|n| n.labels) {
+                        let d = compared.get_by_label(fi, &a, &b)? - reference.get_by_label(fi, &a, &b)?;
+                        worst = worst.max(d.norm() / scale);
+                    }
                 }
             }
+            let ok = worst <= ROUND_OFF;
+            out.passed &= ok;
+            let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
+            table!(
+                self,
+                "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
+                label_of(&self.axes, pose)
+            );
+            out.rows.push(json!({
+                "pose": pose_json(&self.axes, pose),
+                "worst": worst,
+                "worst_interface": condition_json(condition),
+                "ok": ok,
+                "verdict": verdict,
+            }));
+            out.fbs.push((fbs, named));
         }
-        let ok = worst <= ROUND_OFF;
-        failed |= !ok;
-        let (interface, verdict) = crate::report::round_off_verdict(ok, condition, ROUND_OFF);
-        table!(
-            "  {:<40} worst relative difference {worst:.2e}{interface}  {verdict}",
-            label_of(&axes, pose)
-        );
-        round_off_rows.push(json!({
-            "pose": pose_json(&axes, pose),
-            "worst": worst,
-            "worst_interface": condition_json(condition),
-            "ok": ok,
-            "verdict": verdict,
-        }));
-        fbs_at.push((fbs, named));
+        Ok(out)
     }
-    // (b): truncation error against the full-order FE models.
-    let truncation = if let Some(s) = subs.iter().find(|s| s.fe.is_none()) {
-        let reason = format!(
-            "`{}` is known by modal data only; the full-order reference needs FE models",
-            s.name
-        );
-        table!("(b) skipped: {reason}");
-        json!({ "limit": tol, "skipped": reason, "rows": [] })
-    } else {
-        table!("(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):");
-        // A sparse-solved model has only its lowest modes: the reference's modal damping
-        // (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped.
-        let mut partially_damped = Vec::new();
-        for s in &subs {
-            let Some(fe) = &s.fe else { continue };
-            let n = fe.assemble()?.nfree();
-            let computed = s.full_modal.nmodes();
-            if computed < n {
-                let top = s
-                    .full_modal
-                    .omega()
-                    .last()
-                    .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
-                table!(
-                    "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
-                     the higher modes are undamped)",
-                    s.name
-                );
-                partially_damped.push(json!({
-                    "substructure": s.name,
-                    "damped_modes": computed,
-                    "dofs": n,
-                    "up_to_hz": top,
-                }));
-            }
+
+    /// (b): truncation error of the staged FBS `fbs` (one per pose) against direct assembly of
+    /// the full-order FE models, per output, direction and band; skipped where a substructure
+    /// has no FE model.
+    fn truncation(&self, fbs: &[(FrfArray, Vec<NamedPoint>)], tol: f64) -> Result<Truncation> {
+        let (m, grid) = (self.m, self.grid);
+        if let Some(s) = self.subs.iter().find(|s| s.fe.is_none()) {
+            let reason = format!(
+                "`{}` is known by modal data only; the full-order reference needs FE models",
+                s.name
+            );
+            table!(self, "(b) skipped: {reason}");
+            return Ok(Truncation {
+                json: json!({ "limit": tol, "skipped": reason, "rows": [] }),
+                passed: true,
+            });
         }
+        table!(
+            self,
+            "(b) FBS vs direct assembly of the full-order models, per output, direction and band (limit {tol:e}):"
+        );
+        let partially_damped = self.partially_damped()?;
         let nb = 3;
         let bands: Vec<(usize, usize)> = (0..nb)
             .map(|b| (b * grid.len() / nb, (b + 1) * grid.len() / nb))
             .collect();
         table!(
+            self,
             "  {:<40} {:<16} {:<4} {}",
             "pose",
             "output",
@@ -242,17 +310,17 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
             .collect();
         let mut skipped_outputs = Vec::new();
         for (_, o) in specs.iter().enumerate().filter(|(i, _)| !checked.contains(i)) {
-            table!("  output {} skipped: it uses a patch point", o.name);
+            table!(self, "  output {} skipped: it uses a patch point", o.name);
             skipped_outputs.push(json!(o.name));
         }
-        let mut rows = Vec::new();
-        for (pose, (fbs, named)) in list.iter().zip(&fbs_at) {
+        let (mut rows, mut passed) = (Vec::new(), true);
+        for (pose, (fbs, named)) in self.poses.iter().zip(fbs) {
             // The same output formulas on both (relative outputs need the cross terms).
-            let direct = located(direct_at_points(&m, &subs, pose, &grid, &node_points), &text, &f)?;
+            let direct = self.located(direct_at_points(m, self.subs, pose, grid, &node_points))?;
             for &i in &checked {
                 let (spec, name) = (&specs[i], &specs[i].name);
-                let a = rcsa_machine::sweep::output(&m, i, fbs, named)?;
-                let b = rcsa_machine::sweep::output(&m, i, &direct, named)?;
+                let a = rcsa_machine::sweep::output(m, i, fbs, named)?;
+                let b = rcsa_machine::sweep::output(m, i, &direct, named)?;
                 for (d, dir) in spec.directions.iter().enumerate() {
                     let errs: Vec<f64> = bands
                         .iter()
@@ -264,15 +332,16 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
                         })
                         .collect();
                     let ok = errs.iter().all(|&e| e <= tol);
-                    failed |= !ok;
+                    passed &= ok;
                     table!(
+                        self,
                         "  {:<40} {name:<16} {dir:<4} {} {}",
-                        label_of(&axes, pose),
+                        label_of(&self.axes, pose),
                         errs.iter().map(|e| format!("{e:>18.2e}")).collect::<Vec<_>>().join(" "),
                         if ok { "ok" } else { "FAILED" }
                     );
                     rows.push(json!({
-                        "pose": pose_json(&axes, pose),
+                        "pose": pose_json(&self.axes, pose),
                         "output": name,
                         "direction": dir.to_string(),
                         "errors": errs,
@@ -281,34 +350,46 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
                 }
             }
         }
-        json!({
+        let json = json!({
             "limit": tol,
             "skipped": null,
             "bands_hz": bands.iter().map(|&(lo, hi)| [grid.hz()[lo], grid.hz()[hi - 1]]).collect::<Vec<_>>(),
             "partially_damped": partially_damped,
             "skipped_outputs": skipped_outputs,
             "rows": rows,
-        })
-    };
-    if json {
-        let document = json!({
-            "format": "rcsa-verify-1",
-            "file": f,
-            "lines": { "count": grid.len(), "from_hz": start, "to_hz": stop, "spacing": "logarithmic" },
-            "round_off": {
-                "limit": ROUND_OFF,
-                "residual_flexibility_left_out": without_residual.is_some(),
-                "poses": round_off_rows,
-            },
-            "truncation": truncation,
-            "passed": !failed,
         });
-        say!("{}", serde_json::to_string_pretty(&document)?);
+        Ok(Truncation { json, passed })
     }
-    if failed {
-        table!("verification FAILED");
-        return Err(VerificationFailed.into());
+
+    /// A sparse-solved model has only its lowest modes: the reference's modal damping
+    /// (C = M Φ diag(2ζω) Φᵀ M) damps those, and its higher modes are undamped. Says so of
+    /// each such substructure.
+    fn partially_damped(&self) -> Result<Vec<Value>> {
+        let mut out = Vec::new();
+        for s in self.subs {
+            let Some(fe) = &s.fe else { continue };
+            let n = fe.assemble()?.nfree();
+            let computed = s.full_modal.nmodes();
+            if computed < n {
+                let top = s
+                    .full_modal
+                    .omega()
+                    .last()
+                    .map_or(0.0, |w| w / (2.0 * std::f64::consts::PI));
+                table!(
+                    self,
+                    "  (`{}`: the reference damps the {computed} computed modes of {n} DOFs, up to {top:.0} Hz; \
+                     the higher modes are undamped)",
+                    s.name
+                );
+                out.push(json!({
+                    "substructure": s.name,
+                    "damped_modes": computed,
+                    "dofs": n,
+                    "up_to_hz": top,
+                }));
+            }
+        }
+        Ok(out)
     }
-    table!("verification passed");
-    Ok(())
 }
