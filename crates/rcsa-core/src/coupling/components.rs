@@ -92,11 +92,12 @@ impl CouplingPlan {
             .enumerate()
             .map(|(c, comp)| self.source(c, comp, grid))
             .collect::<Result<_>>()?;
-        // The outputs come through A on every line. The L D Lᵀ outputs
-        // (`CouplingWorkspace::outputs_only`) would save the backward substitution, but a
-        // sweep's stage results then differed in their last bits from a fresh evaluation's on
-        // the unfused build (conditioning.rs), and results must not depend on the cache.
+        // Without A, lanes factored as Z = L D Lᵀ take their outputs from the forward sweep
+        // alone (`CouplingWorkspace::outputs_only`), which saves the backward substitution.
         let mut ws = self.workspace().with_condition_estimate(options.condition_estimate);
+        if !options.keep_a {
+            ws = ws.outputs_only();
+        }
         let (nl, nr, no) = (grid.len(), self.rows.len(), self.outputs.len());
         let mut out = FrfArray::zeros(grid.clone(), self.output_labels.clone(), self.output_labels.clone());
         let mut rcond = Vec::with_capacity(nl);

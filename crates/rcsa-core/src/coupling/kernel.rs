@@ -370,7 +370,10 @@ impl CouplingPlan {
     /// Y_c,OO = Y_OO − Rᵀ Z⁻¹ R = Y_OO − Wᵀ D⁻¹ W for the lanes in `ldlt` (Z = L D Lᵀ), with
     /// W = L⁻¹ R in the right-hand sides' place (R = −(B Y)_{:,O}, so (Y Bᵀ)_{O,:} = −Rᵀ).
     /// Only called with symmetric blocks; each entry (i, j), i ≤ j, is summed once and
-    /// mirrored, so these outputs are symmetric bit for bit.
+    /// mirrored, so these outputs are symmetric bit for bit. Each term is −d_s⁻¹ (w_si w_sj),
+    /// the product of the two outputs' entries first: [`cmul`] gives the same bits either way
+    /// round, so an entry does not depend on which of its outputs comes first (two stage
+    /// caches may list a stage's outputs in different orders).
     #[inline(always)]
     pub(super) fn outputs_from_ldlt(&self, ldlt: [bool; LANES], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
@@ -379,9 +382,10 @@ impl CouplingPlan {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate().skip(i) {
                 let (mut accr, mut acci) = self.uncoupled_output(blocks, (ci, li), (cj, lj));
                 for s in 0..nr {
+                    let w_i = (ws.rhs_re[s * no + i], ws.rhs_im[s * no + i]);
                     let w_j = (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]);
-                    let w_i = (neg(ws.rhs_re[s * no + i]), neg(ws.rhs_im[s * no + i]));
-                    (accr, acci) = cmac((accr, acci), w_i, cmul(ws.lu.inverse_pivot(s), w_j));
+                    let (pr, pi) = ws.lu.inverse_pivot(s);
+                    (accr, acci) = cmac((accr, acci), (neg(pr), neg(pi)), cmul(w_i, w_j));
                 }
                 for at in [i * no + j, j * no + i] {
                     for l in (0..LANES).filter(|&l| ldlt[l]) {

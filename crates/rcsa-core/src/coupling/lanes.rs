@@ -60,7 +60,8 @@ pub(super) fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) ->
     )
 }
 
-/// a · b for complex lanes split into (re, im).
+/// a · b for complex lanes split into (re, im): the same bits as b · a, since each part is one
+/// operation on two rounded products (no fused multiply-add).
 #[inline(always)]
 pub(super) fn cmul(a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
     (

@@ -1,4 +1,5 @@
 use super::*;
+use crate::grid::FrequencyGrid;
 use faer::Mat;
 
 /// Deterministic values in [-1, 1).
@@ -372,5 +373,71 @@ fn outputs_without_a_agree_with_a_and_select_per_lane() {
             &without_a[l * no * no..(l + 1) * no * no],
             "lane {l} alone"
         );
+    }
+}
+
+/// Random symmetric receptances on `dofs`, diagonally dominant, line by line.
+fn symmetric_frf(grid: &FrequencyGrid, dofs: &DofSet, seed: &mut u64) -> FrfArray {
+    let mut y = FrfArray::zeros(grid.clone(), dofs.clone(), dofs.clone());
+    let n = dofs.len();
+    for f in 0..grid.len() {
+        let mut m = y.at_mut(f);
+        for i in 0..n {
+            for j in i..n {
+                let d = if i == j { 2e-6 } else { 0.0 };
+                let v = c64::new(d + 3e-7 * lcg(seed), 1e-7 * lcg(seed));
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
+    }
+    y
+}
+
+#[test]
+fn outputs_without_a_do_not_depend_on_the_order_of_the_outputs() {
+    // Two stage caches may list one stage's outputs in different orders; an entry's bits
+    // must not depend on which of its two outputs comes first.
+    let law = JointDirection::flexible(1e7, 30.0);
+    let dofs0 = DofSet::of_points(&[1, 2, 10], &Direction::ALL, "a").unwrap();
+    let dofs1 = DofSet::of_points(&[20], &Direction::ALL, "b").unwrap();
+    let grid = FrequencyGrid::linear(200.0, 600.0, 2 * LANES + 3).unwrap();
+    let mut seed = 29;
+    let ys = [
+        symmetric_frf(&grid, &dofs0, &mut seed),
+        symmetric_frf(&grid, &dofs1, &mut seed),
+    ];
+    let outputs: Vec<OutputRef> = [1, 2]
+        .iter()
+        .flat_map(|&p| Dof::of_point(p, &Direction::ALL))
+        .map(|dof| OutputRef { component: 0, dof })
+        .collect();
+    let reversed: Vec<OutputRef> = outputs.iter().rev().cloned().collect();
+    let pairs = vec![pair("p", 10, 20, Joint::axis_aligned("j", vec![law; 6]).unwrap())];
+    // Without A (the L D Lᵀ outputs) and with it.
+    for keep_a in [false, true] {
+        let options = CouplingOptions {
+            keep_a,
+            ..CouplingOptions::default()
+        };
+        let couple = |outputs: &[OutputRef]| {
+            let plan = CouplingPlan::new(&[&dofs0, &dofs1], &pairs, outputs).unwrap();
+            let components = [Component::Symmetric(&ys[0]), Component::Symmetric(&ys[1])];
+            plan.couple_components(&grid, &components, &options).unwrap().receptance
+        };
+        let (forward, backward) = (couple(&outputs), couple(&reversed));
+        let mut differ = 0;
+        for f in 0..grid.len() {
+            for a in &outputs {
+                for b in &outputs {
+                    let (x, y) = (
+                        forward.get_by_label(f, &a.dof, &b.dof).unwrap(),
+                        backward.get_by_label(f, &a.dof, &b.dof).unwrap(),
+                    );
+                    differ += usize::from(x != y);
+                }
+            }
+        }
+        assert_eq!(differ, 0, "keep_a {keep_a}: entries that differ between the two orders");
     }
 }
