@@ -10,9 +10,14 @@ use rcsa_core::FrfArray;
 
 use crate::write::AtomicFile;
 
+/// Bytes of an array written between two write-backs ([`AtomicFile::start_writeback`]).
+const WRITEBACK_BYTES: usize = 256 << 20;
+
 /// One `.npy` file per output, being written.
 pub struct NpyArrays {
     files: Vec<AtomicFile>,
+    /// Per file, the bytes written since its last write-back started.
+    unsynced: Vec<usize>,
     /// One pose's values of one output, as bytes.
     block: Vec<u8>,
     poses: usize,
@@ -38,6 +43,7 @@ impl NpyArrays {
             files.push(f);
         }
         Ok(Self {
+            unsynced: vec![0; files.len()],
             files,
             block: Vec::new(),
             poses: 0,
@@ -47,13 +53,18 @@ impl NpyArrays {
 
     /// Appends the next pose: one receptance per output, in the order of `create`.
     pub fn push<'a>(&mut self, receptances: impl IntoIterator<Item = &'a FrfArray>) -> Result<()> {
-        for (f, frf) in self.files.iter_mut().zip(receptances) {
+        for ((f, unsynced), frf) in self.files.iter_mut().zip(&mut self.unsynced).zip(receptances) {
             self.block.clear();
             for z in frf.data() {
                 self.block.extend_from_slice(&z.re.to_le_bytes());
                 self.block.extend_from_slice(&z.im.to_le_bytes());
             }
             f.writer().write_all(&self.block)?;
+            *unsynced += self.block.len();
+            if *unsynced >= WRITEBACK_BYTES {
+                f.start_writeback()?;
+                *unsynced = 0;
+            }
         }
         self.poses += 1;
         Ok(())

@@ -12,6 +12,8 @@ pub struct AtomicFile {
     path: PathBuf,
     tmp: PathBuf,
     writer: Option<BufWriter<File>>,
+    /// Write-backs started by [`AtomicFile::start_writeback`], each on its own thread.
+    writebacks: Vec<std::thread::JoinHandle<std::io::Result<()>>>,
 }
 
 impl AtomicFile {
@@ -23,6 +25,7 @@ impl AtomicFile {
             path: path.to_path_buf(),
             tmp,
             writer: Some(BufWriter::new(file)),
+            writebacks: Vec::new(),
         })
     }
 
@@ -31,8 +34,29 @@ impl AtomicFile {
         self.writer.as_mut().expect("not finished")
     }
 
+    /// Starts putting what was written so far on disk, on another thread, so that a large
+    /// file's final sync in [`AtomicFile::finish`] waits only for its last part. (The page
+    /// cache of a machine with much memory otherwise holds gigabytes until then.)
+    pub fn start_writeback(&mut self) -> Result<()> {
+        let tmp = &self.tmp;
+        let w = self.writer.as_mut().expect("not finished");
+        w.flush().with_context(|| format!("cannot write {}", tmp.display()))?;
+        let file = w
+            .get_ref()
+            .try_clone()
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
+        self.writebacks.push(std::thread::spawn(move || file.sync_data()));
+        Ok(())
+    }
+
     /// Flushes and renames into place.
     pub fn finish(mut self) -> Result<()> {
+        for writeback in std::mem::take(&mut self.writebacks) {
+            let done = writeback
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("write-back thread failed")));
+            done.with_context(|| format!("cannot write {}", self.tmp.display()))?;
+        }
         let w = self.writer.take().expect("not finished");
         let file = w
             .into_inner()
@@ -73,4 +97,36 @@ pub fn temporary(path: &Path) -> PathBuf {
 pub fn temporary_with_ext(path: &Path) -> PathBuf {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     path.with_extension(format!("tmp.{ext}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_backs_keep_every_byte_and_an_abandoned_file_leaves_nothing() {
+        let dir = std::env::temp_dir().join(format!("rcsa-writeback-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.bin");
+        let mut f = AtomicFile::create(&path).unwrap();
+        let mut expected = Vec::new();
+        for part in 0..3u8 {
+            let bytes = vec![part; 10_000 + part as usize];
+            f.writer().write_all(&bytes).unwrap();
+            expected.extend_from_slice(&bytes);
+            f.start_writeback().unwrap();
+        }
+        assert!(!path.exists(), "nothing under the final name before finish");
+        f.finish().unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), expected);
+        assert!(!temporary(&path).exists());
+
+        let other = dir.join("b.bin");
+        let mut g = AtomicFile::create(&other).unwrap();
+        g.writer().write_all(&[7; 5000]).unwrap();
+        g.start_writeback().unwrap();
+        drop(g);
+        assert!(!other.exists() && !temporary(&other).exists(), "an abandoned file leaves nothing");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
