@@ -126,7 +126,10 @@ mod tests {
         g.writer().write_all(&[7; 5000]).unwrap();
         g.start_writeback().unwrap();
         drop(g);
-        assert!(!other.exists() && !temporary(&other).exists(), "an abandoned file leaves nothing");
+        assert!(
+            !other.exists() && !temporary(&other).exists(),
+            "an abandoned file leaves nothing"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
