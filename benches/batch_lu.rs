@@ -12,6 +12,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rcsa::core::batch_lu::{BatchLu, LANES};
+use rcsa::core::{ComplexLanes, SplitLanesMut};
 
 /// Deterministic pseudo-random numbers in [-1, 1).
 fn lcg(seed: &mut u64) -> f64 {
@@ -49,7 +50,7 @@ fn entries(n: usize) -> Vec<Entry> {
 /// in the kernel's page-fault handler.)
 fn load(lu: &mut BatchLu, entries: &[Entry]) {
     for &(i, j, re, im) in entries {
-        lu.set_lanes(i, j, re, im);
+        lu.set_lanes(i, j, ComplexLanes { re, im });
     }
 }
 
@@ -87,7 +88,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 re.copy_from_slice(&rhs.0);
                 im.copy_from_slice(&rhs.1);
-                lu.solve_in_place(&mut re, &mut im, 3)
+                lu.solve_in_place(SplitLanesMut::new(&mut re, &mut im), 3)
             })
         });
     }

@@ -342,9 +342,9 @@ proptest! {
             let (n2, upper) = (n * n, n * (n + 1) / 2);
             let mut re = vec![[0.0; batch_lu::LANES]; nb * n2];
             let mut im = re.clone();
-            factors.synthesize_lanes(&mut ws, 0, grid.len(), &mut re, &mut im);
+            factors.synthesize_lanes(&mut ws, 0, grid.len(), SplitLanesMut::new(&mut re, &mut im));
             let (mut pre, mut pim) = (vec![[0.0; batch_lu::LANES]; nb * upper], vec![[0.0; batch_lu::LANES]; nb * upper]);
-            factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), &mut pre, &mut pim);
+            factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), SplitLanesMut::new(&mut pre, &mut pim));
             buffers.push(((re, im, n2), (pre, pim, upper)));
         }
         let omegas: Vec<f64> = (0..grid.len()).map(|f| grid.omega(f)).collect();
@@ -362,9 +362,9 @@ proptest! {
                     .map(|(full, upper)| {
                         let (re, im, n2) = if packed { upper } else { full };
                         if symmetric {
-                            LaneBlock::symmetric(&re[b * n2..(b + 1) * n2], &im[b * n2..(b + 1) * n2])
+                            LaneBlock::symmetric(SplitLanes::new(re, im).slice(b * n2..(b + 1) * n2))
                         } else {
-                            LaneBlock::general(&re[b * n2..(b + 1) * n2], &im[b * n2..(b + 1) * n2])
+                            LaneBlock::general(SplitLanes::new(re, im).slice(b * n2..(b + 1) * n2))
                         }
                     })
                     .collect();

@@ -6,6 +6,7 @@
 //! units with the conventions of THEORY.md (complex-symmetric receptances, right-hand rotations).
 
 pub mod batch_lu;
+pub mod complex_lanes;
 pub mod coupling;
 pub mod cross_estimate;
 pub mod dof;
@@ -23,6 +24,7 @@ pub mod vpt;
 pub type c64 = num_complex::Complex<f64>;
 
 pub use batch_lu::ConditionEstimate;
+pub use complex_lanes::{ComplexLanes, SplitLanes, SplitLanesMut};
 pub use coupling::{
     Component, ContactPair, CoupledFrf, CouplingOptions, CouplingPlan, LaneBlock, LaneBlocks, OutputRef, PointMap,
     PointRef,

@@ -19,6 +19,7 @@ use faer::{Mat, MatRef};
 
 use crate::batch_lu::LANES;
 use crate::c64;
+use crate::complex_lanes::SplitLanesMut;
 use crate::error::{CoreError, Result};
 use crate::grid::FrequencyGrid;
 use crate::modal::ModalModel;
@@ -424,38 +425,33 @@ impl ModalFactors {
     /// Synthesises lines `start .. start + len` (at most [`CHUNK_LINES`]) at the shapes last
     /// given to [`ModalFactors::load_shapes`], lane-minor for the batched coupling kernel:
     /// line `start + l` goes to lane `l % LANES` of batch `l / LANES`, whose entry i·n + j
-    /// is `re[batch·n² + i·n + j]`, `im[…]`. Lanes past `len` in the last batch hold the
+    /// is `out`'s entry batch·n² + i·n + j. Lanes past `len` in the last batch hold the
     /// following lines (past the grid's end, its last line), so every lane is finite.
     ///
     /// # Panics
     /// If `start` is not a multiple of [`LANES`], the range leaves the grid or exceeds
-    /// [`CHUNK_LINES`], or the buffers are shorter than `⌈len / LANES⌉ · n²` (programming
+    /// [`CHUNK_LINES`], or `out` has fewer than `⌈len / LANES⌉ · n²` entries (programming
     /// errors).
-    pub fn synthesize_lanes(
-        &self,
-        ws: &mut SynthesisWorkspace,
-        start: usize,
-        len: usize,
-        re: &mut [[f64; LANES]],
-        im: &mut [[f64; LANES]],
-    ) {
+    pub fn synthesize_lanes(&self, ws: &mut SynthesisWorkspace, start: usize, len: usize, mut out: SplitLanesMut<'_>) {
+        let (re, im) = out.parts();
         self.synthesize_lanes_as(ws, start, len, re, im, false);
     }
 
     /// [`ModalFactors::synthesize_lanes`] into upper triangles packed row by row, the
     /// symmetric layout of [`crate::coupling::LaneBlock`]: batch b's entry (i, j), i ≤ j, is
-    /// `re[b·n(n + 1)/2 + i·n − i(i − 1)/2 + j − i]`. Half the stores and half the buffer.
+    /// `out`'s entry b·n(n + 1)/2 + i·n − i(i − 1)/2 + j − i. Half the stores and half the
+    /// buffer.
     ///
     /// # Panics
-    /// As [`ModalFactors::synthesize_lanes`], with buffers of `⌈len / LANES⌉ · n(n + 1)/2`.
+    /// As [`ModalFactors::synthesize_lanes`], with `⌈len / LANES⌉ · n(n + 1)/2` entries.
     pub fn synthesize_lanes_packed(
         &self,
         ws: &mut SynthesisWorkspace,
         start: usize,
         len: usize,
-        re: &mut [[f64; LANES]],
-        im: &mut [[f64; LANES]],
+        mut out: SplitLanesMut<'_>,
     ) {
+        let (re, im) = out.parts();
         self.synthesize_lanes_as(ws, start, len, re, im, true);
     }
 
@@ -778,10 +774,10 @@ mod tests {
         let len = grid.len().min(CHUNK_LINES);
         let batches = len.div_ceil(LANES);
         let (mut re, mut im) = (vec![[0.0; LANES]; batches * n * n], vec![[0.0; LANES]; batches * n * n]);
-        factors.synthesize_lanes(&mut ws, 0, len, &mut re, &mut im);
+        factors.synthesize_lanes(&mut ws, 0, len, SplitLanesMut::new(&mut re, &mut im));
         let upper = n * (n + 1) / 2;
         let (mut pre, mut pim) = (vec![[0.0; LANES]; batches * upper], vec![[0.0; LANES]; batches * upper]);
-        factors.synthesize_lanes_packed(&mut ws, 0, len, &mut pre, &mut pim);
+        factors.synthesize_lanes_packed(&mut ws, 0, len, SplitLanesMut::new(&mut pre, &mut pim));
         for b in 0..batches {
             let mut p = b * upper;
             for i in 0..n {
@@ -841,7 +837,7 @@ mod tests {
         let (n, batches) = (ws.n, grid.len().div_ceil(LANES));
         let size = batches * n * (n + 1) / 2;
         let (mut fused_re, mut fused_im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
-        factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), &mut fused_re, &mut fused_im);
+        factors.synthesize_lanes_packed(&mut ws, 0, grid.len(), SplitLanesMut::new(&mut fused_re, &mut fused_im));
         let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
         let mut out = Out {
             re: &mut re,
@@ -961,7 +957,7 @@ mod tests {
         let synth = |ws: &mut SynthesisWorkspace, start: usize, len: usize| {
             let size = len.div_ceil(LANES) * upper;
             let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
-            low.synthesize_lanes_packed(ws, start, len, &mut re, &mut im);
+            low.synthesize_lanes_packed(ws, start, len, SplitLanesMut::new(&mut re, &mut im));
             (re, im)
         };
         let (start, len) = (boundary - 3 * LANES, 5 * LANES + 3);
@@ -979,7 +975,7 @@ mod tests {
         exact.load_shapes(m.shapes(), None, &mut wx);
         let size = len.div_ceil(LANES) * upper;
         let (mut re, mut im) = (vec![[0.0; LANES]; size], vec![[0.0; LANES]; size]);
-        exact.synthesize_lanes_packed(&mut wx, start, len, &mut re, &mut im);
+        exact.synthesize_lanes_packed(&mut wx, start, len, SplitLanesMut::new(&mut re, &mut im));
         let scale = re.iter().chain(&im).flatten().fold(0.0f64, |a, v| a.max(v.abs()));
         for (got, want) in across_re
             .iter()

@@ -111,10 +111,10 @@ fn fused_lane_path_equals_plain_coupling() {
     let mut rcond = vec![0.0; grid.len()];
     for f0 in (0..grid.len()).step_by(chunk) {
         let len = chunk.min(grid.len() - f0);
-        factors.synthesize_lanes(&mut sws, f0, len, &mut re, &mut im);
+        factors.synthesize_lanes(&mut sws, f0, len, SplitLanesMut::new(&mut re, &mut im));
         for (k, l0) in (f0..f0 + len).step_by(lanes).enumerate() {
             let nl = lanes.min(f0 + len - l0);
-            let track_block = LaneBlock::symmetric(&re[k * n2..(k + 1) * n2], &im[k * n2..(k + 1) * n2]);
+            let track_block = LaneBlock::symmetric(SplitLanes::new(&re, &im).slice(k * n2..(k + 1) * n2));
             plan.solve_batch(
                 &omegas[l0..l0 + nl],
                 &[carriage_lanes.batch(l0 / lanes), track_block],
@@ -168,7 +168,7 @@ fn lane_synthesis_equals_row_major_synthesis() {
     let mut re = vec![[f64::NAN; batch_lu::LANES]; batches * n * n];
     let mut im = re.clone();
     factors.load_shapes(m.shapes(), m.residual(), &mut ws);
-    factors.synthesize_lanes(&mut ws, 0, grid.len(), &mut re, &mut im);
+    factors.synthesize_lanes(&mut ws, 0, grid.len(), SplitLanesMut::new(&mut re, &mut im));
     for f in 0..batches * batch_lu::LANES {
         // Spare lanes of the last batch repeat the last line.
         let line = f.min(grid.len() - 1);

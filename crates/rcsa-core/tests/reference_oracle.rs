@@ -286,13 +286,13 @@ fn check_paths(case: &Case, grid: &FrequencyGrid, worst: &mut [f64; 8]) -> (Coup
         let batches = grid.len().div_ceil(LANES);
         let (mut re, mut im) = (vec![[0.0; LANES]; batches * block], vec![[0.0; LANES]; batches * block]);
         if packed {
-            factors.synthesize_lanes_packed(&mut sws, 0, grid.len(), &mut re, &mut im);
+            factors.synthesize_lanes_packed(&mut sws, 0, grid.len(), SplitLanesMut::new(&mut re, &mut im));
         } else {
-            factors.synthesize_lanes(&mut sws, 0, grid.len(), &mut re, &mut im);
+            factors.synthesize_lanes(&mut sws, 0, grid.len(), SplitLanesMut::new(&mut re, &mut im));
         }
         let (out, rcond) = solve_batches(&plan, &omegas, plan.workspace(), |b| {
             let mut blocks: Vec<LaneBlock<'_>> = lanes.iter().map(|l| l.batch(b)).collect();
-            blocks[0] = LaneBlock::symmetric(&re[b * block..(b + 1) * block], &im[b * block..(b + 1) * block]);
+            blocks[0] = LaneBlock::symmetric(SplitLanes::new(&re, &im).slice(b * block..(b + 1) * block));
             blocks
         });
         record(k, &out, &rcond);

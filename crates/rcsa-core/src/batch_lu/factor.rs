@@ -349,8 +349,11 @@ impl BatchLu {
     /// 1 / u_kk of every lane, split into real and imaginary parts (D⁻¹'s entry k where
     /// [`BatchLu::ldlt_lanes`] holds).
     #[inline(always)]
-    pub fn inverse_pivot(&self, k: usize) -> (Lanes, Lanes) {
-        (self.inv_re[k].0, self.inv_im[k].0)
+    pub fn inverse_pivot(&self, k: usize) -> ComplexLanes {
+        ComplexLanes {
+            re: self.inv_re[k].0,
+            im: self.inv_im[k].0,
+        }
     }
 }
 

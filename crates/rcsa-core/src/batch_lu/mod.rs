@@ -34,6 +34,7 @@ mod solve;
 #[cfg(test)]
 mod tests;
 
+use crate::complex_lanes::{ComplexLanes, SplitLanesMut};
 use crate::simd::{dispatch_fused, lanewise, lanewise2, lanewise3, mul_add, mul_sub, Lanes};
 use arith::*;
 use solve::{triangular, Sweep};
@@ -186,9 +187,9 @@ impl BatchLu {
     }
 
     /// Sets entry (i, j) of every lane at once.
-    pub fn set_lanes(&mut self, i: usize, j: usize, re: [f64; LANES], im: [f64; LANES]) {
-        self.re[i * self.n + j] = Line(re);
-        self.im[i * self.n + j] = Line(im);
+    pub fn set_lanes(&mut self, i: usize, j: usize, z: ComplexLanes) {
+        self.re[i * self.n + j] = Line(z.re);
+        self.im[i * self.n + j] = Line(z.im);
     }
 
     /// Makes lane `lane` the identity: unused lanes of a partial batch stay finite and cheap.

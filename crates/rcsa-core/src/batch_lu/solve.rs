@@ -3,9 +3,9 @@
 use super::*;
 
 impl BatchLu {
-    /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c),
-    /// split into real and imaginary parts.
-    pub fn solve_in_place(&mut self, rhs_re: &mut [Lanes], rhs_im: &mut [Lanes], k: usize) {
+    /// Solves A X = B in place for every lane, with B row-major `n × k` (entry i·k + c).
+    pub fn solve_in_place(&mut self, mut rhs: SplitLanesMut<'_>, k: usize) {
+        let (rhs_re, rhs_im) = rhs.parts();
         dispatch_fused(
             (self, rhs_re, rhs_im),
             #[inline(always)]

@@ -22,14 +22,11 @@ pub struct LaneBlock<'a> {
 
 impl<'a> LaneBlock<'a> {
     /// A block of receptances in general (n² entries, row-major).
-    ///
-    /// # Panics
-    /// If `re` and `im` differ in length (a programming error).
-    pub fn general(re: &'a [[f64; LANES]], im: &'a [[f64; LANES]]) -> Self {
-        assert_eq!(re.len(), im.len(), "as many imaginary parts as real ones");
+    #[inline(always)]
+    pub fn general(entries: SplitLanes<'a>) -> Self {
         Self {
-            re,
-            im,
+            re: entries.re(),
+            im: entries.im(),
             symmetric: false,
         }
     }
@@ -40,24 +37,17 @@ impl<'a> LaneBlock<'a> {
     /// their upper triangles, forms half of Z and mirrors it, and takes (Y Bᵀ)_{O,:} as the
     /// transpose of (B Y)_{:,O}: half the memory traffic. Claiming it of a block that is not
     /// symmetric couples the mirror image of its upper triangle.
-    ///
-    /// # Panics
-    /// If `re` and `im` differ in length (a programming error).
-    pub fn symmetric(re: &'a [[f64; LANES]], im: &'a [[f64; LANES]]) -> Self {
+    pub fn symmetric(entries: SplitLanes<'a>) -> Self {
         Self {
             symmetric: true,
-            ..Self::general(re, im)
+            ..Self::general(entries)
         }
     }
 
-    /// Real parts.
-    pub fn re(&self) -> &'a [[f64; LANES]] {
-        self.re
-    }
-
-    /// Imaginary parts.
-    pub fn im(&self) -> &'a [[f64; LANES]] {
-        self.im
+    /// The block's entries.
+    #[inline(always)]
+    pub fn entries(&self) -> SplitLanes<'a> {
+        SplitLanes::new(self.re, self.im)
     }
 
     /// Whether the block was given as [`LaneBlock::symmetric`].

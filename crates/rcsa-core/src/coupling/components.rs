@@ -247,6 +247,6 @@ fn fill_chunk(source: &mut Source<'_>, f0: usize, len: usize, re: &mut [Lanes], 
                 }
             }
         }
-        Source::Modal { factors, ws } => factors.synthesize_lanes_packed(ws, f0, len, re, im),
+        Source::Modal { factors, ws } => factors.synthesize_lanes_packed(ws, f0, len, SplitLanesMut::new(re, im)),
     }
 }

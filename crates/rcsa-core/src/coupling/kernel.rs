@@ -333,13 +333,13 @@ impl CouplingPlan {
         blocks: &[LaneBlock<'_>],
         i: (usize, usize),
         j: (usize, usize),
-    ) -> (Lanes, Lanes) {
+    ) -> ComplexLanes {
         let ((ci, li), (cj, lj)) = (i, j);
         if ci != cj {
-            return (ZERO, ZERO);
+            return ComplexLanes::ZERO;
         }
         let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
-        (blocks[ci].re[at], blocks[ci].im[at])
+        blocks[ci].entries().get(at)
     }
 
     /// Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A for the lanes not in `ldlt`, with A in the right-hand
@@ -348,20 +348,20 @@ impl CouplingPlan {
     pub(super) fn outputs_from_a(&self, ldlt: [bool; LANES], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
+        let (ybt, a) = (
+            SplitLanes::new(&ws.ybt_re, &ws.ybt_im),
+            SplitLanes::new(&ws.rhs_re, &ws.rhs_im),
+        );
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate() {
-                let (mut accr, mut acci) = self.uncoupled_output(blocks, (ci, li), (cj, lj));
+                let mut acc = self.uncoupled_output(blocks, (ci, li), (cj, lj));
                 for s in 0..nr {
-                    (accr, acci) = cmac(
-                        (accr, acci),
-                        (ws.ybt_re[i * nr + s], ws.ybt_im[i * nr + s]),
-                        (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]),
-                    );
+                    acc = acc.plus_product(ybt.get(i * nr + s), a.get(s * no + j));
                 }
                 let at = i * no + j;
                 for l in (0..LANES).filter(|&l| !ldlt[l]) {
-                    ws.out_re[at][l] = accr[l];
-                    ws.out_im[at][l] = acci[l];
+                    ws.out_re[at][l] = acc.re[l];
+                    ws.out_im[at][l] = acc.im[l];
                 }
             }
         }
@@ -371,26 +371,24 @@ impl CouplingPlan {
     /// W = L⁻¹ R in the right-hand sides' place (R = −(B Y)_{:,O}, so (Y Bᵀ)_{O,:} = −Rᵀ).
     /// Only called with symmetric blocks; each entry (i, j), i ≤ j, is summed once and
     /// mirrored, so these outputs are symmetric bit for bit. Each term is −d_s⁻¹ (w_si w_sj),
-    /// the product of the two outputs' entries first: [`cmul`] gives the same bits either way
+    /// the product of the two outputs' entries first: it gives the same bits either way
     /// round, so an entry does not depend on which of its outputs comes first (two stage
     /// caches may list a stage's outputs in different orders).
     #[inline(always)]
     pub(super) fn outputs_from_ldlt(&self, ldlt: [bool; LANES], blocks: &[LaneBlock<'_>], ws: &mut CouplingWorkspace) {
         let nr = self.rows.len();
         let no = self.outputs.len();
+        let w = SplitLanes::new(&ws.rhs_re, &ws.rhs_im);
         for (i, &(ci, li)) in self.outputs_local.iter().enumerate() {
             for (j, &(cj, lj)) in self.outputs_local.iter().enumerate().skip(i) {
-                let (mut accr, mut acci) = self.uncoupled_output(blocks, (ci, li), (cj, lj));
+                let mut acc = self.uncoupled_output(blocks, (ci, li), (cj, lj));
                 for s in 0..nr {
-                    let w_i = (ws.rhs_re[s * no + i], ws.rhs_im[s * no + i]);
-                    let w_j = (ws.rhs_re[s * no + j], ws.rhs_im[s * no + j]);
-                    let (pr, pi) = ws.lu.inverse_pivot(s);
-                    (accr, acci) = cmac((accr, acci), (neg(pr), neg(pi)), cmul(w_i, w_j));
+                    acc = acc.plus_product(-ws.lu.inverse_pivot(s), w.get(s * no + i) * w.get(s * no + j));
                 }
                 for at in [i * no + j, j * no + i] {
                     for l in (0..LANES).filter(|&l| ldlt[l]) {
-                        ws.out_re[at][l] = accr[l];
-                        ws.out_im[at][l] = acci[l];
+                        ws.out_re[at][l] = acc.re[l];
+                        ws.out_im[at][l] = acc.im[l];
                     }
                 }
             }
@@ -427,7 +425,7 @@ impl CouplingPlan {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
                 // `factor_symmetric` reads the upper triangle only.
-                ws.lu.set_lanes(r, s, zr, zi);
+                ws.lu.set_lanes(r, s, ComplexLanes { re: zr, im: zi });
             }
             for k in 0..no {
                 let (br, bi) = sum_terms(
@@ -479,7 +477,7 @@ impl CouplingPlan {
                 if r == s {
                     add_compliance_lanes(self.laws[r], omegas, &mut zr, &mut zi);
                 }
-                ws.lu.set_lanes(r, s, zr, zi);
+                ws.lu.set_lanes(r, s, ComplexLanes { re: zr, im: zi });
             }
             for (k, &o) in self.outputs.iter().enumerate() {
                 ws.rhs_re[r * no + k] = neg(by_re[o]);

@@ -51,25 +51,6 @@ pub(super) fn sum_terms(blocks: &[LaneBlock<'_>], layouts: &[Layout], terms: &[T
     (zr, zi)
 }
 
-/// acc + a · b for complex lanes split into (re, im).
-#[inline(always)]
-pub(super) fn cmac(acc: (Lanes, Lanes), a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
-    (
-        std::array::from_fn(|l| acc.0[l] + a.0[l] * b.0[l] - a.1[l] * b.1[l]),
-        std::array::from_fn(|l| acc.1[l] + a.0[l] * b.1[l] + a.1[l] * b.0[l]),
-    )
-}
-
-/// a · b for complex lanes split into (re, im): the same bits as b · a, since each part is one
-/// operation on two rounded products (no fused multiply-add).
-#[inline(always)]
-pub(super) fn cmul(a: (Lanes, Lanes), b: (Lanes, Lanes)) -> (Lanes, Lanes) {
-    (
-        std::array::from_fn(|l| a.0[l] * b.0[l] - a.1[l] * b.1[l]),
-        std::array::from_fn(|l| a.0[l] * b.1[l] + a.1[l] * b.0[l]),
-    )
-}
-
 /// Adds `law`'s compliance at each of `omegas` (one per lane) to z. Spare lanes of a partial
 /// batch get the static compliance; callers replace them by an identity system.
 #[inline(always)]

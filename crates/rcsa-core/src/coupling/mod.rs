@@ -39,6 +39,7 @@ use faer::{MatMut, MatRef};
 
 use crate::batch_lu::{BatchLu, ConditionEstimate, LANES};
 use crate::c64;
+use crate::complex_lanes::{ComplexLanes, SplitLanes, SplitLanesMut};
 use crate::dof::{Direction, Dof, DofSet};
 use crate::error::{CoreError, Result};
 use crate::frf::FrfArray;

@@ -167,8 +167,8 @@ fn first_probe_changes_only_the_estimate() {
     assert_eq!(rc_hager[3], 0.0, "the singular lane");
     let (mut br, mut bi) = (random_lanes(n, &mut seed), random_lanes(n, &mut seed));
     let (mut cr, mut ci) = (br.clone(), bi.clone());
-    hager.solve_in_place(&mut br, &mut bi, 1);
-    first.solve_in_place(&mut cr, &mut ci, 1);
+    hager.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 1);
+    first.solve_in_place(SplitLanesMut::new(&mut cr, &mut ci), 1);
     for l in (0..LANES).filter(|&l| l != 3) {
         assert!(rc_first[l] >= rc_hager[l] && rc_first[l] > 0.0, "lane {l}");
         for e in 0..n {

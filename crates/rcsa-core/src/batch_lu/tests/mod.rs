@@ -62,7 +62,7 @@ fn solves_and_estimates_condition_per_lane() {
                 }
             }
         }
-        lu.solve_in_place(&mut br, &mut bi, 2);
+        lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 2);
         for (l, a) in mats.iter().enumerate() {
             for i in 0..n {
                 for c in 0..2 {
@@ -236,7 +236,7 @@ fn each_lane_gets_what_it_would_get_alone() {
                 bi[i * 2 + c] = [rhs[(i, c)].im; LANES];
             }
         }
-        lu.solve_in_place(&mut br, &mut bi, 2);
+        lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 2);
         let uniform = lu.perm.iter().all(|p| p.iter().all(|&q| q == p[0]));
         (rcond, br, bi, uniform)
     };
@@ -266,7 +266,7 @@ fn solve_lanes(lu: &mut BatchLu, rhs: &Mat<c64>) -> Vec<Mat<c64>> {
     let n = lu.size();
     let mut br: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].re; LANES]).collect();
     let mut bi: Vec<Lanes> = (0..n).map(|i| [rhs[(i, 0)].im; LANES]).collect();
-    lu.solve_in_place(&mut br, &mut bi, 1);
+    lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 1);
     (0..LANES)
         .map(|l| Mat::<c64>::from_fn(n, 1, |i, _| c64::new(br[i][l], bi[i][l])))
         .collect()
@@ -418,7 +418,7 @@ fn pivots_do_not_depend_on_the_units_of_the_dofs() {
     let mut yi: Vec<Lanes> = (0..n)
         .map(|i| std::array::from_fn(|l| rhs[(i, 0)].im * scales[l][i]))
         .collect();
-    scaled.solve_in_place(&mut yr, &mut yi, 1);
+    scaled.solve_in_place(SplitLanesMut::new(&mut yr, &mut yi), 1);
     for (l, d) in scales.iter().enumerate() {
         for i in 0..n {
             let back = c64::new(yr[i][l], yi[i][l]) * d[i];
@@ -505,7 +505,7 @@ fn symmetric_lanes_get_what_they_would_get_alone() {
         }
         let rcond = lu.factor_symmetric();
         let (mut br, mut bi) = (rhs.clone(), vec![ZERO; n]);
-        lu.solve_in_place(&mut br, &mut bi, 1);
+        lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 1);
         (rcond, br, bi, lu.perm.clone())
     };
     let (rcond, br, bi, perm) = run(&mats.iter().collect::<Vec<_>>());
@@ -545,7 +545,7 @@ fn symmetric_factorisation_reads_the_upper_triangle_only() {
             let mut upper = full.clone();
             for i in 0..n {
                 for j in 0..i {
-                    upper.set_lanes(i, j, [f64::NAN; LANES], [f64::NAN; LANES]);
+                    upper.set_lanes(i, j, ComplexLanes::splat(c64::new(f64::NAN, f64::NAN)));
                 }
             }
             let what = format!("n = {n}, {}", if kinds == MIXED_KINDS { "mixed" } else { kinds[0] });
@@ -556,7 +556,7 @@ fn symmetric_factorisation_reads_the_upper_triangle_only() {
             let rhs: Vec<Lanes> = (0..n).map(|i| [1.0 + i as f64; LANES]).collect();
             let solve = |lu: &mut BatchLu| {
                 let (mut br, mut bi) = (rhs.clone(), vec![ZERO; n]);
-                lu.solve_in_place(&mut br, &mut bi, 1);
+                lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 1);
                 (br, bi)
             };
             let (x_full, x_upper) = (solve(&mut full), solve(&mut upper));
@@ -634,7 +634,7 @@ fn dispatched_and_baseline_code_give_the_same_bits() {
     let mut baseline = lu.clone();
     let (mut cr, mut ci) = (br.clone(), bi.clone());
     let rc = lu.factor();
-    lu.solve_in_place(&mut br, &mut bi, 3);
+    lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 3);
     // The build the dispatcher runs: the unfused one at the baseline level (`RCSA_ISA`).
     let rc_base = if crate::instruction_set() == crate::InstructionSet::Baseline {
         let rc = baseline.factor_inline::<false>(false);
@@ -715,7 +715,7 @@ fn pivots_per_lane() {
     br[1][0] = 2.0;
     br[0][1] = 3.0;
     bi[1][1] = 1.0;
-    lu.solve_in_place(&mut br, &mut bi, 1);
+    lu.solve_in_place(SplitLanesMut::new(&mut br, &mut bi), 1);
     for l in 0..2 {
         for i in 0..2 {
             assert!((br[i][l] - 1.0).abs() < 1e-15 && bi[i][l].abs() < 1e-15, "lane {l}");
