@@ -197,41 +197,17 @@ impl<'a> SplitLanesMut<'a> {
         Self { re, im }
     }
 
-    /// Number of entries.
-    #[inline(always)]
-    pub fn len(&self) -> usize {
-        self.re.len()
-    }
-
-    /// Whether there is no entry.
-    #[inline(always)]
-    pub fn is_empty(&self) -> bool {
-        self.re.is_empty()
-    }
-
-    /// Entry `k`.
-    ///
-    /// # Panics
-    /// If `k ≥ len()`.
-    #[inline(always)]
-    pub fn get(&self, k: usize) -> ComplexLanes {
-        ComplexLanes {
-            re: self.re[k],
-            im: self.im[k],
-        }
-    }
-
     /// Sets entry `k`.
     ///
     /// # Panics
-    /// If `k ≥ len()`.
+    /// If `k` is past the entries.
     #[inline(always)]
     pub fn set(&mut self, k: usize, z: ComplexLanes) {
         self.re[k] = z.re;
         self.im[k] = z.im;
     }
 
-    /// The entries for reading.
+    /// The entries for reading (their number, entry `k`).
     #[inline(always)]
     pub fn as_ref(&self) -> SplitLanes<'_> {
         SplitLanes {
@@ -288,9 +264,9 @@ mod tests {
         let (mut re, mut im) = (vec![[0.0; LANES]; 3], vec![[0.0; LANES]; 3]);
         let mut out = SplitLanesMut::new(&mut re, &mut im);
         out.set(1, ComplexLanes::splat(c64::new(1.0, 2.0)));
-        assert_eq!(out.get(1), ComplexLanes::splat(c64::new(1.0, 2.0)));
-        assert_eq!(out.as_ref().slice(1..3).get(0), out.get(1));
-        assert_eq!((out.len(), out.as_ref().len()), (3, 3));
+        assert_eq!(out.as_ref().get(1), ComplexLanes::splat(c64::new(1.0, 2.0)));
+        assert_eq!(out.as_ref().slice(1..3).get(0), out.as_ref().get(1));
+        assert_eq!(out.as_ref().len(), 3);
         let view = SplitLanes::new(&re, &im);
         assert_eq!(view.get(1).lane(0), c64::new(1.0, 2.0));
         assert_eq!(view.get(2), ComplexLanes::ZERO);

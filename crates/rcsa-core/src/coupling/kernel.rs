@@ -371,7 +371,7 @@ impl CouplingPlan {
     /// W = L⁻¹ R in the right-hand sides' place (R = −(B Y)_{:,O}, so (Y Bᵀ)_{O,:} = −Rᵀ).
     /// Only called with symmetric blocks; each entry (i, j), i ≤ j, is summed once and
     /// mirrored, so these outputs are symmetric bit for bit. Each term is −d_s⁻¹ (w_si w_sj),
-    /// the product of the two outputs' entries first: it gives the same bits either way
+    /// the product of the two outputs' entries first, which gives the same bits either way
     /// round, so an entry does not depend on which of its outputs comes first (two stage
     /// caches may list a stage's outputs in different orders).
     #[inline(always)]
