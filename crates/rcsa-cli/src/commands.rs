@@ -76,6 +76,11 @@ pub(crate) fn located<T>(r: rcsa_machine::Result<T>, text: &str, f: &str) -> Res
     r.map_err(|e| e.located_in(text, f).into())
 }
 
+/// The machine's axis names, in description order: the pose columns of every file and table.
+pub(crate) fn axis_names(m: &Machine) -> Vec<String> {
+    m.file().axes.iter().map(|a| a.name.clone()).collect()
+}
+
 pub(crate) fn name(file: &Path) -> String {
     file.display().to_string()
 }
@@ -84,7 +89,7 @@ pub(crate) fn name(file: &Path) -> String {
 /// not given sit at the middle of their range), or a CSV file with one column per axis.
 pub(crate) fn cli_positions(m: Machine, spec: &str) -> Result<(Machine, Vec<Pose>)> {
     let bad = |msg: String| BadInput(format!("--positions `{spec}`: {msg}"));
-    let axes: Vec<String> = m.file().axes.iter().map(|a| a.name.clone()).collect();
+    let axes = axis_names(&m);
     if spec.ends_with(".csv") || Path::new(spec).is_file() {
         let positions = PositionsSpec {
             grid: None,

@@ -15,7 +15,7 @@ use rcsa_machine::verify::{direct_at_points, modal_assembly_at_pose, without_res
 use rcsa_machine::{Machine, Model, NamedId};
 use serde_json::{json, Map, Value};
 
-use crate::commands::{build_announced, cli_positions, label_of, load, located, name, start_threads};
+use crate::commands::{axis_names, build_announced, cli_positions, label_of, load, located, name, start_threads};
 use crate::{say, BadInput, VerificationFailed};
 
 /// Largest accepted difference of check (a), relative to the largest |G| of each line: the
@@ -150,7 +150,7 @@ pub fn verify(args: &VerifyArgs) -> Result<()> {
         plan: &plan,
         poses: &list,
         grid: &grid,
-        axes: m.file().axes.iter().map(|a| a.name.clone()).collect(),
+        axes: axis_names(&m),
         text: &text,
         file: &f,
         json: args.json,

@@ -267,7 +267,7 @@ fn open_files(args: &RunArgs, p: &Prepared, which: ReceptanceFiles) -> Result<Ve
 /// The report of a sweep of `model`, before its poses arrive.
 fn empty_report(model: &Model, channels: Vec<crate::report::Channel>, ks: Option<f64>, estimate: Estimate) -> Report {
     Report {
-        axes: sinks::axis_names(model.machine()),
+        axes: crate::commands::axis_names(model.machine()),
         channels,
         poses: Vec::new(),
         ks,

@@ -14,6 +14,7 @@ use rcsa_machine::pose::Pose;
 use rcsa_machine::sweep::{PoseOutputs, SweepStats};
 use rcsa_machine::{Machine, MachineError};
 
+use crate::commands::axis_names;
 use crate::npy::NpyArrays;
 use crate::report::{Channel, Metrics, Report};
 use crate::write::AtomicFile;
@@ -198,11 +199,6 @@ impl ResultFile for NpyArrays {
     fn finish(self: Box<Self>) -> Result<()> {
         NpyArrays::finish(*self)
     }
-}
-
-/// The machine's axis names, in description order: the pose columns of every file.
-pub fn axis_names(m: &Machine) -> Vec<String> {
-    m.file().axes.iter().map(|a| a.name.clone()).collect()
 }
 
 /// The reported channels: every direct entry (dd) of every output, with its (output,

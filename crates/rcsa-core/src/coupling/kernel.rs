@@ -339,7 +339,10 @@ impl CouplingPlan {
             return ComplexLanes::ZERO;
         }
         let at = block_index(self.required[ci].len(), blocks[ci].re.len(), li, lj);
-        blocks[ci].entries().get(at)
+        ComplexLanes {
+            re: blocks[ci].re[at],
+            im: blocks[ci].im[at],
+        }
     }
 
     /// Y_c,OO = Y_OO + (Y Bᵀ)_{O,:} A for the lanes not in `ldlt`, with A in the right-hand
